@@ -1,0 +1,71 @@
+# binpick cell profile: millimetre scenes of 30-200 mm rigid parts seen by a Zivid One+ Medium
+# class camera about 1 m above the bin (Eye-to-Hand). Every key not given here keeps its
+# default; `binpick config --defaults` prints all of them with their meaning.
+part:
+  model: ../tests/data/bracket.stl   # part model (mesh or cloud), relative to this file
+  units: mm                          # unit of the model file
+scene:
+  units: mm                          # Zivid point clouds are in millimetres
+localize:
+  crop_box:                          # the bin's inside in the camera frame, walls excluded
+    enabled: true
+    min: [-268, -168, 600]           # mm
+    max: [268, 168, 1006]            # mm; the floor is at about 1000 mm
+  voxel:
+    leaf_mm: 0.0                     # keep every point (thesis)
+  outliers:
+    enabled: true
+    mean_k: 15                       # thesis
+    stddev_mult: 1.0                 # thesis
+  plane:
+    enabled: true
+    distance_mm: 2.0                 # thesis: 2 mm
+    max_iterations: 500
+    max_planes: 1                    # the bin floor
+    min_fraction: 0.2                # a part's face is never 20 % of the scene
+  clusters:
+    enabled: true
+    tolerance_mm: 3.0                # about 4 point spacings at 960x600
+    min_points: 200
+    max_points: 5000000
+  normals:
+    k_neighbors: 0                   # use a radius: independent of the resolution
+    radius_mm: 3.0
+    threads: 1
+    viewpoint: [0, 0, 0]             # the camera centre
+  model_keypoints:
+    radius_mm: 3.0
+  scene_keypoints:
+    radius_mm: 3.0
+  shot:
+    descriptor_radius_mm: 20.0       # about a quarter of the part's diameter
+    frame_radius_mm: 20.0
+    frames: board                    # BOARD frames (Petrelli 2011)
+    threads: 1
+  match:
+    max_squared_distance: 0.25       # PCL tutorial / thesis
+    neighbors: 3                     # multi-view model: several views of one spot
+  hough:
+    bin_size_mm: 10.0
+    threshold: 3.0                   # low: verification rejects the wrong ones
+    max_hypotheses: 20
+  icp:
+    max_iterations: 30
+    coarse_distance_mm: 5.0
+    fine_distance_mm: 1.5
+    transformation_epsilon: 1.0e-8
+  verify:
+    inlier_mm: 1.0                   # supported: within 1 mm of the scene surface
+    depth_tolerance_mm: 3.0
+    min_inlier_fraction: 0.75
+    min_coverage: 0.10
+    max_rmse_mm: 0.8
+    max_incidence_deg: 80.0
+  rank:
+    merge_fraction: 0.3
+    max_detections: 50
+  model:
+    sample_spacing_mm: 1.0
+    max_samples: 200000
+    verify_spacing_mm: 2.0
+    symmetry: none                   # the L-bracket has no rotational symmetry

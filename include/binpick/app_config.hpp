@@ -1,0 +1,58 @@
+#pragma once
+/// \file app_config.hpp
+/// The YAML configuration of a cell. One file describes a cell; every key has a default and a
+/// comment (see `binpick config --defaults`), and an unknown key is an error that names it.
+
+#include "binpick/config_io.hpp"
+#include "stages/localize.hpp"
+
+#include <string>
+
+namespace binpick {
+
+/// What is known about the parts: the model file and its unit.
+struct PartConfig {
+  std::string model;           ///< mesh (STL/PLY with faces) or cloud (PCD/PLY), relative to the config
+  std::string units = "mm";    ///< unit of the model file: mm or m
+};
+template <class V>
+void describe(V& v, PartConfig& c) {
+  v("model", c.model, "", "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
+  v("units", c.units, "", "unit of the model file: mm or m");
+}
+
+/// The scene source's unit (a camera or file replay).
+struct SceneConfig {
+  std::string units = "mm";
+};
+template <class V>
+void describe(V& v, SceneConfig& c) {
+  v("units", c.units, "", "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
+}
+
+struct AppConfig {
+  PartConfig part;
+  SceneConfig scene;
+  LocalizeConfig localize;
+};
+template <class V>
+void describe(V& v, AppConfig& c) {
+  v.section("part", c.part, "the part to pick");
+  v.section("scene", c.scene, "scene clouds");
+  v.section("localize", c.localize, "localization pipeline, one section per stage");
+}
+
+/// Loads and validates a cell config. Paths inside it are resolved relative to its folder.
+/// Throws ConfigError naming the file and key.
+AppConfig loadAppConfig(const std::string& file);
+
+/// Checks values that a type alone cannot (positive radii, known enums, min < max).
+/// Throws ConfigError naming the key.
+void validate(const AppConfig& config);
+
+/// The config profiles shipped in config/ (searched next to the sources, then the install).
+std::string configPath(const std::string& name);
+/// A data file shipped in tests/data (meshes, the PCL clouds, demo scenes).
+std::string dataPath(const std::string& name);
+
+}  // namespace binpick

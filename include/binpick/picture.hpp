@@ -1,0 +1,25 @@
+#pragma once
+/// \file picture.hpp
+/// A picture a person reads at a glance: the scene as the camera saw it (depth shading for
+/// organized clouds, a top-down projection otherwise), every accepted detection's model drawn
+/// in its own colour and labelled with rank and score, rejected hypotheses faint.
+
+#include "stages/localize.hpp"
+
+#include <optional>
+#include <string>
+
+namespace binpick {
+
+struct PictureOptions {
+  int max_width = 1280;       ///< the picture is scaled down to at most this width
+  bool draw_rejected = true;
+  std::string title;          ///< drawn in the top-left corner
+};
+
+/// Writes a PNG. Throws std::runtime_error when the file cannot be written.
+void writeDetectionPicture(const std::string& path, const Cloud& scene,
+                           const std::optional<Intrinsics>& intrinsics, const Model& model,
+                           const LocalizeResult& result, const PictureOptions& options = {});
+
+}  // namespace binpick

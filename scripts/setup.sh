@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs binpick's build dependencies from Debian 12 packages (idempotent, as root or via sudo),
+# then configures and builds a Release tree in build/.
+#   scripts/setup.sh            install + build
+#   BINPICK_SKIP_BUILD=1 scripts/setup.sh   install only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(
+  build-essential cmake pkg-config ccache ninja-build
+  libpcl-dev libeigen3-dev libflann-dev libtbb-dev
+  libopencv-dev libopencv-contrib-dev
+  libbenchmark-dev libgtest-dev
+  libyaml-cpp-dev libspdlog-dev libcli11-dev nlohmann-json3-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  echo "setup: installing ${missing[*]}"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+if [ "${BINPICK_SKIP_BUILD:-0}" = "1" ]; then exit 0; fi
+
+BUILD_DIR="${BINPICK_BUILD_DIR:-build}"
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE="${BINPICK_BUILD_TYPE:-Release}" \
+  -DCMAKE_CXX_COMPILER_LAUNCHER=ccache ${BINPICK_CMAKE_ARGS:-}
+cmake --build "$BUILD_DIR" -j "$(nproc)"

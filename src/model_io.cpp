@@ -1,0 +1,53 @@
+#include "binpick/model_io.hpp"
+
+#include "binpick/mesh.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace binpick {
+
+bool isMeshFile(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".stl" || ext == ".obj") return true;
+  if (ext != ".ply") return false;
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {
+    if (line.rfind("element face", 0) == 0) {
+      long n = 0;
+      std::sscanf(line.c_str(), "element face %ld", &n);
+      return n > 0;
+    }
+  }
+  return false;
+}
+
+Model loadModel(const std::string& path, Units units, const LocalizeConfig& config,
+                std::vector<std::string>* warnings) {
+  const std::string name = std::filesystem::path(path).filename().string();
+  try {
+    if (isMeshFile(path)) {
+      const Mesh mesh = loadMesh(path, toMillimetres(units));
+      const double area = meshArea(mesh);
+      const double spacing = config.model.sample_spacing_mm;
+      const auto count = static_cast<std::size_t>(
+          std::clamp(area / (spacing * spacing), 100.0, static_cast<double>(config.model.max_samples)));
+      const SurfaceSample s = sampleSurface(mesh, count, 1);
+      if (warnings) {
+        auto w = checkExtent(*s.points, units, CloudRole::Model, path);
+        warnings->insert(warnings->end(), w.begin(), w.end());
+      }
+      return prepareModel(s.points, s.normals, config, name);
+    }
+    const CloudPtr cloud = loadCloud(path, units, CloudRole::Model, warnings);
+    return prepareModel(cloud, nullptr, config, name);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+}
+
+}  // namespace binpick

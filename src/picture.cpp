@@ -1,0 +1,145 @@
+#include "binpick/picture.hpp"
+
+#include "stages/verify.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <stdexcept>
+
+namespace binpick {
+
+namespace {
+
+/// Maps a camera-frame point to picture pixels (false when it falls outside).
+using Projector = std::function<bool(const Eigen::Vector3d&, cv::Point2d&)>;
+
+cv::Scalar colourFor(std::size_t i) {
+  // Well separated hues (golden-angle steps on OpenCV's 0-180 hue circle), BGR.
+  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(static_cast<double>((i * 69) % 180), 230, 255));
+  cv::Mat bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  const auto c = bgr.at<cv::Vec3b>(0, 0);
+  return {static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2])};
+}
+
+void drawModel(cv::Mat& img, const Model& model, const Detection& d, const Projector& project,
+               const cv::Scalar& colour, double alpha, int radius) {
+  cv::Mat overlay = img.clone();
+  for (const auto& p : *model.verify_points) {
+    cv::Point2d px;
+    if (project(d.T_cam_obj * p.getVector3fMap().cast<double>(), px))
+      cv::circle(overlay, px, radius, colour, cv::FILLED, cv::LINE_AA);
+  }
+  cv::addWeighted(overlay, alpha, img, 1.0 - alpha, 0.0, img);
+}
+
+void label(cv::Mat& img, const std::string& text, cv::Point2d at, const cv::Scalar& colour) {
+  const double scale = std::max(0.5, img.cols / 1400.0);
+  int base = 0;
+  const cv::Size sz = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 2, &base);
+  cv::Point org(static_cast<int>(at.x) - sz.width / 2, static_cast<int>(at.y) + sz.height / 2);
+  org.x = std::clamp(org.x, 2, std::max(2, img.cols - sz.width - 2));
+  org.y = std::clamp(org.y, sz.height + 2, std::max(sz.height + 2, img.rows - 4));
+  cv::rectangle(img, org + cv::Point(-3, base), org + cv::Point(sz.width + 3, -sz.height - 3),
+                cv::Scalar(0, 0, 0), cv::FILLED);
+  cv::putText(img, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 2, cv::LINE_AA);
+}
+
+}  // namespace
+
+void writeDetectionPicture(const std::string& path, const Cloud& scene,
+                           const std::optional<Intrinsics>& given, const Model& model,
+                           const LocalizeResult& result, const PictureOptions& options) {
+  std::optional<Intrinsics> k = given;
+  if (!k && scene.isOrganized()) k = estimateIntrinsics(scene);
+  if (k && (k->width != static_cast<int>(scene.width) || k->height != static_cast<int>(scene.height)))
+    k.reset();
+
+  cv::Mat img;
+  Projector project;
+  double zmin = INFINITY, zmax = -INFINITY;
+  for (const auto& p : scene)
+    if (pcl::isFinite(p)) {
+      zmin = std::min<double>(zmin, p.z);
+      zmax = std::max<double>(zmax, p.z);
+    }
+  if (!(zmax > zmin)) zmax = zmin + 1.0;
+  auto shade = [&](double z) {  // near is bright
+    const double t = std::clamp((z - zmin) / (zmax - zmin), 0.0, 1.0);
+    return static_cast<unsigned char>(235.0 - 180.0 * t);
+  };
+
+  if (k) {
+    const double s = std::min(1.0, static_cast<double>(options.max_width) / k->width);
+    cv::Mat depth(k->height, k->width, CV_8UC3, cv::Scalar(40, 25, 25));
+    for (int v = 0; v < k->height; ++v)
+      for (int u = 0; u < k->width; ++u) {
+        const auto& p = scene.at(u, v);
+        if (pcl::isFinite(p)) depth.at<cv::Vec3b>(v, u) = cv::Vec3b::all(shade(p.z));
+      }
+    cv::resize(depth, img, cv::Size(), s, s, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    const Intrinsics kk = *k;
+    project = [kk, s, w = img.cols, h = img.rows](const Eigen::Vector3d& p, cv::Point2d& px) {
+      if (p.z() <= 0) return false;
+      px = {(kk.fx * p.x() / p.z() + kk.cx + 0.5) * s - 0.5, (kk.fy * p.y() / p.z() + kk.cy + 0.5) * s - 0.5};
+      return px.x >= 0 && px.y >= 0 && px.x < w && px.y < h;
+    };
+  } else {
+    // Top-down projection onto the camera's x-y plane, nearest point wins.
+    Eigen::Vector2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);
+    for (const auto& p : scene)
+      if (pcl::isFinite(p)) {
+        lo = lo.cwiseMin(Eigen::Vector2d(p.x, p.y));
+        hi = hi.cwiseMax(Eigen::Vector2d(p.x, p.y));
+      }
+    if (!(hi.x() > lo.x()) || !(hi.y() > lo.y())) { lo = {-1, -1}; hi = {1, 1}; }
+    const int w = options.max_width;
+    const double s = w / (hi.x() - lo.x());
+    const int h = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) * s)));
+    img = cv::Mat(h, w, CV_8UC3, cv::Scalar(40, 25, 25));
+    cv::Mat zbuf(h, w, CV_64F, cv::Scalar(INFINITY));
+    for (const auto& p : scene) {
+      if (!pcl::isFinite(p)) continue;
+      const int u = std::min(w - 1, static_cast<int>((p.x - lo.x()) * s));
+      const int v = std::min(h - 1, static_cast<int>((p.y - lo.y()) * s));
+      if (p.z < zbuf.at<double>(v, u)) {
+        zbuf.at<double>(v, u) = p.z;
+        img.at<cv::Vec3b>(v, u) = cv::Vec3b::all(shade(p.z));
+      }
+    }
+    project = [lo, s, w, h](const Eigen::Vector3d& p, cv::Point2d& px) {
+      px = {(p.x() - lo.x()) * s, (p.y() - lo.y()) * s};
+      return px.x >= 0 && px.y >= 0 && px.x < w && px.y < h;
+    };
+  }
+
+  const int radius = std::max(1, img.cols / 500);
+  if (options.draw_rejected)
+    for (const auto& d : result.rejected)
+      drawModel(img, model, d, project, cv::Scalar(150, 150, 150), 0.25, radius);
+  for (std::size_t i = 0; i < result.detections.size(); ++i)
+    drawModel(img, model, result.detections[i], project, colourFor(i), 0.75, radius);
+  for (std::size_t i = 0; i < result.detections.size(); ++i) {
+    const auto& d = result.detections[i];
+    cv::Point2d c;
+    if (!project(d.T_cam_obj * model.centroid, c)) continue;
+    char text[64];
+    std::snprintf(text, sizeof text, "#%zu %.2f", i + 1, d.score);
+    label(img, text, c, colourFor(i));
+  }
+  char summary[160];
+  std::snprintf(summary, sizeof summary, "%s  %zu found, %zu rejected, %.0f ms",
+                options.title.c_str(), result.detections.size(), result.rejected.size(),
+                result.total_ms());
+  label(img, summary, cv::Point2d(img.cols / 2.0, 18), cv::Scalar(255, 255, 255));
+  if (result.detections.empty())
+    label(img, "no detections: " + result.reason, cv::Point2d(img.cols / 2.0, img.rows / 2.0),
+          cv::Scalar(80, 80, 255));
+  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": could not write PNG");
+}
+
+}  // namespace binpick

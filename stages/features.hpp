@@ -1,0 +1,71 @@
+#pragma once
+/// \file features.hpp
+/// Local surface description (thesis sec. 6.1, steps 7-9): normals, keypoints, BOARD local
+/// reference frames and SHOT descriptors.
+
+#include "binpick/types.hpp"
+
+#include <pcl/point_types.h>
+
+#include <string>
+
+namespace binpick {
+
+using DescriptorCloud = pcl::PointCloud<pcl::SHOT352>;
+using FrameCloud = pcl::PointCloud<pcl::ReferenceFrame>;
+
+/// Step 7: surface normals by PCA of a neighbourhood (Hoppe et al. 1992), flipped towards the
+/// viewpoint (the camera at the origin of the camera frame).
+struct NormalConfig {
+  int k_neighbors = 0;          ///< > 0: k nearest neighbours; else radius
+  double radius_mm = 3.0;
+  int threads = 1;              ///< OpenMP threads (1 inside parallel graph nodes)
+  Eigen::Vector3d viewpoint{0, 0, 0};
+};
+template <class V>
+void describe(V& v, NormalConfig& c) {
+  v("k_neighbors", c.k_neighbors, "", "k nearest neighbours for PCA; 0 uses radius_mm");
+  v("radius_mm", c.radius_mm, "mm", "neighbourhood radius for PCA when k_neighbors is 0");
+  v("threads", c.threads, "", "OpenMP threads for normal estimation (1 inside parallel nodes)");
+  v("viewpoint", c.viewpoint, "mm", "normals are flipped to face this point (camera centre)");
+}
+NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config);
+
+/// Step 8: keypoints by uniform sampling (one point per voxel of the given size).
+struct KeypointConfig {
+  double radius_mm = 4.0;
+};
+template <class V>
+void describe(V& v, KeypointConfig& c) {
+  v("radius_mm", c.radius_mm, "mm", "uniform sampling radius: one keypoint per voxel");
+}
+CloudPtr sampleKeypoints(const Cloud& cloud, const KeypointConfig& config);
+
+/// Step 9: SHOT descriptors (Tombari, Salti, Di Stefano 2010) on local reference frames, SHOT's
+/// own or BOARD (Petrelli & Di Stefano 2011); the same frames later drive Hough voting.
+struct ShotConfig {
+  double descriptor_radius_mm = 15.0;
+  double frame_radius_mm = 12.0;
+  std::string frames = "board";  ///< "shot" (Tombari 2010 LRF) or "board" (Petrelli 2011)
+  int threads = 1;
+};
+template <class V>
+void describe(V& v, ShotConfig& c) {
+  v("descriptor_radius_mm", c.descriptor_radius_mm, "mm", "SHOT support radius");
+  v("frame_radius_mm", c.frame_radius_mm, "mm", "local reference frame radius");
+  v("frames", c.frames, "", "local reference frames: \"shot\" (repeatable on flat parts) or \"board\"");
+  v("threads", c.threads, "", "OpenMP threads for SHOT (1 inside parallel nodes)");
+}
+
+/// Keypoints with a finite descriptor and frame (others are dropped: SHOT gives NaN where the
+/// support has too few points).
+struct Features {
+  CloudPtr keypoints = std::make_shared<Cloud>();
+  std::shared_ptr<DescriptorCloud> descriptors = std::make_shared<DescriptorCloud>();
+  std::shared_ptr<FrameCloud> frames = std::make_shared<FrameCloud>();
+  std::size_t size() const { return keypoints->size(); }
+};
+Features describeShot(const CloudConstPtr& keypoints, const CloudConstPtr& surface,
+                      const NormalCloudConstPtr& normals, const ShotConfig& config);
+
+}  // namespace binpick

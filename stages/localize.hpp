@@ -1,0 +1,116 @@
+#pragma once
+/// \file localize.hpp
+/// The whole localization (thesis sec. 6.1, steps 3-13) as one call over the stages, plus the
+/// ranking step: detections best first, duplicates (two hypotheses on one part) merged.
+
+#include "stages/features.hpp"
+#include "stages/matching.hpp"
+#include "stages/model.hpp"
+#include "stages/preprocess.hpp"
+#include "stages/refine.hpp"
+#include "stages/verify.hpp"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace binpick {
+
+/// Optional voxel-grid downsampling after the crop (not in the thesis: 0 disables it).
+struct VoxelConfig {
+  double leaf_mm = 0.0;
+};
+template <class V>
+void describe(V& v, VoxelConfig& c) {
+  v("leaf_mm", c.leaf_mm, "mm", "voxel grid leaf after cropping; 0 keeps every point (thesis)");
+}
+CloudPtr downsampleVoxel(const Cloud& in, const VoxelConfig& config);
+
+/// Step 14 (ranking): best score first; a detection whose model centre lies within
+/// merge_fraction * diameter of a better one is the same part and is merged into it.
+struct RankConfig {
+  double merge_fraction = 0.3;
+  int max_detections = 50;
+};
+template <class V>
+void describe(V& v, RankConfig& c) {
+  v("merge_fraction", c.merge_fraction, "", "duplicates: centres closer than this x diameter");
+  v("max_detections", c.max_detections, "", "report at most this many accepted detections");
+}
+
+/// Every parameter of the localization, one section per stage.
+struct LocalizeConfig {
+  CropBoxConfig crop_box;
+  VoxelConfig voxel;
+  OutlierConfig outliers;
+  PlaneConfig plane;
+  ClusterConfig clusters;
+  NormalConfig normals;
+  KeypointConfig model_keypoints{3.0};
+  KeypointConfig scene_keypoints{4.0};
+  ShotConfig shot;
+  MatchConfig match;
+  HoughConfig hough;
+  IcpConfig icp;
+  VerifyConfig verify;
+  RankConfig rank;
+  ModelConfig model;
+};
+template <class V>
+void describe(V& v, LocalizeConfig& c) {
+  v.section("crop_box", c.crop_box, "step 3: region of interest in the camera frame");
+  v.section("voxel", c.voxel, "optional downsampling after the crop");
+  v.section("outliers", c.outliers, "step 4: statistical outlier removal");
+  v.section("plane", c.plane, "step 5: RANSAC plane removal");
+  v.section("clusters", c.clusters, "step 6: Euclidean clustering");
+  v.section("normals", c.normals, "step 7: surface normals (model and scene)");
+  v.section("model_keypoints", c.model_keypoints, "step 8: keypoints on the model");
+  v.section("scene_keypoints", c.scene_keypoints, "step 8: keypoints on each scene cluster");
+  v.section("shot", c.shot, "step 9: SHOT descriptors and BOARD frames");
+  v.section("match", c.match, "step 10: descriptor matching");
+  v.section("hough", c.hough, "step 11: Hough 3D voting");
+  v.section("icp", c.icp, "step 12: ICP refinement");
+  v.section("verify", c.verify, "step 13: hypothesis verification");
+  v.section("rank", c.rank, "step 14: ranking and duplicate merging");
+  v.section("model", c.model, "model preparation");
+}
+
+struct Detection {
+  Eigen::Isometry3d T_cam_obj = Eigen::Isometry3d::Identity();  ///< T (eq. 18), model -> camera
+  Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();     ///< Hough hypothesis
+  Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();      ///< ICP correction
+  double score = 0, inlier_fraction = 0, coverage = 0, rmse_mm = 0;
+  int supported = 0, violated = 0, occluded = 0, judged = 0;  ///< verification counts
+  int correspondences = 0;   ///< votes of the Hough bin
+  int cluster = -1;
+  bool accepted = false;
+  std::string reason;        ///< why rejected / merged
+};
+
+struct StageTiming {
+  std::string stage;
+  double ms = 0;
+};
+
+struct LocalizeResult {
+  std::vector<Detection> detections;   ///< accepted, best first, duplicates merged
+  std::vector<Detection> rejected;     ///< failed verification or merged
+  std::vector<StageTiming> timings;    ///< in pipeline order, summed over clusters
+  std::string reason;                  ///< why there is nothing (empty input, no clusters...)
+  std::size_t input_points = 0, preprocessed_points = 0, clusters = 0, hypotheses = 0;
+  std::size_t scene_keypoints = 0;   ///< with a finite descriptor, over all clusters
+  std::size_t matches = 0;           ///< descriptor correspondences, over all clusters
+  double total_ms() const;
+};
+
+/// Localizes every instance of `model` in `scene` (mm, camera frame). Never throws on bad
+/// clouds: empty, all-NaN or degenerate input gives an empty result with a reason.
+LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
+                        const LocalizeConfig& config,
+                        std::optional<Intrinsics> intrinsics = std::nullopt);
+
+/// The ranking step alone (sorted, merged), exposed for tests and the cell's pick choice.
+void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& rejected,
+                    const Model& model, const RankConfig& config);
+
+}  // namespace binpick

@@ -1,0 +1,157 @@
+#include "stages/model.hpp"
+
+#include "stages/localize.hpp"
+
+#include <pcl/common/common.h>
+#include <pcl/filters/voxel_grid.h>
+
+#include <stdexcept>
+#include <unordered_map>
+
+namespace binpick {
+
+Symmetry parseSymmetry(const std::string& s) {
+  if (s == "none") return Symmetry::None;
+  if (s == "axial_z") return Symmetry::AxialZ;
+  throw std::invalid_argument("model.symmetry: unknown value '" + s +
+                              "' (expected \"none\" or \"axial_z\")");
+}
+
+Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& normals,
+                   const LocalizeConfig& config, std::string name) {
+  if (!points || points->empty()) throw std::invalid_argument("model '" + name + "' is empty");
+  Model m;
+  m.name = std::move(name);
+  m.symmetry = parseSymmetry(config.model.symmetry);
+
+  // Dense surface with normals; non-finite points dropped.
+  m.points = std::make_shared<Cloud>();
+  m.normals = std::make_shared<NormalCloud>();
+  NormalCloudConstPtr n = normals;
+  NormalCloudPtr estimated;
+  if (!n || n->size() != points->size()) {
+    estimated = estimateNormals(*points, config.normals);
+    n = estimated;
+  }
+  for (std::size_t i = 0; i < points->size(); ++i) {
+    const auto& p = (*points)[i];
+    const auto& q = (*n)[i];
+    if (!pcl::isFinite(p) || !std::isfinite(q.normal_x) || !std::isfinite(q.normal_y) ||
+        !std::isfinite(q.normal_z))
+      continue;
+    m.points->push_back(p);
+    m.normals->push_back(q);
+  }
+  if (m.points->size() < 10)
+    throw std::invalid_argument("model '" + m.name + "' has fewer than 10 usable points");
+
+  Eigen::Vector4f mn, mx;
+  pcl::getMinMax3D(*m.points, mn, mx);
+  m.diameter = (mx - mn).head<3>().norm();
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : *m.points) c += p.getVector3fMap().cast<double>();
+  m.centroid = c / static_cast<double>(m.points->size());
+
+  m.tree = std::make_shared<pcl::search::KdTree<Point>>();
+  m.tree->setInputCloud(m.points);
+
+  // Verification subsample: the point nearest to each voxel centroid, keeping its normal.
+  {
+    pcl::VoxelGrid<Point> grid;
+    auto centers = std::make_shared<Cloud>();
+    grid.setInputCloud(m.points);
+    grid.setLeafSize(static_cast<float>(config.model.verify_spacing_mm),
+                     static_cast<float>(config.model.verify_spacing_mm),
+                     static_cast<float>(config.model.verify_spacing_mm));
+    grid.filter(*centers);
+    m.verify_points = std::make_shared<Cloud>();
+    m.verify_normals = std::make_shared<NormalCloud>();
+    pcl::Indices nn(1);
+    std::vector<float> d2(1);
+    for (const auto& p : *centers) {
+      if (m.tree->nearestKSearch(p, 1, nn, d2) != 1) continue;
+      m.verify_points->push_back((*m.points)[static_cast<std::size_t>(nn[0])]);
+      m.verify_normals->push_back((*m.normals)[static_cast<std::size_t>(nn[0])]);
+    }
+  }
+
+  const bool multi_view = normals && normals->size() == points->size() && config.model.views > 0;
+  if (!multi_view) {
+    auto keypoints = sampleKeypoints(*m.points, config.model_keypoints);
+    m.features = describeShot(keypoints, m.points, m.normals, config.shot);
+  } else {
+    // Directions spread evenly over the sphere (Fibonacci lattice, Gonzalez 2010).
+    const int n = config.model.views;
+    const double golden = 3.14159265358979323846 * (3.0 - std::sqrt(5.0));
+    for (int i = 0; i < n; ++i) {
+      const double z = 1.0 - 2.0 * (i + 0.5) / n;
+      const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+      const Eigen::Vector3d view(r * std::cos(golden * i), r * std::sin(golden * i), z);
+      const pcl::Indices idx = visibleFrom(*m.points, *m.normals, view, config.model.view_cell_mm);
+      if (idx.size() < 10) continue;
+      auto vp = std::make_shared<Cloud>(*m.points, idx);
+      auto vn = std::make_shared<NormalCloud>(*m.normals, idx);
+      auto keypoints = sampleKeypoints(*vp, config.model_keypoints);
+      const Features f = describeShot(keypoints, vp, vn, config.shot);
+      *m.features.keypoints += *f.keypoints;
+      *m.features.descriptors += *f.descriptors;
+      *m.features.frames += *f.frames;
+    }
+  }
+  if (m.features.size() == 0)
+    throw std::invalid_argument("model '" + m.name +
+                                "' yields no SHOT descriptors: check its units and shot radii");
+  m.index = buildDescriptorIndex(m.features);
+  return m;
+}
+
+pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
+                         const Eigen::Vector3d& view, double cell_mm) {
+  // An orthographic camera looking along `view`: image axes a, b perpendicular to it.
+  const Eigen::Vector3d a = view.unitOrthogonal(), b = view.cross(a);
+  struct Cell {
+    double depth;
+    int index;
+  };
+  std::unordered_map<std::int64_t, Cell> zbuf;
+  zbuf.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
+    if (normals[i].getNormalVector3fMap().cast<double>().dot(view) >= -0.05) continue;  // back face
+    const auto u = static_cast<std::int64_t>(std::floor(p.dot(a) / cell_mm));
+    const auto v = static_cast<std::int64_t>(std::floor(p.dot(b) / cell_mm));
+    const std::int64_t key = (u << 32) ^ (v & 0xffffffff);
+    const double depth = p.dot(view);
+    auto [it, inserted] = zbuf.try_emplace(key, Cell{depth, static_cast<int>(i)});
+    if (!inserted && depth < it->second.depth) it->second = Cell{depth, static_cast<int>(i)};
+  }
+  // Keep every front-facing point within one cell of the nearest surface in its cell, so that
+  // a view stays as dense as the sample.
+  pcl::Indices out;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
+    if (normals[i].getNormalVector3fMap().cast<double>().dot(view) >= -0.05) continue;
+    const auto u = static_cast<std::int64_t>(std::floor(p.dot(a) / cell_mm));
+    const auto v = static_cast<std::int64_t>(std::floor(p.dot(b) / cell_mm));
+    const auto it = zbuf.find((u << 32) ^ (v & 0xffffffff));
+    if (it != zbuf.end() && p.dot(view) <= it->second.depth + cell_mm) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
+std::pair<double, double> poseError(Symmetry symmetry, const Eigen::Isometry3d& a,
+                                    const Eigen::Isometry3d& b) {
+  const double t = (a.translation() - b.translation()).norm();
+  if (symmetry == Symmetry::AxialZ) {
+    const double c = std::clamp(a.linear().col(2).dot(b.linear().col(2)), -1.0, 1.0);
+    return {t, std::acos(c)};
+  }
+  return {t, Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle()};
+}
+
+std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d& a,
+                                    const Eigen::Isometry3d& b) {
+  return poseError(model.symmetry, a, b);
+}
+
+}  // namespace binpick

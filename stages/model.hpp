@@ -1,0 +1,75 @@
+#pragma once
+/// \file model.hpp
+/// A part model prepared once and reused for every scene: dense surface points with normals,
+/// a kd-tree for ICP, a subsample for verification, keypoints, SHOT descriptors and their index.
+
+#include "stages/features.hpp"
+#include "stages/matching.hpp"
+
+#include <pcl/search/kdtree.h>
+
+#include <optional>
+#include <string>
+
+namespace binpick {
+
+struct ModelConfig {
+  double sample_spacing_mm = 1.0;   ///< mesh surface sampling: about one point per spacing^2
+  int max_samples = 200000;
+  double verify_spacing_mm = 2.0;   ///< voxel size of the verification subsample
+  std::string symmetry = "none";    ///< "none" or "axial_z" (rotationally symmetric about z)
+  int views = 40;                   ///< mesh models: describe the part as seen from this many directions
+  double view_cell_mm = 1.0;        ///< z-buffer cell of a view
+};
+template <class V>
+void describe(V& v, ModelConfig& c) {
+  v("sample_spacing_mm", c.sample_spacing_mm, "mm", "mesh models: surface sampling spacing");
+  v("max_samples", c.max_samples, "", "mesh models: at most this many surface samples");
+  v("verify_spacing_mm", c.verify_spacing_mm, "mm", "voxel size of the verification subsample");
+  v("symmetry", c.symmetry, "", "\"none\" or \"axial_z\": the part is symmetric about its z axis");
+  v("views", c.views, "", "mesh models: SHOT computed on this many simulated views (0: whole surface)");
+  v("view_cell_mm", c.view_cell_mm, "mm", "mesh models: z-buffer cell size of a simulated view");
+}
+
+enum class Symmetry { None, AxialZ };
+/// Parses "none" / "axial_z"; throws std::invalid_argument naming the value otherwise.
+Symmetry parseSymmetry(const std::string& s);
+
+struct Model {
+  std::string name;
+  CloudPtr points;                   ///< dense surface, model frame, mm
+  NormalCloudPtr normals;            ///< outward (mesh) or towards the capturing camera (cloud)
+  CloudPtr verify_points;            ///< subsample used by verification
+  NormalCloudPtr verify_normals;
+  std::shared_ptr<pcl::search::KdTree<Point>> tree;  ///< over points, shared by all ICP runs
+  Features features;                 ///< keypoints, SHOT, frames
+  std::shared_ptr<DescriptorIndex> index;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
+  Symmetry symmetry = Symmetry::None;
+};
+
+struct LocalizeConfig;
+/// Builds every model-side structure once. `normals` may be null: they are then estimated with
+/// the scene normal parameters (viewpoint at the camera that captured the model), and the cloud
+/// is described as the single view it is. With normals (a sampled mesh) and `views` > 0 the
+/// descriptors are computed on simulated views: a camera sees only one side of a part, and a
+/// SHOT support that contains the hidden back faces would never match a scene (multi-view model
+/// descriptions as in Aldoma et al. 2012, "Tutorial: Point Cloud Library", sec. 4).
+/// Throws std::invalid_argument when the cloud is empty or yields no descriptors.
+Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& normals,
+                   const LocalizeConfig& config, std::string name = "model");
+
+/// The points of a dense surface sample visible from direction `view` (unit, pointing from the
+/// camera into the scene): front-facing and nearest in a z-buffer of `cell_mm` cells.
+pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
+                         const Eigen::Vector3d& view, double cell_mm);
+
+/// Pose error up to the model's symmetry: (translation mm, rotation rad). For AxialZ the
+/// rotation error is the angle between the two z axes.
+std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d& a,
+                                    const Eigen::Isometry3d& b);
+std::pair<double, double> poseError(Symmetry symmetry, const Eigen::Isometry3d& a,
+                                    const Eigen::Isometry3d& b);
+
+}  // namespace binpick

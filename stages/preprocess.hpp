@@ -1,0 +1,85 @@
+#pragma once
+/// \file preprocess.hpp
+/// Scene preprocessing stages (thesis sec. 6.1, steps 3-6): crop box, statistical outlier
+/// removal, RANSAC plane removal, Euclidean clustering. Each is a free function over clouds
+/// with a plain config struct; PCL's filter objects stay inside the functions.
+
+#include "binpick/types.hpp"
+
+#include <vector>
+
+namespace binpick {
+
+/// Step 3: keep the points inside one axis-aligned box of the camera frame (one box instead of
+/// the thesis' three pass-through passes). Non-finite points are always dropped.
+struct CropBoxConfig {
+  bool enabled = true;
+  Eigen::Vector3d min{-1e5, -1e5, -1e5};
+  Eigen::Vector3d max{1e5, 1e5, 1e5};
+};
+template <class V>
+void describe(V& v, CropBoxConfig& c) {
+  v("enabled", c.enabled, "", "crop to the box; when false only non-finite points are dropped");
+  v("min", c.min, "mm", "lower corner of the region of interest, camera frame");
+  v("max", c.max, "mm", "upper corner of the region of interest, camera frame");
+}
+/// The finite points inside the box, unorganized.
+CloudPtr cropBox(const Cloud& in, const CropBoxConfig& config);
+
+/// Step 4: statistical outlier removal (Rusu et al. 2008): a point whose mean distance to its
+/// k nearest neighbours exceeds mean + stddev_mult * sigma over the cloud is removed.
+struct OutlierConfig {
+  bool enabled = true;
+  int mean_k = 15;            // thesis value
+  double stddev_mult = 1.0;   // thesis value
+};
+template <class V>
+void describe(V& v, OutlierConfig& c) {
+  v("enabled", c.enabled, "", "run statistical outlier removal");
+  v("mean_k", c.mean_k, "", "neighbours for each point's mean distance (thesis: 15)");
+  v("stddev_mult", c.stddev_mult, "sigma", "threshold above the mean distance (thesis: 1.0)");
+}
+CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config);
+
+/// Step 5: RANSAC plane removal (Fischler & Bolles 1981). Removes up to max_planes dominant
+/// planes, each only while it holds at least min_fraction of the remaining points, so that a
+/// part's flat face is not mistaken for the bin floor.
+struct PlaneConfig {
+  bool enabled = true;
+  double distance_mm = 2.0;   // thesis value
+  int max_iterations = 500;
+  int max_planes = 1;
+  double min_fraction = 0.2;
+};
+template <class V>
+void describe(V& v, PlaneConfig& c) {
+  v("enabled", c.enabled, "", "remove dominant planes (bin floor, table)");
+  v("distance_mm", c.distance_mm, "mm", "RANSAC inlier distance (thesis: 2 mm)");
+  v("max_iterations", c.max_iterations, "", "RANSAC iterations per plane");
+  v("max_planes", c.max_planes, "", "at most this many planes are removed");
+  v("min_fraction", c.min_fraction, "", "a plane is removed only with this fraction of the points");
+}
+struct PlaneRemovalResult {
+  CloudPtr cloud;                          ///< what is left
+  std::vector<Eigen::Vector4d> planes;     ///< removed planes, ax + by + cz + d = 0
+};
+PlaneRemovalResult removePlanes(const Cloud& in, const PlaneConfig& config);
+
+/// Step 6: Euclidean clustering (Rusu 2009, sec. 6.2); every cluster is searched on its own.
+struct ClusterConfig {
+  bool enabled = true;
+  double tolerance_mm = 4.0;
+  int min_points = 100;
+  int max_points = 5000000;
+};
+template <class V>
+void describe(V& v, ClusterConfig& c) {
+  v("enabled", c.enabled, "", "split the scene into clusters; when false one cluster is used");
+  v("tolerance_mm", c.tolerance_mm, "mm", "points closer than this join a cluster");
+  v("min_points", c.min_points, "", "smaller clusters are dropped");
+  v("max_points", c.max_points, "", "larger clusters are dropped");
+}
+/// Clusters, largest first.
+std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config);
+
+}  // namespace binpick

@@ -1,0 +1,151 @@
+#include "stages/verify.hpp"
+
+#include <cmath>
+
+namespace binpick {
+
+std::optional<Intrinsics> estimateIntrinsics(const Cloud& organized) {
+  if (!organized.isOrganized() || organized.width < 8 || organized.height < 8) return std::nullopt;
+  // Least squares for u = fx * (x/z) + cx and v = fy * (y/z) + cy over a grid of valid pixels.
+  const int step = std::max(1, static_cast<int>(std::sqrt(organized.size() / 20000.0)));
+  double su[5] = {0, 0, 0, 0, 0}, sv[5] = {0, 0, 0, 0, 0};  // n, sum a, sum a^2, sum b, sum ab
+  std::vector<Eigen::Vector4d> samples;
+  for (int v = 0; v < static_cast<int>(organized.height); v += step)
+    for (int u = 0; u < static_cast<int>(organized.width); u += step) {
+      const auto& p = organized.at(u, v);
+      if (!pcl::isFinite(p) || p.z <= 0) continue;
+      const double a = p.x / p.z, b = p.y / p.z;
+      su[0] += 1; su[1] += a; su[2] += a * a; su[3] += u; su[4] += a * u;
+      sv[0] += 1; sv[1] += b; sv[2] += b * b; sv[3] += v; sv[4] += b * v;
+      samples.emplace_back(a, b, u, v);
+    }
+  if (samples.size() < 100) return std::nullopt;
+  auto fit = [](const double* s, double& f, double& c) {
+    const double det = s[0] * s[2] - s[1] * s[1];
+    if (std::abs(det) < 1e-12) return false;
+    f = (s[0] * s[4] - s[1] * s[3]) / det;
+    c = (s[3] - f * s[1]) / s[0];
+    return std::isfinite(f) && f > 0;
+  };
+  Intrinsics k;
+  if (!fit(su, k.fx, k.cx) || !fit(sv, k.fy, k.cy)) return std::nullopt;
+  k.width = static_cast<int>(organized.width);
+  k.height = static_cast<int>(organized.height);
+  double worst = 0;
+  for (const auto& s : samples)
+    worst = std::max({worst, std::abs(k.fx * s[0] + k.cx - s[2]), std::abs(k.fy * s[1] + k.cy - s[3])});
+  if (worst > 0.5) return std::nullopt;  // not a pinhole grid: verification falls back to 3D
+  return k;
+}
+
+SceneView makeSceneView(const CloudConstPtr& raw, const CloudConstPtr& preprocessed,
+                        std::optional<Intrinsics> intrinsics,
+                        const std::vector<Eigen::Vector4d>& planes) {
+  SceneView view;
+  view.points = preprocessed;
+  for (Eigen::Vector4d p : planes) {
+    const double norm = p.head<3>().norm();
+    if (!(norm > 0)) continue;
+    p /= norm;
+    if (p.w() < 0) p = -p;  // the camera centre (origin) on the positive side
+    view.support_planes.push_back(p);
+  }
+  if (raw && raw->isOrganized()) {
+    if (!intrinsics) intrinsics = estimateIntrinsics(*raw);
+    if (intrinsics && intrinsics->width == static_cast<int>(raw->width) &&
+        intrinsics->height == static_cast<int>(raw->height)) {
+      view.organized = raw;
+      view.intrinsics = intrinsics;
+      return view;
+    }
+  }
+  if (preprocessed && !preprocessed->empty()) {
+    view.tree = std::make_shared<pcl::search::KdTree<Point>>();
+    view.tree->setInputCloud(preprocessed);
+  }
+  return view;
+}
+
+Verification verifyHypothesis(const Model& model, const Eigen::Isometry3d& T_cam_obj,
+                              const SceneView& scene, const VerifyConfig& config) {
+  Verification v;
+  if (!T_cam_obj.matrix().allFinite()) {
+    v.reason = "pose is not finite";
+    return v;
+  }
+  const double cos_max = std::cos(config.max_incidence_deg * 3.14159265358979323846 / 180.0);
+  const Eigen::Matrix3d R = T_cam_obj.linear();
+  double sq_sum = 0;
+  pcl::Indices nn(1);
+  std::vector<float> d2(1);
+  const std::size_t total = model.verify_points->size();
+  for (std::size_t i = 0; i < total; ++i) {
+    const Eigen::Vector3d p = T_cam_obj * (*model.verify_points)[i].getVector3fMap().cast<double>();
+    for (const auto& plane : scene.support_planes)
+      if (plane.head<3>().dot(p) + plane.w() < -config.depth_tolerance_mm) {
+        ++v.penetrating;
+        break;
+      }
+    const Eigen::Vector3d n =
+        R * (*model.verify_normals)[i].getNormalVector3fMap().cast<double>();
+    if (p.z() <= 0) continue;
+    const Eigen::Vector3d ray = p.normalized();
+    if (-n.dot(ray) < cos_max) continue;  // facing away or too oblique: the camera can't judge it
+    if (scene.organized) {
+      const auto& k = *scene.intrinsics;
+      const int u = static_cast<int>(std::lround(k.fx * p.x() / p.z() + k.cx));
+      const int vv = static_cast<int>(std::lround(k.fy * p.y() / p.z() + k.cy));
+      if (u < 0 || vv < 0 || u >= k.width || vv >= k.height) continue;
+      const auto& s = scene.organized->at(u, vv);
+      if (!pcl::isFinite(s)) continue;  // no return there: no evidence either way
+      const double dz = s.z - p.z();
+      if (dz < -config.depth_tolerance_mm) {
+        ++v.occluded;  // something is in front of the part
+        continue;
+      }
+      ++v.judged;
+      // Point-to-plane distance along the model normal, so pixel quantization does not count.
+      const double dist = std::abs(n.dot(s.getVector3fMap().cast<double>() - p));
+      if (dz > config.depth_tolerance_mm) {
+        ++v.violated;  // the camera sees through where the part would be
+      } else if (dist <= config.inlier_mm) {
+        ++v.supported;
+        sq_sum += dist * dist;
+      }
+    } else if (scene.tree) {
+      ++v.judged;
+      Point q(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+      if (scene.tree->nearestKSearch(q, 1, nn, d2) == 1 &&
+          d2[0] <= config.inlier_mm * config.inlier_mm) {
+        ++v.supported;
+        sq_sum += d2[0];
+      } else {
+        ++v.violated;
+      }
+    }
+  }
+  const int seen = v.judged;  // supported, violating, and in-band misses
+  v.inlier_fraction = seen ? static_cast<double>(v.supported) / seen : 0.0;
+  v.coverage = total ? static_cast<double>(v.supported) / static_cast<double>(total) : 0.0;
+  v.rmse_mm = v.supported ? std::sqrt(sq_sum / v.supported) : 0.0;
+  auto fmt = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3f", x);
+    return std::string(b);
+  };
+  if (v.supported == 0)
+    v.reason = "no model point is supported by the scene";
+  else if (v.penetrating > config.max_penetration * static_cast<double>(total))
+    v.reason = "part would pass through the bin floor (" + std::to_string(v.penetrating) + " points)";
+  else if (v.coverage < config.min_coverage)
+    v.reason = "coverage " + fmt(v.coverage) + " < " + fmt(config.min_coverage);
+  else if (v.inlier_fraction < config.min_inlier_fraction)
+    v.reason = "inlier fraction " + fmt(v.inlier_fraction) + " < " + fmt(config.min_inlier_fraction);
+  else if (v.rmse_mm > config.max_rmse_mm)
+    v.reason = "rmse " + fmt(v.rmse_mm) + " mm > " + fmt(config.max_rmse_mm);
+  v.accepted = v.reason.empty();
+  v.score = v.accepted ? v.coverage : 0.0;
+  return v;
+}
+
+}  // namespace binpick

@@ -1,0 +1,71 @@
+#pragma once
+/// \file verify.hpp
+/// Step 13: hypothesis verification. The thesis had a person look at a viewer; a robot must
+/// never be sent a wrong part, so every refined hypothesis is scored against the scene and
+/// rejected below thresholds. With an organized scene the test is a visible-surface one
+/// (in the spirit of Aldoma et al. 2012, "A global hypotheses verification method"): a model
+/// point facing the camera is either supported by the scene surface, occluded by something in
+/// front of it, or a free-space violation (the camera sees through where the part would be).
+
+#include "stages/model.hpp"
+
+#include <pcl/search/kdtree.h>
+
+#include <optional>
+
+namespace binpick {
+
+struct VerifyConfig {
+  double inlier_mm = 1.0;           ///< point-to-surface distance of a supported model point
+  double depth_tolerance_mm = 3.0;  ///< depth band for supported / occluded / violation
+  double min_inlier_fraction = 0.75;///< supported / judged (visible) model points
+  double min_coverage = 0.10;       ///< supported / all verification points of the model
+  double max_rmse_mm = 0.8;         ///< of supported points
+  double max_incidence_deg = 80.0;  ///< model points seen more obliquely are not judged
+  double max_penetration = 0.02;    ///< fraction of model points allowed behind a support plane
+};
+template <class V>
+void describe(V& v, VerifyConfig& c) {
+  v("inlier_mm", c.inlier_mm, "mm", "a model point within this distance of the scene is supported");
+  v("depth_tolerance_mm", c.depth_tolerance_mm, "mm", "depth band: beyond it occluded or violating");
+  v("min_inlier_fraction", c.min_inlier_fraction, "", "reject below: supported / judged (visible) model points");
+  v("min_coverage", c.min_coverage, "", "reject below: supported / all model verification points");
+  v("max_rmse_mm", c.max_rmse_mm, "mm", "reject above: RMS distance of supported points");
+  v("max_incidence_deg", c.max_incidence_deg, "deg", "model points seen more obliquely are not judged");
+  v("max_penetration", c.max_penetration, "",
+    "reject above: fraction of the model behind the bin floor (beyond depth_tolerance_mm)");
+}
+
+/// What verification compares against, built once per frame.
+struct SceneView {
+  CloudConstPtr organized;                 ///< raw organized scene (mm) or null
+  std::optional<Intrinsics> intrinsics;    ///< of `organized`
+  CloudConstPtr points;                    ///< preprocessed scene points (unorganized fallback)
+  std::shared_ptr<pcl::search::KdTree<Point>> tree;  ///< over `points`, only when unorganized
+  /// Support planes (the bin floor, a table) as ax + by + cz + d = 0 with the camera on the
+  /// positive side: no part can lie behind them.
+  std::vector<Eigen::Vector4d> support_planes;
+};
+/// `intrinsics` may be empty: for an organized cloud they are then estimated from the grid.
+SceneView makeSceneView(const CloudConstPtr& raw, const CloudConstPtr& preprocessed,
+                        std::optional<Intrinsics> intrinsics,
+                        const std::vector<Eigen::Vector4d>& planes = {});
+
+/// Pinhole intrinsics of an organized cloud by least squares on u = fx * x/z + cx (and v), or
+/// nothing when the cloud is unorganized, too sparse, or not a pinhole image (residual > 0.5 px).
+std::optional<Intrinsics> estimateIntrinsics(const Cloud& organized);
+
+struct Verification {
+  bool accepted = false;
+  double score = 0;            ///< = coverage when accepted
+  double inlier_fraction = 0;
+  double coverage = 0;
+  double rmse_mm = 0;
+  int supported = 0, violated = 0, occluded = 0, judged = 0;
+  int penetrating = 0;         ///< model points behind a support plane
+  std::string reason;          ///< why rejected (empty when accepted)
+};
+Verification verifyHypothesis(const Model& model, const Eigen::Isometry3d& T_cam_obj,
+                              const SceneView& scene, const VerifyConfig& config);
+
+}  // namespace binpick

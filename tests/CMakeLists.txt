@@ -1,0 +1,18 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(binpick_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE binpick_app GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE BINPICK_TEST_DATA_DIR="${BINPICK_DATA_DIR}"
+    BINPICK_BINARY="$<TARGET_FILE:binpick>")
+  binpick_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+binpick_test(test_pose test_pose.cpp test_config.cpp)
+binpick_test(test_mesh test_mesh.cpp test_synth.cpp)
+binpick_test(test_stages test_stages.cpp)
+binpick_test(test_localize test_localize.cpp)
+binpick_test(test_bad_input test_bad_input.cpp)
+add_dependencies(test_bad_input binpick)

@@ -1,0 +1,76 @@
+// The YAML configuration: defaults, unknown keys, wrong types, shipped profiles.
+#include "binpick/app_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+using namespace binpick;
+
+TEST(Config, EmptyDocumentGivesDefaults) {
+  const auto c = loadConfigString<AppConfig>("{}");
+  EXPECT_EQ(c.localize.outliers.mean_k, 15);
+  EXPECT_DOUBLE_EQ(c.localize.plane.distance_mm, 2.0);
+  EXPECT_DOUBLE_EQ(c.localize.match.max_squared_distance, 0.25);
+}
+
+TEST(Config, ReadsNestedValues) {
+  const auto c = loadConfigString<AppConfig>(
+      "localize:\n  outliers: {mean_k: 30}\n  crop_box: {min: [-1, -2, -3], max: [1, 2, 3]}\n");
+  EXPECT_EQ(c.localize.outliers.mean_k, 30);
+  EXPECT_TRUE(c.localize.crop_box.min.isApprox(Eigen::Vector3d(-1, -2, -3)));
+}
+
+TEST(Config, UnknownKeyIsNamed) {
+  try {
+    loadConfigString<AppConfig>("localize:\n  outliers:\n    meanK: 15\n");
+    FAIL() << "unknown key accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("localize.outliers.meanK"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadConfigString<AppConfig>("locallize: {}\n"), ConfigError);
+}
+
+TEST(Config, WrongTypeIsNamed) {
+  try {
+    loadConfigString<AppConfig>("localize:\n  plane:\n    distance_mm: two\n");
+    FAIL() << "wrong type accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("localize.plane.distance_mm"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Config, ValidateNamesBadValues) {
+  auto c = loadConfigString<AppConfig>("localize: {shot: {descriptor_radius_mm: -1}}");
+  try {
+    validate(c);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("descriptor_radius_mm"), std::string::npos);
+  }
+  c = loadConfigString<AppConfig>("scene: {units: cm}");
+  EXPECT_THROW(validate(c), ConfigError);
+}
+
+TEST(Config, DumpedDefaultsLoadBackIdentically) {
+  AppConfig c;
+  c.localize.hough.threshold = 7.5;
+  std::ostringstream os;
+  YamlWriter w(os);
+  describe(w, c);
+  const auto back = loadConfigString<AppConfig>(os.str());
+  EXPECT_DOUBLE_EQ(back.localize.hough.threshold, 7.5);
+  std::ostringstream os2;
+  YamlWriter w2(os2);
+  auto copy = back;
+  describe(w2, copy);
+  EXPECT_EQ(os.str(), os2.str());
+}
+
+TEST(Config, ShippedProfilesLoad) {
+  for (const char* name : {"bin_mm.yaml", "milk_m.yaml"}) {
+    EXPECT_NO_THROW(loadAppConfig(configPath(name))) << name;
+  }
+  const auto milk = loadAppConfig(configPath("milk_m.yaml"));
+  EXPECT_EQ(milk.scene.units, "m");
+}

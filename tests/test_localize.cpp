@@ -1,0 +1,84 @@
+// The whole localization on real data (PCL's milk scene) and on synthetic bins with known truth.
+#include "binpick/app_config.hpp"
+#include "binpick/mesh.hpp"
+#include "binpick/model_io.hpp"
+#include "binpick/pose.hpp"
+#include "stages/synth.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace binpick;
+
+namespace {
+std::string data(const std::string& f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
+
+struct Match {
+  int found = 0;            ///< true parts with an accepted detection within 1 mm and 1 deg
+  double worst_false = 0;   ///< largest distance of an accepted detection to its nearest part
+};
+Match compare(const LocalizeResult& r, const SynthScene& truth, Symmetry sym) {
+  Match m;
+  std::vector<bool> hit(truth.instances.size(), false);
+  for (const auto& d : r.detections) {
+    double nearest = INFINITY;
+    for (std::size_t k = 0; k < truth.instances.size(); ++k) {
+      const auto [t, rot] = poseError(sym, d.T_cam_obj, truth.instances[k].T_cam_obj);
+      nearest = std::min(nearest, t);
+      if (t <= 1.0 && rot <= deg2rad(1.0)) hit[k] = true;
+    }
+    m.worst_false = std::max(m.worst_false, nearest);
+  }
+  for (bool h : hit) m.found += h;
+  return m;
+}
+}  // namespace
+
+TEST(RealData, MilkCartonFoundAtIdentity) {
+  const auto cfg = loadAppConfig(data("../../config/milk_m.yaml"));
+  const Model model = loadModel(data("pcl/milk.pcd"), Units::Metres, cfg.localize);
+  const CloudPtr scene = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres,
+                                   CloudRole::Scene);
+  const auto r = localize(scene, model, cfg.localize);
+  ASSERT_FALSE(r.detections.empty()) << r.reason;
+  const auto [t, rot] = poseError(model, r.detections[0].T_cam_obj, Eigen::Isometry3d::Identity());
+  RecordProperty("milk_error_mm", std::to_string(t));
+  RecordProperty("milk_error_deg", std::to_string(rad2deg(rot)));
+  std::printf("milk: %.3f mm, %.3f deg, score %.3f, %zu rejected, %.0f ms\n", t, rad2deg(rot),
+              r.detections[0].score, r.rejected.size(), r.total_ms());
+  EXPECT_LT(t, 5.0);
+  EXPECT_LT(rot, deg2rad(2.0));
+  EXPECT_EQ(r.detections.size(), 1u) << "a second detection passed verification";
+}
+
+class SyntheticBin : public ::testing::TestWithParam<std::uint64_t> {};
+
+TEST_P(SyntheticBin, FivePartsFoundWithinOneMillimetreAndDegree) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = GetParam();
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  const auto r = localize(scene.cloud, model, cfg.localize);
+  const Match m = compare(r, scene, model.symmetry);
+  std::printf("seed %llu: %d of 5 within 1 mm / 1 deg, %zu accepted, worst %.3f mm, %.0f ms\n",
+              static_cast<unsigned long long>(GetParam()), m.found, r.detections.size(),
+              m.worst_false, r.total_ms());
+  EXPECT_GE(m.found, 4);
+  EXPECT_LE(m.worst_false, 5.0) << "an accepted detection is not on any part";
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, SyntheticBin, ::testing::Values(1u, 2u, 3u));
+
+TEST(SyntheticBin, ShippedDemoSceneMatchesItsTruth) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  const CloudPtr cloud = loadCloud(data("bin_bracket.pcd"), Units::Millimetres, CloudRole::Scene);
+  const SynthScene truth = readTruthJson(data("bin_bracket_truth.json"));
+  const auto r = localize(cloud, model, cfg.localize);
+  const Match m = compare(r, truth, model.symmetry);
+  EXPECT_GE(m.found, 4);
+  EXPECT_LE(m.worst_false, 5.0);
+}

@@ -1,0 +1,216 @@
+// Each stage on small generated inputs with known answers.
+#include "binpick/mesh.hpp"
+#include "binpick/pose.hpp"
+#include "stages/localize.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace binpick;
+
+namespace {
+CloudPtr blob(const Eigen::Vector3f& c, float sigma, int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> g(0.f, sigma);
+  auto cloud = std::make_shared<Cloud>();
+  for (int i = 0; i < n; ++i) cloud->push_back(Point(c.x() + g(rng), c.y() + g(rng), c.z() + g(rng)));
+  return cloud;
+}
+CloudPtr planeGrid(float z, float half, float step) {
+  auto cloud = std::make_shared<Cloud>();
+  for (float x = -half; x <= half; x += step)
+    for (float y = -half; y <= half; y += step) cloud->push_back(Point(x, y, z));
+  return cloud;
+}
+Eigen::Isometry3d knownMotion() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = zyxToRotation({deg2rad(25), deg2rad(-40), deg2rad(70)});
+  T.translation() = Eigen::Vector3d(30, -20, 600);
+  return T;
+}
+std::string data(const char* f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
+}  // namespace
+
+TEST(CropBox, KeepsInsideDropsOutsideAndNaN) {
+  Cloud c;
+  c.push_back(Point(0, 0, 0));
+  c.push_back(Point(5, 5, 5));
+  c.push_back(Point(20, 0, 0));
+  c.push_back(Point(NAN, 0, 0));
+  CropBoxConfig cfg;
+  cfg.min = {-10, -10, -10};
+  cfg.max = {10, 10, 10};
+  auto out = cropBox(c, cfg);
+  ASSERT_EQ(out->size(), 2u);
+  EXPECT_FLOAT_EQ((*out)[1].x, 5);
+  cfg.enabled = false;
+  EXPECT_EQ(cropBox(c, cfg)->size(), 3u);
+}
+
+TEST(OutlierRemoval, RemovesIsolatedPoints) {
+  auto c = blob({0, 0, 0}, 2.f, 2000, 1);
+  for (int i = 0; i < 10; ++i) c->push_back(Point(100.f + 30.f * i, 50, 50));
+  auto out = removeOutliers(*c, OutlierConfig{});
+  for (const auto& p : *out) EXPECT_LT(p.getVector3fMap().norm(), 50.f);
+  EXPECT_GT(out->size(), 1700u);  // the blob itself mostly stays
+}
+
+TEST(PlaneRemoval, PlaneGoneObjectKept) {
+  auto scene = planeGrid(800, 150, 2);
+  const std::size_t plane_points = scene->size();
+  auto obj = blob({0, 0, 760}, 5.f, 1500, 2);
+  *scene += *obj;
+  auto r = removePlanes(*scene, PlaneConfig{});
+  ASSERT_EQ(r.planes.size(), 1u);
+  const Eigen::Vector4d p = r.planes[0] / r.planes[0].head<3>().norm();
+  EXPECT_NEAR(std::abs(p.z()), 1.0, 1e-4);
+  EXPECT_NEAR(std::abs(p.w()), 800.0, 0.1);
+  EXPECT_LT(r.cloud->size(), obj->size() + 10);
+  EXPECT_GT(r.cloud->size(), obj->size() - 10);
+  EXPECT_GT(plane_points, 10000u);
+}
+
+TEST(PlaneRemoval, SmallFlatFaceIsNotAFloor) {
+  auto small = planeGrid(500, 10, 1);     // a part's face: 441 points
+  auto big = blob({0, 0, 450}, 20.f, 3000, 3);  // much more non-planar stuff
+  *small += *big;
+  auto r = removePlanes(*small, PlaneConfig{});
+  EXPECT_TRUE(r.planes.empty());
+  EXPECT_EQ(r.cloud->size(), small->size());
+}
+
+TEST(Clustering, SeparatedBlobsGiveThatManyClusters) {
+  Cloud scene;
+  const Eigen::Vector3f centres[] = {{0, 0, 500}, {60, 0, 500}, {0, 60, 500}, {60, 60, 520}};
+  for (int i = 0; i < 4; ++i) scene += *blob(centres[i], 3.f, 800 + 100 * i, 10 + i);
+  ClusterConfig cfg;
+  cfg.tolerance_mm = 4.0;
+  auto clusters = clusterEuclidean(scene, cfg);
+  ASSERT_EQ(clusters.size(), 4u);
+  EXPECT_EQ(clusters[0]->size(), 1100u);  // largest first
+  cfg.min_points = 1000;
+  EXPECT_EQ(clusterEuclidean(scene, cfg).size(), 2u);
+}
+
+TEST(Normals, PlaneNormalsFaceTheCamera) {
+  auto plane = planeGrid(700, 20, 1);
+  auto n = estimateNormals(*plane, NormalConfig{});
+  ASSERT_EQ(n->size(), plane->size());
+  for (const auto& q : *n) EXPECT_NEAR(q.normal_z, -1.0f, 1e-3f);
+}
+
+TEST(Keypoints, UniformSamplingDensity) {
+  auto plane = planeGrid(0, 50, 0.5f);  // 100 x 100 mm
+  KeypointConfig cfg;
+  cfg.radius_mm = 5.0;
+  auto k = sampleKeypoints(*plane, cfg);
+  // One keypoint per occupied 5 mm voxel: about (100/5)^2 = 400 (boundary voxels add a row).
+  EXPECT_GE(k->size(), 400u);
+  EXPECT_LE(k->size(), 441u);
+}
+
+TEST(FeaturesMatchingHoughIcp, RecoverAKnownMotion) {
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 12000, 3);
+  LocalizeConfig cfg;
+  const Model model = prepareModel(sample.points, sample.normals, cfg, "bracket");
+  ASSERT_GT(model.features.size(), 50u);
+
+  // The scene: an independent sample of the same surface, moved by a known transform.
+  const auto T = knownMotion();
+  const auto other = sampleSurface(mesh, 12000, 99);
+  auto scene = std::make_shared<Cloud>();
+  for (const auto& p : *other.points) {
+    const Eigen::Vector3f q = (T * p.getVector3fMap().cast<double>()).cast<float>();
+    scene->push_back(Point(q.x(), q.y(), q.z()));
+  }
+  auto normals = estimateNormals(*scene, cfg.normals);
+  auto keypoints = sampleKeypoints(*scene, cfg.scene_keypoints);
+  auto features = describeShot(keypoints, scene, normals, cfg.shot);
+  ASSERT_GT(features.size(), 20u);
+  auto matches = matchDescriptors(*model.index, features, cfg.match);
+  ASSERT_GT(matches.size(), 10u);
+  auto hyps = houghVote(model.features, features, matches, cfg.hough);
+  ASSERT_FALSE(hyps.empty());
+  const auto [t0, r0] = poseError(model, hyps[0].T_init, T);
+  EXPECT_LT(t0, 5.0);
+  EXPECT_LT(r0, deg2rad(10));
+  auto icp = refineIcp(model, makeScenePatch(scene), hyps[0].T_init, cfg.icp);
+  ASSERT_TRUE(icp.converged);
+  const auto [t, r] = poseError(model, icp.T, T);
+  EXPECT_LT(t, 0.5);
+  EXPECT_LT(r, deg2rad(0.5));
+  EXPECT_TRUE(composeDetection(icp.T_icp, hyps[0].T_init).isApprox(icp.T, 1e-9));  // eq. 18
+}
+
+TEST(Verification, AcceptsTruthRejectsShiftedPose) {
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 12000, 3);
+  LocalizeConfig cfg;
+  const Model model = prepareModel(sample.points, sample.normals, cfg, "bracket");
+  // An organized view of the part: ray-cast the dense sample through a pinhole.
+  Intrinsics k{700, 700, 159.5, 119.5, 320, 240};
+  auto organized = std::make_shared<Cloud>(320, 240, Point(NAN, NAN, NAN));
+  const auto T = knownMotion();
+  const auto dense = sampleSurface(mesh, 400000, 5);
+  for (const auto& p : *dense.points) {
+    const Eigen::Vector3d q = T * p.getVector3fMap().cast<double>();
+    const int u = static_cast<int>(std::lround(k.fx * q.x() / q.z() + k.cx));
+    const int v = static_cast<int>(std::lround(k.fy * q.y() / q.z() + k.cy));
+    if (u < 0 || v < 0 || u >= 320 || v >= 240) continue;
+    auto& s = organized->at(u, v);
+    if (!std::isfinite(s.z) || q.z() < s.z) s = Point(q.x(), q.y(), q.z());
+  }
+  const auto view = makeSceneView(organized, organized, k);
+  ASSERT_TRUE(view.organized);
+  const auto good = verifyHypothesis(model, T, view, cfg.verify);
+  EXPECT_TRUE(good.accepted) << good.reason;
+  EXPECT_GT(good.inlier_fraction, 0.9);
+  Eigen::Isometry3d shifted = T;
+  shifted.translation() += Eigen::Vector3d(6, 0, 0);
+  const auto bad = verifyHypothesis(model, shifted, view, cfg.verify);
+  EXPECT_FALSE(bad.accepted);
+  Eigen::Isometry3d turned = T;
+  turned.linear() = T.linear() * Eigen::AngleAxisd(deg2rad(15), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_FALSE(verifyHypothesis(model, turned, view, cfg.verify).accepted);
+}
+
+TEST(Intrinsics, EstimatedFromAnOrganizedGrid) {
+  Intrinsics k{525, 530, 319.5, 239.5, 640, 480};
+  Cloud c(640, 480, Point(NAN, NAN, NAN));
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const double z = 800 + 0.1 * u;
+      c.at(u, v) = Point(static_cast<float>((u - k.cx) / k.fx * z), static_cast<float>((v - k.cy) / k.fy * z),
+                         static_cast<float>(z));
+    }
+  const auto e = estimateIntrinsics(c);
+  ASSERT_TRUE(e);
+  EXPECT_NEAR(e->fx, 525, 0.05);
+  EXPECT_NEAR(e->fy, 530, 0.05);
+  EXPECT_NEAR(e->cx, 319.5, 0.05);
+  Cloud flat = c;
+  flat.width = static_cast<unsigned>(flat.size());
+  flat.height = 1;
+  EXPECT_FALSE(estimateIntrinsics(flat));
+}
+
+TEST(Ranking, DuplicatesMergedBestFirst) {
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 5000, 3);
+  LocalizeConfig cfg;
+  const Model model = prepareModel(sample.points, sample.normals, cfg, "bracket");
+  std::vector<Detection> acc(3), rej;
+  acc[0].score = 0.3;
+  acc[1].score = 0.5;
+  acc[1].T_cam_obj.translation() = Eigen::Vector3d(1, 0, 0);  // same part as acc[0]
+  acc[2].score = 0.4;
+  acc[2].T_cam_obj.translation() = Eigen::Vector3d(200, 0, 0);
+  rankDetections(acc, rej, model, cfg.rank);
+  ASSERT_EQ(acc.size(), 2u);
+  EXPECT_DOUBLE_EQ(acc[0].score, 0.5);
+  EXPECT_DOUBLE_EQ(acc[1].score, 0.4);
+  ASSERT_EQ(rej.size(), 1u);
+  EXPECT_DOUBLE_EQ(rej[0].score, 0.3);
+}

@@ -1,0 +1,79 @@
+#include "commands.hpp"
+
+#include "binpick/app_config.hpp"
+#include "binpick/cloud_io.hpp"
+#include "binpick/model_io.hpp"
+#include "binpick/picture.hpp"
+#include "binpick/report.hpp"
+
+#include <fstream>
+#include <iostream>
+
+namespace binpick::cli {
+
+int runLocate(const LocateArgs& a) {
+  AppConfig cfg = loadAppConfig(a.config.empty() ? configPath("bin_mm.yaml") : a.config);
+  const std::string model_path = a.model.empty() ? cfg.part.model : a.model;
+  if (model_path.empty()) throw std::runtime_error("no model: give --model or part.model in the config");
+  const Units model_units = parseUnits(a.model_units.value_or(cfg.part.units));
+  const Units scene_units = parseUnits(a.units.value_or(cfg.scene.units));
+
+  std::vector<std::string> warnings;
+  const Model model = loadModel(model_path, model_units, cfg.localize, &warnings);
+  const CloudPtr scene = loadCloud(a.scene, scene_units, CloudRole::Scene, &warnings);
+  for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
+
+  std::optional<PickFrames> frames;
+  if (!a.hand_eye.empty() || !a.reference.empty()) {
+    if (a.hand_eye.empty() || a.reference.empty())
+      throw std::runtime_error("--hand-eye and --reference go together");
+    frames = PickFrames{loadPoseFile(a.hand_eye, "T_rob_cam"), loadPoseFile(a.reference, "T_rob_ref")};
+  }
+
+  const LocalizeResult result = localize(scene, model, cfg.localize);
+  std::cout << (a.title.empty() ? "" : a.title + "\n") << formatResult(result, model, frames);
+  if (!a.json.empty()) {
+    std::ofstream out(a.json);
+    if (!out) throw std::runtime_error(a.json + ": cannot write JSON");
+    auto j = resultJson(result, model, frames);
+    j["scene"] = a.scene;
+    j["warnings"] = warnings;
+    out << j.dump(2) << "\n";
+  }
+  if (!a.png.empty()) {
+    PictureOptions opt;
+    opt.title = a.title.empty() ? model.name : a.title;
+    writeDetectionPicture(a.png, *scene, std::nullopt, model, result, opt);
+    std::cout << "picture: " << a.png << "\n";
+  }
+  return static_cast<int>(result.detections.size());
+}
+
+Action addLocate(CLI::App& app) {
+  auto* cmd = app.add_subcommand("locate", "find every part in one scene cloud");
+  cmd->footer("Example:\n  binpick locate --model tests/data/bracket.stl --scene scene.pcd "
+              "--png found.png --json found.json");
+  auto a = std::make_shared<LocateArgs>();
+  auto scene_units = std::make_shared<std::string>();
+  auto model_units = std::make_shared<std::string>();
+  cmd->add_option("--model", a->model, "part model: STL/PLY mesh or PCD/PLY cloud (default: config part.model)");
+  cmd->add_option("--scene", a->scene, "scene cloud (PCD or PLY)")->required();
+  cmd->add_option("--config", a->config, "cell config YAML (default: config/bin_mm.yaml)");
+  cmd->add_option("--units", *scene_units, "unit of the scene file (default: config scene.units)")
+      ->check(CLI::IsMember({"m", "mm"}));
+  cmd->add_option("--model-units", *model_units, "unit of the model file (default: config part.units)")
+      ->check(CLI::IsMember({"m", "mm"}));
+  cmd->add_option("--json", a->json, "write everything printed as JSON");
+  cmd->add_option("--png", a->png, "write a picture of the detections");
+  cmd->add_option("--hand-eye", a->hand_eye, "YAML with T_rob_cam (4x4, mm)");
+  cmd->add_option("--reference", a->reference, "YAML with T_rob_ref (4x4, mm) or T_rob_ref_pvar");
+  return [a, scene_units, model_units] {
+    LocateArgs args = *a;
+    if (!scene_units->empty()) args.units = *scene_units;
+    if (!model_units->empty()) args.model_units = *model_units;
+    runLocate(args);
+    return 0;
+  };
+}
+
+}  // namespace binpick::cli

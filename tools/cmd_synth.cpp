@@ -1,0 +1,46 @@
+#include "commands.hpp"
+
+#include "binpick/cloud_io.hpp"
+#include "binpick/mesh.hpp"
+#include "stages/synth.hpp"
+
+#include <iostream>
+
+namespace binpick::cli {
+
+Action addSynth(CLI::App& app) {
+  auto* cmd = app.add_subcommand("synth", "render a synthetic Eye-to-Hand bin scene with known truth");
+  cmd->footer("Example:\n  binpick synth --model tests/data/bracket.stl --count 5 --seed 7 "
+              "--out scene.pcd --truth truth.json --downscale 2");
+  struct Args {
+    std::string model, out, truth, units = "mm";
+    SynthConfig cfg;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("--model", a->model, "part mesh (STL or PLY)")->required();
+  cmd->add_option("--count", a->cfg.count, "parts in the bin")->check(CLI::Range(0, 200));
+  cmd->add_option("--seed", a->cfg.seed, "random seed (same seed, same scene)");
+  cmd->add_option("--out", a->out, "organized scene cloud to write (PCD, mm)")->required();
+  cmd->add_option("--truth", a->truth, "truth JSON to write");
+  cmd->add_option("--downscale", a->cfg.downscale, "image is 1920x1200 / K")->check(CLI::Range(1, 16));
+  cmd->add_option("--noise", a->cfg.noise_mm, "Gaussian depth noise, mm (1 sigma)")->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--model-units", a->units, "unit of the mesh file")->check(CLI::IsMember({"m", "mm"}));
+  return [a] {
+    const Mesh mesh = loadMesh(a->model, toMillimetres(parseUnits(a->units)));
+    const SynthScene s = synthesizeScene(mesh, a->cfg);
+    saveCloud(*s.cloud, a->out);
+    if (!a->truth.empty()) writeTruthJson(s, a->truth);
+    std::cout << "wrote " << a->out << " (" << s.cloud->width << "x" << s.cloud->height << ", "
+              << s.instances.size() << " parts)";
+    if (!a->truth.empty()) std::cout << " and " << a->truth;
+    std::cout << "\n";
+    for (std::size_t i = 0; i < s.instances.size(); ++i) {
+      const auto t = s.instances[i].T_cam_obj.translation();
+      std::printf("  part %zu: visible %.2f at (%.1f, %.1f, %.1f) mm\n", i,
+                  s.instances[i].visible_fraction, t.x(), t.y(), t.z());
+    }
+    return 0;
+  };
+}
+
+}  // namespace binpick::cli

@@ -1,0 +1,36 @@
+// binpick: bin picking with a fixed 3D camera and a Yaskawa robot. See README.md.
+#include "commands.hpp"
+
+#include <iostream>
+#include <map>
+
+int main(int argc, char** argv) {
+  CLI::App app{"binpick: find parts in a bin with a 3D camera and tell a Yaskawa robot where to pick"};
+  app.set_version_flag("--version", std::string("binpick ") + BINPICK_VERSION);
+  app.require_subcommand(1);
+  std::map<CLI::App*, binpick::cli::Action> actions;
+  auto add = [&](binpick::cli::Action (*f)(CLI::App&)) {
+    const std::size_t before = app.get_subcommands({}).size();
+    auto action = f(app);
+    actions[app.get_subcommands({})[before]] = std::move(action);
+  };
+  add(binpick::cli::addLocate);
+  add(binpick::cli::addPose);
+  add(binpick::cli::addSynth);
+  add(binpick::cli::addDemo);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  for (auto* sub : app.get_subcommands())
+    if (auto it = actions.find(sub); it != actions.end()) {
+      try {
+        return it->second();
+      } catch (const std::exception& e) {
+        std::cerr << "binpick " << sub->get_name() << ": error: " << e.what() << "\n";
+        return 2;
+      }
+    }
+  return 1;
+}
