@@ -53,7 +53,7 @@ localize:
     max_iterations: 30
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
-    transformation_epsilon: 1.0e-8
+    transformation_epsilon: 1.0e-6
   verify:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface
     depth_tolerance_mm: 3.0
@@ -64,6 +64,8 @@ localize:
   rank:
     merge_fraction: 0.3
     max_detections: 50
+    ambiguity_ratio: 0.8             # a rival pose this close in score ...
+    ambiguity_deg: 10.0              # ... and this far in rotation: no pick
   model:
     sample_spacing_mm: 1.0
     max_samples: 200000

@@ -9,9 +9,9 @@ CloudPtr cropBox(const Cloud& in, const CropBoxConfig& config) {
   auto out = std::make_shared<Cloud>();
   if (in.empty()) return out;
   auto input = std::make_shared<Cloud>(in);
+  input->is_dense = false;  // never trust the flag: PCL skips its finiteness checks on dense clouds
   if (!config.enabled) {
     pcl::Indices kept;
-    input->is_dense = false;
     pcl::removeNaNFromPointCloud(*input, *out, kept);
     return out;
   }

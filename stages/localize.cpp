@@ -50,21 +50,40 @@ void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& re
   std::stable_sort(accepted.begin(), accepted.end(),
                    [](const Detection& a, const Detection& b) { return a.score > b.score; });
   std::vector<Detection> kept;
+  std::vector<bool> ambiguous;
   const double merge = config.merge_fraction * model.diameter;
   for (auto& d : accepted) {
     const Eigen::Vector3d c = d.T_cam_obj * model.centroid;
-    const bool duplicate = std::any_of(kept.begin(), kept.end(), [&](const Detection& k) {
-      return (k.T_cam_obj * model.centroid - c).norm() < merge;
-    });
-    if (duplicate || static_cast<int>(kept.size()) >= config.max_detections) {
+    int same = -1;
+    for (std::size_t k = 0; k < kept.size() && same < 0; ++k)
+      if ((kept[k].T_cam_obj * model.centroid - c).norm() < merge) same = static_cast<int>(k);
+    if (same >= 0) {
+      const auto& best = kept[static_cast<std::size_t>(same)];
+      if (d.score >= config.ambiguity_ratio * best.score &&
+          poseError(model, best.T_cam_obj, d.T_cam_obj).second > config.ambiguity_deg * 3.14159265358979323846 / 180.0)
+        ambiguous[static_cast<std::size_t>(same)] = true;
       d.accepted = false;
-      d.reason = duplicate ? "duplicate of a better detection" : "beyond max_detections";
+      d.reason = "duplicate of a better detection";
       rejected.push_back(d);
     } else {
       kept.push_back(d);
+      ambiguous.push_back(false);
     }
   }
-  accepted = std::move(kept);
+  accepted.clear();
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    if (ambiguous[k]) {
+      kept[k].accepted = false;
+      kept[k].reason = "ambiguous: a rival pose on the same part scores nearly as well";
+      rejected.push_back(kept[k]);
+    } else if (static_cast<int>(accepted.size()) >= config.max_detections) {
+      kept[k].accepted = false;
+      kept[k].reason = "beyond max_detections";
+      rejected.push_back(kept[k]);
+    } else {
+      accepted.push_back(kept[k]);
+    }
+  }
 }
 
 LocalizeResult localize(const CloudConstPtr& scene, const Model& model,

@@ -27,15 +27,23 @@ void describe(V& v, VoxelConfig& c) {
 CloudPtr downsampleVoxel(const Cloud& in, const VoxelConfig& config);
 
 /// Step 14 (ranking): best score first; a detection whose model centre lies within
-/// merge_fraction * diameter of a better one is the same part and is merged into it.
+/// merge_fraction * diameter of a better one is the same part and is merged into it. When a
+/// merged rival scores nearly as well with a clearly different rotation (an L seen from the
+/// side it shares with its mirror pose, say), the part is ambiguous and rejected: better no
+/// pick than a wrong one.
 struct RankConfig {
   double merge_fraction = 0.3;
   int max_detections = 50;
+  double ambiguity_ratio = 0.8;     ///< a rival pose on the same part scoring this close ...
+  double ambiguity_deg = 10.0;      ///< ... and this far off in rotation makes a part ambiguous
 };
 template <class V>
 void describe(V& v, RankConfig& c) {
   v("merge_fraction", c.merge_fraction, "", "duplicates: centres closer than this x diameter");
   v("max_detections", c.max_detections, "", "report at most this many accepted detections");
+  v("ambiguity_ratio", c.ambiguity_ratio, "",
+    "reject a part when a rival pose on it scores at least this fraction of the best");
+  v("ambiguity_deg", c.ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
 }
 
 /// Every parameter of the localization, one section per stage.

@@ -13,7 +13,7 @@ struct IcpConfig {
   double coarse_distance_mm = 5.0;    ///< first pass: correspondences closer than this
   double fine_distance_mm = 1.5;      ///< second pass
   double final_distance_mm = 1.0;     ///< third pass (scene to model)
-  double transformation_epsilon = 1e-8;
+  double transformation_epsilon = 1e-6;
   double max_incidence_deg = 75.0;    ///< model points seen more obliquely are left out
 };
 template <class V>

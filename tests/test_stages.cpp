@@ -83,12 +83,21 @@ TEST(PlaneRemoval, SmallFlatFaceIsNotAFloor) {
 TEST(Clustering, SeparatedBlobsGiveThatManyClusters) {
   Cloud scene;
   const Eigen::Vector3f centres[] = {{0, 0, 500}, {60, 0, 500}, {0, 60, 500}, {60, 60, 520}};
-  for (int i = 0; i < 4; ++i) scene += *blob(centres[i], 3.f, 800 + 100 * i, 10 + i);
+  for (int i = 0; i < 4; ++i) {
+    // Solid cubes of 1 mm spacing, 8 + i points on a side: (8+i)^3 points each.
+    const int side = 8 + i;
+    for (int x = 0; x < side; ++x)
+      for (int y = 0; y < side; ++y)
+        for (int z = 0; z < side; ++z)
+          scene.push_back(Point(centres[i].x() + x, centres[i].y() + y, centres[i].z() + z));
+  }
   ClusterConfig cfg;
   cfg.tolerance_mm = 4.0;
+  cfg.min_points = 100;
   auto clusters = clusterEuclidean(scene, cfg);
   ASSERT_EQ(clusters.size(), 4u);
-  EXPECT_EQ(clusters[0]->size(), 1100u);  // largest first
+  EXPECT_EQ(clusters[0]->size(), 11u * 11u * 11u);  // largest first
+  EXPECT_EQ(clusters[3]->size(), 8u * 8u * 8u);
   cfg.min_points = 1000;
   EXPECT_EQ(clusterEuclidean(scene, cfg).size(), 2u);
 }
@@ -117,14 +126,20 @@ TEST(FeaturesMatchingHoughIcp, RecoverAKnownMotion) {
   const Model model = prepareModel(sample.points, sample.normals, cfg, "bracket");
   ASSERT_GT(model.features.size(), 50u);
 
-  // The scene: an independent sample of the same surface, moved by a known transform.
+  // The scene: what a camera looking along +z sees of an independent sample of the same
+  // surface, moved by a known transform.
   const auto T = knownMotion();
-  const auto other = sampleSurface(mesh, 12000, 99);
-  auto scene = std::make_shared<Cloud>();
-  for (const auto& p : *other.points) {
-    const Eigen::Vector3f q = (T * p.getVector3fMap().cast<double>()).cast<float>();
-    scene->push_back(Point(q.x(), q.y(), q.z()));
+  const auto other = sampleSurface(mesh, 20000, 99);
+  auto moved = std::make_shared<Cloud>();
+  NormalCloud moved_normals;
+  for (std::size_t i = 0; i < other.points->size(); ++i) {
+    const Eigen::Vector3f q = (T * (*other.points)[i].getVector3fMap().cast<double>()).cast<float>();
+    const Eigen::Vector3f n = (T.linear() * (*other.normals)[i].getNormalVector3fMap().cast<double>()).cast<float>();
+    moved->push_back(Point(q.x(), q.y(), q.z()));
+    moved_normals.push_back(pcl::Normal(n.x(), n.y(), n.z()));
   }
+  auto scene = std::make_shared<Cloud>(*moved, visibleFrom(*moved, moved_normals, Eigen::Vector3d::UnitZ(), 1.0));
+  ASSERT_GT(scene->size(), 2000u);
   auto normals = estimateNormals(*scene, cfg.normals);
   auto keypoints = sampleKeypoints(*scene, cfg.scene_keypoints);
   auto features = describeShot(keypoints, scene, normals, cfg.shot);
@@ -133,15 +148,26 @@ TEST(FeaturesMatchingHoughIcp, RecoverAKnownMotion) {
   ASSERT_GT(matches.size(), 10u);
   auto hyps = houghVote(model.features, features, matches, cfg.hough);
   ASSERT_FALSE(hyps.empty());
-  const auto [t0, r0] = poseError(model, hyps[0].T_init, T);
-  EXPECT_LT(t0, 5.0);
-  EXPECT_LT(r0, deg2rad(10));
-  auto icp = refineIcp(model, makeScenePatch(scene), hyps[0].T_init, cfg.icp);
-  ASSERT_TRUE(icp.converged);
-  const auto [t, r] = poseError(model, icp.T, T);
+  // As the pipeline does: refine every hypothesis, verify it, keep the best-scoring one.
+  const auto patch = makeScenePatch(scene);
+  const auto view = makeSceneView(nullptr, scene, std::nullopt);
+  double best = -1;
+  IcpResult chosen;
+  Hypothesis chosen_h;
+  for (const auto& h : hyps) {
+    auto icp = refineIcp(model, patch, h.T_init, cfg.icp);
+    const auto v = verifyHypothesis(model, icp.T, view, cfg.verify);
+    if (icp.converged && v.accepted && v.score > best) {
+      best = v.score;
+      chosen = icp;
+      chosen_h = h;
+    }
+  }
+  ASSERT_GT(best, 0) << "no hypothesis of " << hyps.size() << " passed verification";
+  const auto [t, r] = poseError(model, chosen.T, T);
   EXPECT_LT(t, 0.5);
   EXPECT_LT(r, deg2rad(0.5));
-  EXPECT_TRUE(composeDetection(icp.T_icp, hyps[0].T_init).isApprox(icp.T, 1e-9));  // eq. 18
+  EXPECT_TRUE(composeDetection(chosen.T_icp, chosen_h.T_init).isApprox(chosen.T, 1e-9));  // eq. 18
 }
 
 TEST(Verification, AcceptsTruthRejectsShiftedPose) {
@@ -162,6 +188,17 @@ TEST(Verification, AcceptsTruthRejectsShiftedPose) {
     auto& s = organized->at(u, v);
     if (!std::isfinite(s.z) || q.z() < s.z) s = Point(q.x(), q.y(), q.z());
   }
+  // The bin floor 40 mm behind the part: what lies beyond the part's edges is seen there.
+  for (auto& s : *organized)
+    if (!std::isfinite(s.z)) s = Point(NAN, NAN, NAN);
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u) {
+      auto& s = organized->at(u, v);
+      if (std::isfinite(s.z)) continue;
+      const double z = T.translation().z() + 40.0;
+      s = Point(static_cast<float>((u - k.cx) / k.fx * z), static_cast<float>((v - k.cy) / k.fy * z),
+                static_cast<float>(z));
+    }
   const auto view = makeSceneView(organized, organized, k);
   ASSERT_TRUE(view.organized);
   const auto good = verifyHypothesis(model, T, view, cfg.verify);

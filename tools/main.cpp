@@ -1,10 +1,15 @@
 // binpick: bin picking with a fixed 3D camera and a Yaskawa robot. See README.md.
 #include "commands.hpp"
 
+#include <pcl/console/print.h>
+
 #include <iostream>
 #include <map>
 
 int main(int argc, char** argv) {
+  // PCL reports expected per-point failures (an invalid frame at a cloud's border) as errors;
+  // binpick reports what matters itself.
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   CLI::App app{"binpick: find parts in a bin with a 3D camera and tell a Yaskawa robot where to pick"};
   app.set_version_flag("--version", std::string("binpick ") + BINPICK_VERSION);
   app.require_subcommand(1);

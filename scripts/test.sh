@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Runs binpick's test suite: the whole GoogleTest suite (ctest) on the Release build in build/,
+# then the pose, config and bad-input tests again under AddressSanitizer + UndefinedBehaviorSanitizer
+# in build-asan/, with the mesh and synthesis tests. Sets up dependencies and builds first when needed.
+#   scripts/test.sh            everything
+#   BINPICK_NO_ASAN=1 scripts/test.sh   skip the sanitizer pass (quicker while developing)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=$(nproc)
+
+if [ ! -f build/CMakeCache.txt ]; then
+  scripts/setup.sh
+else
+  BINPICK_SKIP_BUILD=1 scripts/setup.sh
+  cmake --build build -j "$jobs"
+fi
+(cd build && ctest --output-on-failure -j "$jobs")
+
+if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBINPICK_SANITIZE=ON \
+    -DBINPICK_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null
+  cmake --build build-asan -j "$jobs" --target test_bad_input test_pose test_mesh binpick
+  # PCL's STL reader frees with a mismatched operator (a PCL bug, not ours); OpenMP's and
+  # VTK's one-time allocations are reported as leaks at exit.
+  export ASAN_OPTIONS=alloc_dealloc_mismatch=0:detect_leaks=0:abort_on_error=1
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  (cd build-asan && ctest --output-on-failure -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth)')
+fi
