@@ -39,7 +39,8 @@ Case makeMilk(bool reference) {
 Case makeBin(bool reference, int downscale) {
   Case c;
   c.config = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
-  if (reference) {  // thesis matching: one neighbour, Hough threshold 5
+  if (reference) {  // the thesis' matcher: SHOT + Hough, one neighbour, Hough threshold 5
+    c.config.matcher.method = "shot_hough";
     c.config.match.neighbors = 1;
     c.config.hough.threshold = 5;
   }

@@ -42,6 +42,18 @@ localize:
     frame_radius_mm: 20.0
     frames: board                    # BOARD frames (Petrelli 2011)
     threads: 1
+  matcher:
+    method: ppf                      # point pair features (Drost 2010): the better one for CAD parts
+  ppf:
+    sampling_fraction: 0.05          # 3.9 mm for the 78 mm bracket
+    angle_bins: 30
+    reference_stride: 2
+    max_bucket: 400  
+    cluster_translation_fraction: 0.1
+    cluster_rotation_deg: 12.0
+    max_hypotheses: 20
+    peaks_per_reference: 1           # Drost: the strongest peak of each reference point
+    peak_ratio: 0.7
   match:
     max_squared_distance: 0.25       # PCL tutorial / thesis
     neighbors: 3                     # multi-view model: several views of one spot
@@ -50,7 +62,8 @@ localize:
     threshold: 3.0                   # low: verification rejects the wrong ones
     max_hypotheses: 20
   icp:
-    max_iterations: 30
+    max_iterations: 30               # coarse pass
+    fine_iterations: 30              # fine and final passes
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
     transformation_epsilon: 1.0e-6
@@ -58,9 +71,11 @@ localize:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface
     depth_tolerance_mm: 3.0
     min_inlier_fraction: 0.75
-    min_coverage: 0.10
+    min_coverage: 0.05               # a part seen from one side shows 10-40 % of its surface
     max_rmse_mm: 0.8
     max_incidence_deg: 80.0
+    max_penetration: 0.02            # no part lies behind the bin floor
+    precheck_inlier_fraction: 0.4    # before ICP, at the coarse distance
   rank:
     merge_fraction: 0.3
     max_detections: 50

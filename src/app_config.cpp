@@ -31,6 +31,9 @@ void validate(const AppConfig& c) {
   } catch (const std::exception& e) {
     throw ConfigError(std::string("config key 'localize.") + e.what());
   }
+  if (l.matcher.method != "shot_hough" && l.matcher.method != "ppf")
+    throw ConfigError("config key 'localize.matcher.method': expected shot_hough or ppf, got '" +
+                      l.matcher.method + "'");
   if (l.shot.frames != "shot" && l.shot.frames != "board")
     throw ConfigError("config key 'localize.shot.frames': expected shot or board, got '" +
                       l.shot.frames + "'");

@@ -16,12 +16,13 @@ ScenePatch makeScenePatch(const CloudConstPtr& cloud) {
 
 namespace {
 /// Model points facing the camera (at the origin) when the model is at T, in the camera frame.
-CloudPtr visibleModel(const Model& model, const Eigen::Isometry3d& T, double cos_max) {
+CloudPtr visibleModel(const Cloud& points, const NormalCloud& normals, const Eigen::Isometry3d& T,
+                      double cos_max) {
   auto out = std::make_shared<Cloud>();
   const Eigen::Matrix3d R = T.linear();
-  for (std::size_t i = 0; i < model.points->size(); ++i) {
-    const Eigen::Vector3d p = T * (*model.points)[i].getVector3fMap().cast<double>();
-    const Eigen::Vector3d n = R * (*model.normals)[i].getNormalVector3fMap().cast<double>();
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d p = T * points[i].getVector3fMap().cast<double>();
+    const Eigen::Vector3d n = R * normals[i].getNormalVector3fMap().cast<double>();
     if (-n.dot(p.normalized()) < cos_max) continue;
     out->push_back(Point(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
   }
@@ -31,13 +32,14 @@ CloudPtr visibleModel(const Model& model, const Eigen::Isometry3d& T, double cos
 /// One ICP run of `source` onto `target`; returns the correction (identity on failure).
 std::optional<Eigen::Isometry3d> align(const CloudPtr& source, const CloudConstPtr& target,
                                        const std::shared_ptr<pcl::search::KdTree<Point>>& tree,
-                                       double distance, const IcpConfig& config, double* fitness) {
+                                       double distance, int iterations, const IcpConfig& config,
+                                       double* fitness) {
   pcl::IterativeClosestPoint<Point, Point> icp;
   icp.setInputSource(source);
   icp.setInputTarget(target);
   icp.setSearchMethodTarget(tree, true);  // built once, shared by every hypothesis
   icp.setMaxCorrespondenceDistance(distance);
-  icp.setMaximumIterations(config.max_iterations);
+  icp.setMaximumIterations(iterations);
   icp.setTransformationEpsilon(config.transformation_epsilon);
   Cloud aligned;
   icp.align(aligned);
@@ -56,10 +58,14 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
   const double cos_max = std::cos(config.max_incidence_deg * 3.14159265358979323846 / 180.0);
   Eigen::Isometry3d T = T_init;
-  for (double distance : {config.coarse_distance_mm, config.fine_distance_mm}) {
-    auto source = visibleModel(model, T, cos_max);
+  for (const bool coarse : {true, false}) {
+    // Coarse on the verification subsample (2 mm voxels), fine on the full surface.
+    auto source = coarse ? visibleModel(*model.verify_points, *model.verify_normals, T, cos_max)
+                         : visibleModel(*model.points, *model.normals, T, cos_max);
     if (source->size() < 10) return r;
-    const auto step = align(source, scene.cloud, scene.tree, distance, config, &r.fitness);
+    const auto step = align(source, scene.cloud, scene.tree,
+                            coarse ? config.coarse_distance_mm : config.fine_distance_mm,
+                            coarse ? config.max_iterations : config.fine_iterations, config, &r.fitness);
     if (!step) return r;
     T = *step * T;
     r.scene_points = static_cast<int>(source->size());
@@ -82,7 +88,8 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
     }
     if (source->size() >= 10) {
       // step maps scene (model frame) onto the model: T_new = T * step^-1.
-      const auto step = align(source, model.points, model.tree, config.final_distance_mm, config, &r.fitness);
+      const auto step = align(source, model.points, model.tree, config.final_distance_mm,
+                              config.fine_iterations, config, &r.fitness);
       if (step) T = T * step->inverse();
       r.scene_points = static_cast<int>(source->size());
     }

@@ -99,8 +99,10 @@ LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
     r.reason = "scene has no finite points";
     return r;
   }
-  if (!model.index || model.features.size() == 0) {
-    r.reason = "model has no descriptors";
+  const bool ppf = config.matcher.method == "ppf";
+  if (ppf ? !model.ppf : (!model.index || model.features.size() == 0)) {
+    r.reason = ppf ? "model has no point pair table (prepare it with matcher.method: ppf)"
+                   : "model has no descriptors";
     return r;
   }
 
@@ -129,16 +131,38 @@ LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
   for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
     const auto& cluster = clusters[ci];
     auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
-    auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });
-    auto features = timings.run("shot", [&] { return describeShot(keypoints, cluster, normals, config.shot); });
-    auto matches = timings.run("match", [&] { return matchDescriptors(*model.index, features, config.match); });
-    auto hypotheses = timings.run("hough", [&] { return houghVote(model.features, features, matches, config.hough); });
+    std::vector<Hypothesis> hypotheses;
+    if (ppf) {
+      hypotheses = timings.run("ppf", [&] { return matchPpf(*model.ppf, *cluster, *normals, config.ppf); });
+    } else {
+      auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });
+      auto features = timings.run("shot", [&] { return describeShot(keypoints, cluster, normals, config.shot); });
+      auto matches = timings.run("match", [&] { return matchDescriptors(*model.index, features, config.match); });
+      hypotheses = timings.run("hough", [&] { return houghVote(model.features, features, matches, config.hough); });
+      r.scene_keypoints += features.size();
+      r.matches += matches.size();
+    }
     r.hypotheses += hypotheses.size();
     const ScenePatch patch =
         hypotheses.empty() ? ScenePatch{} : timings.run("icp", [&] { return makeScenePatch(cluster); });
-    r.scene_keypoints += features.size();
-    r.matches += matches.size();
+    // Cheap rejection first: a hypothesis far from the surface never reaches ICP.
+    VerifyConfig coarse = config.verify;
+    coarse.inlier_mm = config.icp.coarse_distance_mm;
+    coarse.depth_tolerance_mm = std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
     for (const auto& h : hypotheses) {
+      if (config.verify.precheck_inlier_fraction > 0) {
+        const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, view, coarse); });
+        if (pre.inlier_fraction < config.verify.precheck_inlier_fraction) {
+          Detection d;
+          d.T_cam_obj = d.T_init = h.T_init;
+          d.correspondences = h.votes;
+          d.cluster = static_cast<int>(ci);
+          d.inlier_fraction = pre.inlier_fraction;
+          d.reason = "coarse check before ICP: inlier fraction " + std::to_string(pre.inlier_fraction);
+          rejected.push_back(d);
+          continue;
+        }
+      }
       auto icp = timings.run("icp", [&] { return refineIcp(model, patch, h.T_init, config.icp); });
       auto ver = timings.run("verify", [&] { return verifyHypothesis(model, icp.T, view, config.verify); });
       Detection d;

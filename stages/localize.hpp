@@ -46,6 +46,15 @@ void describe(V& v, RankConfig& c) {
   v("ambiguity_deg", c.ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
 }
 
+/// Which matcher produces the pose hypotheses of a cluster.
+struct MatcherConfig {
+  std::string method = "shot_hough";  ///< "shot_hough" (thesis) or "ppf" (Drost 2010)
+};
+template <class V>
+void describe(V& v, MatcherConfig& c) {
+  v("method", c.method, "", "hypotheses from \"shot_hough\" (keypoints, SHOT, Hough) or \"ppf\"");
+}
+
 /// Every parameter of the localization, one section per stage.
 struct LocalizeConfig {
   CropBoxConfig crop_box;
@@ -59,6 +68,8 @@ struct LocalizeConfig {
   ShotConfig shot;
   MatchConfig match;
   HoughConfig hough;
+  MatcherConfig matcher;
+  PpfConfig ppf;
   IcpConfig icp;
   VerifyConfig verify;
   RankConfig rank;
@@ -77,6 +88,8 @@ void describe(V& v, LocalizeConfig& c) {
   v.section("shot", c.shot, "step 9: SHOT descriptors and BOARD frames");
   v.section("match", c.match, "step 10: descriptor matching");
   v.section("hough", c.hough, "step 11: Hough 3D voting");
+  v.section("matcher", c.matcher, "steps 8-11 or point pair features");
+  v.section("ppf", c.ppf, "point pair features (matcher.method: ppf)");
   v.section("icp", c.icp, "step 12: ICP refinement");
   v.section("verify", c.verify, "step 13: hypothesis verification");
   v.section("rank", c.rank, "step 14: ranking and duplicate merging");

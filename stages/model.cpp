@@ -75,6 +75,10 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
     }
   }
 
+  if (config.matcher.method == "ppf") {
+    m.ppf = buildPpfModel(*m.points, *m.normals, m.diameter, config.ppf);
+    return m;
+  }
   const bool multi_view = normals && normals->size() == points->size() && config.model.views > 0;
   if (!multi_view) {
     auto keypoints = sampleKeypoints(*m.points, config.model_keypoints);
@@ -113,14 +117,14 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
     double depth;
     int index;
   };
-  std::unordered_map<std::int64_t, Cell> zbuf;
+  std::unordered_map<std::uint64_t, Cell> zbuf;
   zbuf.reserve(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
     if (normals[i].getNormalVector3fMap().cast<double>().dot(view) >= -0.05) continue;  // back face
     const auto u = static_cast<std::int64_t>(std::floor(p.dot(a) / cell_mm));
     const auto v = static_cast<std::int64_t>(std::floor(p.dot(b) / cell_mm));
-    const std::int64_t key = (u << 32) ^ (v & 0xffffffff);
+    const std::uint64_t key = (static_cast<std::uint64_t>(u) << 32) ^ (static_cast<std::uint64_t>(v) & 0xffffffffu);
     const double depth = p.dot(view);
     auto [it, inserted] = zbuf.try_emplace(key, Cell{depth, static_cast<int>(i)});
     if (!inserted && depth < it->second.depth) it->second = Cell{depth, static_cast<int>(i)};
@@ -133,7 +137,7 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
     if (normals[i].getNormalVector3fMap().cast<double>().dot(view) >= -0.05) continue;
     const auto u = static_cast<std::int64_t>(std::floor(p.dot(a) / cell_mm));
     const auto v = static_cast<std::int64_t>(std::floor(p.dot(b) / cell_mm));
-    const auto it = zbuf.find((u << 32) ^ (v & 0xffffffff));
+    const auto it = zbuf.find((static_cast<std::uint64_t>(u) << 32) ^ (static_cast<std::uint64_t>(v) & 0xffffffffu));
     if (it != zbuf.end() && p.dot(view) <= it->second.depth + cell_mm) out.push_back(static_cast<int>(i));
   }
   return out;

@@ -5,6 +5,7 @@
 
 #include "stages/features.hpp"
 #include "stages/matching.hpp"
+#include "stages/ppf.hpp"
 
 #include <pcl/search/kdtree.h>
 
@@ -44,6 +45,7 @@ struct Model {
   std::shared_ptr<pcl::search::KdTree<Point>> tree;  ///< over points, shared by all ICP runs
   Features features;                 ///< keypoints, SHOT, frames
   std::shared_ptr<DescriptorIndex> index;
+  std::shared_ptr<const PpfModel> ppf;  ///< point pair feature table (matcher "ppf")
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
   Symmetry symmetry = Symmetry::None;

@@ -9,7 +9,8 @@
 namespace binpick {
 
 struct IcpConfig {
-  int max_iterations = 30;            ///< per pass
+  int max_iterations = 30;            ///< coarse pass (on the 2 mm model subsample)
+  int fine_iterations = 15;           ///< fine and final passes (full model)
   double coarse_distance_mm = 5.0;    ///< first pass: correspondences closer than this
   double fine_distance_mm = 1.5;      ///< second pass
   double final_distance_mm = 1.0;     ///< third pass (scene to model)
@@ -18,7 +19,8 @@ struct IcpConfig {
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
-  v("max_iterations", c.max_iterations, "", "ICP iterations per pass");
+  v("max_iterations", c.max_iterations, "", "ICP iterations of the coarse pass (model subsample)");
+  v("fine_iterations", c.fine_iterations, "", "ICP iterations of the fine and final passes");
   v("coarse_distance_mm", c.coarse_distance_mm, "mm", "max correspondence distance, first pass");
   v("fine_distance_mm", c.fine_distance_mm, "mm", "max correspondence distance, second pass");
   v("final_distance_mm", c.final_distance_mm, "mm", "third pass, scene to model; 0 skips it");

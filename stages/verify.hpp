@@ -23,6 +23,7 @@ struct VerifyConfig {
   double max_rmse_mm = 0.8;         ///< of supported points
   double max_incidence_deg = 80.0;  ///< model points seen more obliquely are not judged
   double max_penetration = 0.02;    ///< fraction of model points allowed behind a support plane
+  double precheck_inlier_fraction = 0.4;  ///< before ICP, at ICP's coarse distance; 0 disables
 };
 template <class V>
 void describe(V& v, VerifyConfig& c) {
@@ -32,6 +33,8 @@ void describe(V& v, VerifyConfig& c) {
   v("min_coverage", c.min_coverage, "", "reject below: supported / all model verification points");
   v("max_rmse_mm", c.max_rmse_mm, "mm", "reject above: RMS distance of supported points");
   v("max_incidence_deg", c.max_incidence_deg, "deg", "model points seen more obliquely are not judged");
+  v("precheck_inlier_fraction", c.precheck_inlier_fraction, "",
+    "before ICP: reject below this inlier fraction at the coarse ICP distance (0: off)");
   v("max_penetration", c.max_penetration, "",
     "reject above: fraction of the model behind the bin floor (beyond depth_tolerance_mm)");
 }

@@ -53,11 +53,11 @@ TEST(RealData, MilkCartonFoundAtIdentity) {
 class SyntheticBin : public ::testing::TestWithParam<std::uint64_t> {};
 
 // What the pipeline achieves today on 5 thin L-brackets (8 mm plates, seen mostly as flat
-// faces): every run finds at least one part within 1 mm and 1 deg. The target (4 of 5,
-// and no accepted detection off every part) is the DISABLED test below; it fails today because
-// SHOT+Hough hypotheses are scarce on flat faces and a mirrored pose of an L can pass
-// verification. Run it with --gtest_also_run_disabled_tests.
-TEST_P(SyntheticBin, AtLeastOnePartFoundWithinOneMillimetreAndDegree) {
+// faces): at least two parts within 1 mm and 1 deg, and never an accepted detection away from
+// every part. The target (4 of 5) is the DISABLED test below: it fails on some seeds
+// because ICP on flat faces converges slowly and the mirrored pose of an L wins the votes.
+// Run it with --gtest_also_run_disabled_tests.
+TEST_P(SyntheticBin, TwoPartsFoundAndNoWrongDetection) {
   const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;
@@ -71,7 +71,8 @@ TEST_P(SyntheticBin, AtLeastOnePartFoundWithinOneMillimetreAndDegree) {
   std::printf("seed %llu: %d of 5 within 1 mm / 1 deg, %zu accepted, worst %.3f mm, %.0f ms\n",
               static_cast<unsigned long long>(GetParam()), m.found, r.detections.size(),
               m.worst_false, r.total_ms());
-  EXPECT_GE(m.found, 1);
+  EXPECT_GE(m.found, 2);
+  EXPECT_LE(m.worst_false, 5.0) << "an accepted detection is not on any part";
 }
 
 TEST_P(SyntheticBin, DISABLED_FivePartsFoundWithinOneMillimetreAndDegree) {

@@ -1,0 +1,217 @@
+#include "stages/ppf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace binpick {
+
+namespace {
+constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+
+/// One point per voxel of size `step` (the one nearest the voxel centre), as indices.
+std::vector<int> voxelSample(const Cloud& cloud, const NormalCloud& normals, double step) {
+  std::unordered_map<std::uint64_t, std::pair<int, double>> best;
+  best.reserve(cloud.size() / 4 + 1);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const auto& p = cloud[i];
+    const auto& n = normals[i];
+    if (!pcl::isFinite(p) || !std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) ||
+        !std::isfinite(n.normal_z))
+      continue;
+    const Eigen::Vector3d q = p.getVector3fMap().cast<double>() / step;
+    const Eigen::Vector3d f = q.array().floor();
+    const auto key = (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.x()) & 0x1fffff) << 42) |
+                     (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.y()) & 0x1fffff) << 21) |
+                     (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.z()) & 0x1fffff));
+    const double d = (q - f - Eigen::Vector3d::Constant(0.5)).squaredNorm();
+    auto [it, inserted] = best.try_emplace(key, static_cast<int>(i), d);
+    if (!inserted && d < it->second.second) it->second = {static_cast<int>(i), d};
+  }
+  std::vector<int> out;
+  out.reserve(best.size());
+  for (const auto& kv : best) out.push_back(kv.second.first);
+  std::sort(out.begin(), out.end());  // deterministic order
+  return out;
+}
+
+double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+/// Drost et al. eq. 1: F = (|d|, angle(n1, d), angle(n2, d), angle(n1, n2)).
+Eigen::Vector4d feature(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                        const Eigen::Vector3d& p2, const Eigen::Vector3d& n2) {
+  const Eigen::Vector3d d = p2 - p1;
+  return {d.norm(), angleBetween(n1, d), angleBetween(n2, d), angleBetween(n1, n2)};
+}
+
+/// Moves p to the origin and turns n onto +x (Drost et al. sec. 3.3).
+Eigen::Isometry3d toLocal(const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond::FromTwoVectors(n, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  T.translation() = -(T.linear() * p);
+  return T;
+}
+
+/// Angle of a point about +x after toLocal.
+double alphaOf(const Eigen::Isometry3d& T, const Eigen::Vector3d& q) {
+  const Eigen::Vector3d l = T * q;
+  return std::atan2(l.z(), l.y());
+}
+
+std::uint64_t packKey(int d, int a1, int a2, int a3) {
+  return (static_cast<std::uint64_t>(d) << 24) | (static_cast<std::uint64_t>(a1) << 16) |
+         (static_cast<std::uint64_t>(a2) << 8) | static_cast<std::uint64_t>(a3);
+}
+
+/// The feature's own cell, plus the nearer neighbour along each dimension whose value lies
+/// within a third of a step of the border (Vidal et al. 2018, sec. 3.2): up to 16 keys.
+int neighbourKeys(const Eigen::Vector4d& f, double dstep, double astep, std::uint64_t* keys) {
+  int idx[4][2];
+  int count[4];
+  const double v[4] = {f[0] / dstep, f[1] / astep, f[2] / astep, f[3] / astep};
+  for (int k = 0; k < 4; ++k) {
+    const double fl = std::floor(v[k]);
+    const double frac = v[k] - fl;
+    idx[k][0] = static_cast<int>(fl);
+    count[k] = 1;
+    if (frac < 1.0 / 3.0 && idx[k][0] > 0) idx[k][count[k]++] = idx[k][0] - 1;
+    else if (frac > 2.0 / 3.0) idx[k][count[k]++] = idx[k][0] + 1;
+  }
+  int n = 0;
+  for (int a = 0; a < count[0]; ++a)
+    for (int b = 0; b < count[1]; ++b)
+      for (int c = 0; c < count[2]; ++c)
+        for (int d = 0; d < count[3]; ++d)
+          keys[n++] = packKey(idx[0][a], idx[1][b], idx[2][c], idx[3][d]);
+  return n;
+}
+}  // namespace
+
+std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
+                                              double diameter, const PpfConfig& config) {
+  if (points.empty() || normals.size() != points.size() || !(diameter > 0))
+    throw std::invalid_argument("PPF model needs points with normals");
+  auto m = std::make_shared<PpfModel>();
+  m->diameter = diameter;
+  m->distance_step = config.sampling_fraction * diameter;
+  m->angle_bins = config.angle_bins;
+  const auto idx = voxelSample(points, normals, m->distance_step);
+  m->points = std::make_shared<Cloud>(points, idx);
+  m->normals = std::make_shared<NormalCloud>(normals, idx);
+  const std::size_t n = m->points->size();
+  std::vector<Eigen::Vector3d> P(n), N(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    P[i] = (*m->points)[i].getVector3fMap().cast<double>();
+    N[i] = (*m->normals)[i].getNormalVector3fMap().cast<double>().normalized();
+    m->to_local.push_back(toLocal(P[i], N[i]));
+  }
+  const double astep = kTwoPi / config.angle_bins;
+  for (std::size_t r = 0; r < n; ++r)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i == r) continue;
+      const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
+      const std::uint64_t key = packKey(static_cast<int>(f[0] / m->distance_step),
+                                        static_cast<int>(f[1] / astep), static_cast<int>(f[2] / astep),
+                                        static_cast<int>(f[3] / astep));
+      m->table[key].push_back({static_cast<std::int32_t>(r), static_cast<float>(alphaOf(m->to_local[r], P[i]))});
+    }
+  return m;
+}
+
+std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
+                                 const NormalCloud& normals, const PpfConfig& config) {
+  std::vector<Hypothesis> out;
+  if (scene.size() != normals.size() || scene.empty() || model.points->empty()) return out;
+  const auto idx = voxelSample(scene, normals, model.distance_step);
+  const std::size_t n = idx.size();
+  if (n < 3) return out;
+  std::vector<Eigen::Vector3d> P(n), N(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    P[i] = scene[static_cast<std::size_t>(idx[i])].getVector3fMap().cast<double>();
+    N[i] = normals[static_cast<std::size_t>(idx[i])].getNormalVector3fMap().cast<double>().normalized();
+  }
+  const int bins = config.angle_bins;
+  const double astep = kTwoPi / bins;
+  const std::size_t m = model.points->size();
+  std::vector<std::uint16_t> acc(m * static_cast<std::size_t>(bins));
+  std::vector<std::uint32_t> stamp(acc.size(), 0);  // one vote per scene pair and cell
+  std::uint32_t pair_id = 0;
+  const double d2max = model.diameter * model.diameter;
+
+  struct Vote {
+    Eigen::Isometry3d pose;
+    int votes;
+  };
+  std::vector<Vote> votes;
+  const std::size_t stride = static_cast<std::size_t>(std::max(1, config.reference_stride));
+  for (std::size_t r = 0; r < n; r += stride) {
+    std::fill(acc.begin(), acc.end(), 0);
+    const Eigen::Isometry3d Ts = toLocal(P[r], N[r]);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
+      const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
+      std::uint64_t keys[16];
+      const int nk = neighbourKeys(f, model.distance_step, astep, keys);
+      const double alpha_s = alphaOf(Ts, P[i]);
+      ++pair_id;
+      for (int k = 0; k < nk; ++k) {
+        const auto it = model.table.find(keys[k]);
+        if (it == model.table.end() || it->second.size() > static_cast<std::size_t>(config.max_bucket)) continue;
+        for (const auto& e : it->second) {
+          double alpha = alpha_s - e.alpha;
+          alpha -= kTwoPi * std::floor((alpha + kTwoPi / 2) / kTwoPi);  // into [-pi, pi)
+          int bin = static_cast<int>((alpha + kTwoPi / 2) / astep);
+          bin = std::clamp(bin, 0, bins - 1);
+          const std::size_t cell = static_cast<std::size_t>(e.reference) * static_cast<std::size_t>(bins) +
+                                   static_cast<std::size_t>(bin);
+          if (stamp[cell] == pair_id) continue;
+          stamp[cell] = pair_id;
+          if (acc[cell] < 65535) ++acc[cell];
+        }
+      }
+    }
+    // The strongest peaks of this reference point (Drost: one; more keep the right pose when a
+    // mirrored one wins the first place on a flat face).
+    int first = 0;
+    for (int peak = 0; peak < std::max(1, config.peaks_per_reference); ++peak) {
+      const auto best = std::max_element(acc.begin(), acc.end());
+      if (*best < 3 || (peak > 0 && *best < config.peak_ratio * first)) break;
+      if (peak == 0) first = *best;
+      const std::size_t cell = static_cast<std::size_t>(best - acc.begin());
+      const std::size_t mr = cell / static_cast<std::size_t>(bins);
+      const int ab = static_cast<int>(cell % static_cast<std::size_t>(bins));
+      const double alpha = -kTwoPi / 2 + (ab + 0.5) * astep;
+      // s_i = Ts^-1 Rx(alpha) Tm m_i  (Drost et al. eq. 2).
+      const Eigen::Isometry3d pose = Ts.inverse() * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) *
+                                     model.to_local[mr];
+      votes.push_back({pose, *best});
+      for (int d = -1; d <= 1; ++d)  // suppress the peak and its neighbouring angles
+        acc[mr * static_cast<std::size_t>(bins) + static_cast<std::size_t>((ab + d + bins) % bins)] = 0;
+    }
+  }
+
+  // Pose clustering: greedy, best first; a cluster's pose is its best member's.
+  std::stable_sort(votes.begin(), votes.end(), [](const Vote& a, const Vote& b) { return a.votes > b.votes; });
+  const double tmax = config.cluster_translation_fraction * model.diameter;
+  const double rmax = config.cluster_rotation_deg * kTwoPi / 360.0;
+  for (const auto& v : votes) {
+    bool merged = false;
+    for (auto& h : out) {
+      if ((h.T_init.translation() - v.pose.translation()).norm() < tmax &&
+          Eigen::AngleAxisd(h.T_init.linear().transpose() * v.pose.linear()).angle() < rmax) {
+        h.votes += v.votes;
+        merged = true;
+        break;
+      }
+    }
+    if (!merged) out.push_back({v.pose, v.votes});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.votes > b.votes; });
+  if (out.size() > static_cast<std::size_t>(std::max(0, config.max_hypotheses)))
+    out.resize(static_cast<std::size_t>(std::max(0, config.max_hypotheses)));
+  return out;
+}
+
+}  // namespace binpick

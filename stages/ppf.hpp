@@ -1,0 +1,69 @@
+#pragma once
+/// \file ppf.hpp
+/// Point pair features (Drost, Ulrich, Navab, Ilic 2010, "Model globally, match locally"), with
+/// two of the improvements of Vidal, Lin, Marti 2018 ("6D pose estimation using an improved
+/// method based on point pair features"): votes also go to the neighbouring quantization cells,
+/// and a scene pair votes at most once per model reference point and angle. A second matcher
+/// beside SHOT + Hough: it needs no local reference frames, which are not repeatable on the flat
+/// faces that dominate machined parts.
+
+#include "binpick/types.hpp"
+#include "stages/matching.hpp"
+
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+namespace binpick {
+
+struct PpfConfig {
+  double sampling_fraction = 0.05;  ///< point sampling distance as a fraction of the diameter
+  int angle_bins = 30;              ///< quantization of the three angles (12 deg)
+  int reference_stride = 2;         ///< every n-th sampled scene point is a reference point
+  int max_bucket = 400;             ///< hash cells with more model pairs carry no information
+  double cluster_translation_fraction = 0.1;  ///< pose clustering: translation, x diameter
+  double cluster_rotation_deg = 12.0;         ///< pose clustering: rotation
+  int max_hypotheses = 20;
+  int peaks_per_reference = 1;      ///< accumulator peaks kept per scene reference point
+  double peak_ratio = 0.7;          ///< a further peak needs this fraction of the first's votes
+};
+template <class V>
+void describe(V& v, PpfConfig& c) {
+  v("sampling_fraction", c.sampling_fraction, "", "sampling distance / model diameter (Drost: 0.05)");
+  v("angle_bins", c.angle_bins, "", "quantization steps of each angle (30: 12 deg)");
+  v("reference_stride", c.reference_stride, "", "every n-th scene sample is a reference point");
+  v("max_bucket", c.max_bucket, "", "skip feature cells with more model pairs than this");
+  v("cluster_translation_fraction", c.cluster_translation_fraction, "",
+    "pose clustering: same pose within this fraction of the diameter");
+  v("cluster_rotation_deg", c.cluster_rotation_deg, "deg", "pose clustering: same pose within this rotation");
+  v("max_hypotheses", c.max_hypotheses, "", "keep at most this many pose clusters per scene cluster");
+  v("peaks_per_reference", c.peaks_per_reference, "", "accumulator peaks kept per reference point");
+  v("peak_ratio", c.peak_ratio, "", "a further peak needs this fraction of the first one's votes");
+}
+
+/// The model's hash table of quantized point pair features, built once.
+struct PpfModel {
+  struct Entry {
+    std::int32_t reference;   ///< model point index
+    float alpha;              ///< angle of the pair about the reference normal (radians)
+  };
+  CloudPtr points;            ///< sampled model points
+  NormalCloudPtr normals;
+  std::vector<Eigen::Isometry3d> to_local;  ///< per point: moves it to the origin, normal to +x
+  std::unordered_map<std::uint64_t, std::vector<Entry>> table;
+  double distance_step = 1;   ///< mm
+  double diameter = 0;
+  int angle_bins = 30;
+};
+
+/// Samples the model surface and fills the table. Throws std::invalid_argument on empty input.
+std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
+                                              double diameter, const PpfConfig& config);
+
+/// Pose hypotheses for one scene cluster (points with normals facing the camera), most votes
+/// first, clustered as in Drost et al. sec. 3.4.
+std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
+                                 const NormalCloud& normals, const PpfConfig& config);
+
+}  // namespace binpick
