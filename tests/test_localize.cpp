@@ -50,6 +50,24 @@ TEST(RealData, MilkCartonFoundAtIdentity) {
   EXPECT_EQ(r.detections.size(), 1u) << "a second detection passed verification";
 }
 
+/// Five brackets dropped into the bin with `seed`, rendered at 960x600, localized.
+Match runSeed(std::uint64_t seed) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = seed;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  const auto r = localize(scene.cloud, model, cfg.localize);
+  const Match m = compare(r, scene, model.symmetry);
+  std::printf("seed %llu: %d of 5 within 1 mm / 1 deg, %zu accepted, worst %.3f mm, %.0f ms\n",
+              static_cast<unsigned long long>(seed), m.found, r.detections.size(), m.worst_false,
+              r.total_ms());
+  return m;
+}
+
 class SyntheticBin : public ::testing::TestWithParam<std::uint64_t> {};
 
 // What the pipeline achieves today on 5 thin L-brackets (8 mm plates, seen mostly as flat
@@ -58,37 +76,13 @@ class SyntheticBin : public ::testing::TestWithParam<std::uint64_t> {};
 // because ICP on flat faces converges slowly and the mirrored pose of an L wins the votes.
 // Run it with --gtest_also_run_disabled_tests.
 TEST_P(SyntheticBin, TwoPartsFoundAndNoWrongDetection) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
-  const Mesh mesh = loadMesh(data("bracket.stl"));
-  SynthConfig sc;
-  sc.count = 5;
-  sc.seed = GetParam();
-  sc.downscale = 2;
-  const SynthScene scene = synthesizeScene(mesh, sc);
-  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
-  const auto r = localize(scene.cloud, model, cfg.localize);
-  const Match m = compare(r, scene, model.symmetry);
-  std::printf("seed %llu: %d of 5 within 1 mm / 1 deg, %zu accepted, worst %.3f mm, %.0f ms\n",
-              static_cast<unsigned long long>(GetParam()), m.found, r.detections.size(),
-              m.worst_false, r.total_ms());
+  const Match m = runSeed(GetParam());
   EXPECT_GE(m.found, 2);
   EXPECT_LE(m.worst_false, 5.0) << "an accepted detection is not on any part";
 }
 
 TEST_P(SyntheticBin, DISABLED_FivePartsFoundWithinOneMillimetreAndDegree) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
-  const Mesh mesh = loadMesh(data("bracket.stl"));
-  SynthConfig sc;
-  sc.count = 5;
-  sc.seed = GetParam();
-  sc.downscale = 2;
-  const SynthScene scene = synthesizeScene(mesh, sc);
-  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
-  const auto r = localize(scene.cloud, model, cfg.localize);
-  const Match m = compare(r, scene, model.symmetry);
-  std::printf("seed %llu: %d of 5 within 1 mm / 1 deg, %zu accepted, worst %.3f mm, %.0f ms\n",
-              static_cast<unsigned long long>(GetParam()), m.found, r.detections.size(),
-              m.worst_false, r.total_ms());
+  const Match m = runSeed(GetParam());
   EXPECT_GE(m.found, 4);
   EXPECT_LE(m.worst_false, 5.0) << "an accepted detection is not on any part";
 }

@@ -6,6 +6,7 @@
 #include "binpick/picture.hpp"
 #include "binpick/report.hpp"
 
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 
@@ -42,7 +43,7 @@ int runLocate(const LocateArgs& a) {
   }
   if (!a.png.empty()) {
     PictureOptions opt;
-    opt.title = a.title.empty() ? model.name : a.title;
+    opt.title = model.name + " in " + std::filesystem::path(a.scene).filename().string();
     writeDetectionPicture(a.png, *scene, std::nullopt, model, result, opt);
     std::cout << "picture: " << a.png << "\n";
   }
