@@ -14,6 +14,10 @@ option(BINPICK_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(BINPICK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(BINPICK_SANITIZE)
+  # Eigen stops trusting malloc's alignment under __SANITIZE_ADDRESS__ and frees with its own
+  # offset scheme; PCL's libraries (built without ASan) allocate with plain malloc. Clouds cross
+  # that boundary, so keep both sides on glibc's 16-byte-aligned malloc.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
@@ -70,7 +74,8 @@ target_compile_definitions(binpick_app PUBLIC
 binpick_warnings(binpick_app)
 
 add_executable(binpick
-  tools/main.cpp tools/cmd_locate.cpp tools/cmd_pose.cpp tools/cmd_synth.cpp tools/cmd_demo.cpp)
+  tools/main.cpp tools/cmd_locate.cpp tools/cmd_pose.cpp tools/cmd_synth.cpp tools/cmd_demo.cpp
+  tools/cmd_config.cpp)
 target_link_libraries(binpick PRIVATE binpick_app CLI11::CLI11)
 binpick_warnings(binpick)
 

@@ -24,5 +24,5 @@ if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   # VTK's one-time allocations are reported as leaks at exit.
   export ASAN_OPTIONS=alloc_dealloc_mismatch=0:detect_leaks=0:abort_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  (cd build-asan && ctest --output-on-failure -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth)')
+  (cd build-asan && ctest --output-on-failure -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth|PoseFiles)')
 fi

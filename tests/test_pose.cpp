@@ -136,3 +136,39 @@ TEST(Rotation, NearestRotationIsOrthonormal) {
   EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
   EXPECT_LT((R - M).cwiseAbs().maxCoeff(), 1e-3);
 }
+
+// Pose files for --hand-eye / --reference and the pick pose of a detection.
+#include "binpick/report.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+namespace {
+std::string writeTemp(const std::string& name, const std::string& text) {
+  const auto p = std::filesystem::temp_directory_path() / name;
+  std::ofstream(p) << text;
+  return p.string();
+}
+}  // namespace
+
+TEST(PoseFiles, MatrixAndPVarFormsAndErrors) {
+  const auto he = writeTemp("binpick_he.yaml",
+                            "T_rob_cam: [[1, 0, 0, 500], [0, -1, 0, 0], [0, 0, -1, 1000], [0, 0, 0, 1]]\n");
+  const auto T_rob_cam = loadPoseFile(he, "T_rob_cam");
+  EXPECT_NEAR(T_rob_cam.translation().z(), 1000.0, 1e-12);
+  const auto ref = writeTemp("binpick_ref.yaml", "T_rob_ref_pvar: [500000, 0, 50000, 1800000, 0, 0]\n");
+  const auto T_rob_ref = loadPoseFile(ref, "T_rob_ref");
+  EXPECT_NEAR(T_rob_ref.translation().x(), 500.0, 1e-9);
+  // A detection at identity picks exactly the taught pose (eqs. 17 and 19).
+  Detection d;
+  const auto pick = pickPose(PickFrames{T_rob_cam, T_rob_ref}, d);
+  EXPECT_TRUE(pick.isApprox(T_rob_ref, 1e-12));
+  const auto bad = writeTemp("binpick_bad.yaml", "T_rob_cam: [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n");
+  try {
+    loadPoseFile(bad, "T_rob_cam");
+    FAIL() << "a sheared matrix was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("T_rob_cam"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadPoseFile(he, "T_rob_ref"), std::runtime_error);
+}

@@ -15,6 +15,7 @@ Action addLocate(CLI::App& app);
 Action addPose(CLI::App& app);
 Action addSynth(CLI::App& app);
 Action addDemo(CLI::App& app);
+Action addConfig(CLI::App& app);
 
 }  // namespace binpick::cli
 

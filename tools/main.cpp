@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   add(binpick::cli::addPose);
   add(binpick::cli::addSynth);
   add(binpick::cli::addDemo);
+  add(binpick::cli::addConfig);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
