@@ -155,3 +155,20 @@ TEST(BadInput, CliNoDetectionsIsStatusZeroWithAClearLine) {
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("no detections"), std::string::npos) << out;
 }
+
+// README command (1): the demo runs on the embedded data, prints detections for both scenes and
+// writes both pictures.
+TEST(Demo, RunsOnTheEmbeddedScenes) {
+  const auto dir = tmp("demo");
+  fs::remove_all(dir);
+  auto [rc, out] = run("demo --out-dir " + dir.string());
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("synthetic bin"), std::string::npos) << out;
+  EXPECT_NE(out.find("PCL milk scene"), std::string::npos) << out;
+  EXPECT_NE(out.find("against the truth"), std::string::npos) << out;
+  for (const char* f : {"bin_bracket.png", "milk.png", "bin_bracket.json", "milk.json"})
+    EXPECT_GT(fs::file_size(dir / f), 1000u) << f;
+  std::ifstream in(dir / "milk.json");
+  const std::string milk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(milk.find("\"rank\": 1"), std::string::npos) << "the milk carton was not found";
+}
