@@ -48,7 +48,7 @@ localize:
     sampling_fraction: 0.05          # 3.9 mm for the 78 mm bracket
     angle_bins: 30
     reference_stride: 2
-    max_bucket: 400  
+    max_bucket: 400                  # cells with more model pairs vote with weight 400/size
     cluster_translation_fraction: 0.1
     cluster_rotation_deg: 12.0
     max_hypotheses: 20
@@ -70,7 +70,7 @@ localize:
   verify:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface
     depth_tolerance_mm: 3.0
-    min_inlier_fraction: 0.75
+    min_inlier_fraction: 0.90        # mirrored poses of the L reach 0.85
     min_coverage: 0.05               # a part seen from one side shows 10-40 % of its surface
     max_rmse_mm: 0.8
     max_incidence_deg: 80.0

@@ -135,7 +135,7 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   const int bins = config.angle_bins;
   const double astep = kTwoPi / bins;
   const std::size_t m = model.points->size();
-  std::vector<std::uint16_t> acc(m * static_cast<std::size_t>(bins));
+  std::vector<float> acc(m * static_cast<std::size_t>(bins));
   std::vector<std::uint32_t> stamp(acc.size(), 0);  // one vote per scene pair and cell
   std::uint32_t pair_id = 0;
   const double d2max = model.diameter * model.diameter;
@@ -158,7 +158,12 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
       ++pair_id;
       for (int k = 0; k < nk; ++k) {
         const auto it = model.table.find(keys[k]);
-        if (it == model.table.end() || it->second.size() > static_cast<std::size_t>(config.max_bucket)) continue;
+        if (it == model.table.end()) continue;
+        // Cells crowded by flat-face pairs say little: their votes are weighted down in
+        // inverse proportion to their size instead of being dropped.
+        const float weight = it->second.size() > static_cast<std::size_t>(config.max_bucket)
+                                 ? static_cast<float>(config.max_bucket) / static_cast<float>(it->second.size())
+                                 : 1.0f;
         for (const auto& e : it->second) {
           double alpha = alpha_s - e.alpha;
           alpha -= kTwoPi * std::floor((alpha + kTwoPi / 2) / kTwoPi);  // into [-pi, pi)
@@ -168,13 +173,13 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
                                    static_cast<std::size_t>(bin);
           if (stamp[cell] == pair_id) continue;
           stamp[cell] = pair_id;
-          if (acc[cell] < 65535) ++acc[cell];
+          acc[cell] += weight;
         }
       }
     }
     // The strongest peaks of this reference point (Drost: one; more keep the right pose when a
     // mirrored one wins the first place on a flat face).
-    int first = 0;
+    float first = 0;
     for (int peak = 0; peak < std::max(1, config.peaks_per_reference); ++peak) {
       const auto best = std::max_element(acc.begin(), acc.end());
       if (*best < 3 || (peak > 0 && *best < config.peak_ratio * first)) break;
@@ -186,7 +191,7 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
       // s_i = Ts^-1 Rx(alpha) Tm m_i  (Drost et al. eq. 2).
       const Eigen::Isometry3d pose = Ts.inverse() * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) *
                                      model.to_local[mr];
-      votes.push_back({pose, *best});
+      votes.push_back({pose, static_cast<int>(std::lround(*best))});
       for (int d = -1; d <= 1; ++d)  // suppress the peak and its neighbouring angles
         acc[mr * static_cast<std::size_t>(bins) + static_cast<std::size_t>((ab + d + bins) % bins)] = 0;
     }

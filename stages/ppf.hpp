@@ -21,7 +21,7 @@ struct PpfConfig {
   double sampling_fraction = 0.05;  ///< point sampling distance as a fraction of the diameter
   int angle_bins = 30;              ///< quantization of the three angles (12 deg)
   int reference_stride = 2;         ///< every n-th sampled scene point is a reference point
-  int max_bucket = 400;             ///< hash cells with more model pairs carry no information
+  int max_bucket = 400;             ///< hash cells with more model pairs vote with weight max/size
   double cluster_translation_fraction = 0.1;  ///< pose clustering: translation, x diameter
   double cluster_rotation_deg = 12.0;         ///< pose clustering: rotation
   int max_hypotheses = 20;
@@ -33,7 +33,8 @@ void describe(V& v, PpfConfig& c) {
   v("sampling_fraction", c.sampling_fraction, "", "sampling distance / model diameter (Drost: 0.05)");
   v("angle_bins", c.angle_bins, "", "quantization steps of each angle (30: 12 deg)");
   v("reference_stride", c.reference_stride, "", "every n-th scene sample is a reference point");
-  v("max_bucket", c.max_bucket, "", "skip feature cells with more model pairs than this");
+  v("max_bucket", c.max_bucket, "",
+    "feature cells with more model pairs than this vote with weight max_bucket / size");
   v("cluster_translation_fraction", c.cluster_translation_fraction, "",
     "pose clustering: same pose within this fraction of the diameter");
   v("cluster_rotation_deg", c.cluster_rotation_deg, "deg", "pose clustering: same pose within this rotation");
