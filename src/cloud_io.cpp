@@ -33,7 +33,7 @@ std::vector<std::string> checkExtent(const Cloud& cloud, Units declared, CloudRo
   const double extent_mm = (hi - lo).maxCoeff();
   const double in_unit = extent_mm / toMillimetres(declared);
   const char* unit = declared == Units::Metres ? "m" : "mm";
-  const double lo_mm = role == CloudRole::Model ? 5.0 : 5.0;
+  const double lo_mm = 5.0;  // nothing binpick picks or sees is smaller
   const double hi_mm = role == CloudRole::Model ? 5000.0 : 50000.0;
   if (extent_mm < lo_mm || extent_mm > hi_mm) {
     char buf[320];
