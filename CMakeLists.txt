@@ -79,6 +79,7 @@ add_executable(binpick
 target_link_libraries(binpick PRIVATE binpick_app CLI11::CLI11)
 binpick_warnings(binpick)
 
+add_subdirectory(motoplus)
 if(BINPICK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

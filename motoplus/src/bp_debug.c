@@ -1,0 +1,30 @@
+/** bp_debug.c - see bp_debug.h. Only vprintf/printf: both exist in the MotoPlus libc. */
+#include <stdio.h>
+#include <stdarg.h>
+#include "bp_config.h"
+#include "bp_debug.h"
+
+void bpLog(int level, const char *fmt, ...)
+{
+    va_list ap;
+    if (level > g_bpConfig.verbose)
+        return;
+    va_start(ap, fmt);
+    printf("[binpick] ");
+    vprintf(fmt, ap);
+    printf("\n");
+    fflush(stdout);
+    va_end(ap);
+}
+
+void bpLogMatrix(int level, const char *title, const double m[12])
+{
+    int r;
+    if (level > g_bpConfig.verbose)
+        return;
+    printf("[binpick] %s\n", title);
+    for (r = 0; r < 3; ++r)
+        printf("[binpick]   [%10.6f %10.6f %10.6f %12.3f]\n", m[4 * r], m[4 * r + 1],
+               m[4 * r + 2], m[4 * r + 3]);
+    fflush(stdout);
+}

@@ -1,0 +1,15 @@
+/** bp_debug.h - debug output of the controller application (the pendant console / stdout). */
+#ifndef BP_DEBUG_H
+#define BP_DEBUG_H
+
+#define BP_LOG_ERROR 0
+#define BP_LOG_INFO 1
+#define BP_LOG_TRACE 2
+
+/** printf-style line, prefixed "[binpick] ", printed when level <= g_bpConfig.verbose. */
+void bpLog(int level, const char *fmt, ...);
+
+/** Print a matrix (thesis order, mm) as three rows, like the thesis' SendPose did. */
+void bpLogMatrix(int level, const char *title, const double m[12]);
+
+#endif

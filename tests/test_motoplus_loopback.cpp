@@ -1,0 +1,298 @@
+// End to end on loopback: the host build of the MotoPlus application's server, the BINPICK job
+// runner, a real TCP client. Also the binpick-controller-sim executable and its clean exit.
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "job_runner.hpp"
+#include "sim_controller.hpp"
+
+extern "C" {
+#include "bp_config.h"
+#include "bp_server.h"
+#include "mp_host.h"
+}
+
+namespace {
+
+using namespace std::chrono;
+using binpick::sim::JobConfig;
+using binpick::sim::JobRunner;
+
+const char* kPickBody = "1 0 0 600 0 -1 0 100 0 0 -1 -400";
+
+class Client {
+ public:
+  explicit Client(int port) {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    ok_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
+  }
+  ~Client() { close_now(); }
+  bool ok() const { return ok_; }
+  void close_now() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  bool send_raw(const std::string& s) {
+    return ::send(fd_, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size());
+  }
+  // next line that is not a controller heartbeat, "" on timeout
+  std::string line(int timeout_ms = 3000) {
+    auto deadline = steady_clock::now() + milliseconds(timeout_ms);
+    for (;;) {
+      size_t nl = buf_.find('\n');
+      if (nl != std::string::npos) {
+        std::string l = buf_.substr(0, nl + 1);
+        buf_.erase(0, nl + 1);
+        if (l == "HEARTBEAT 0\n") continue;
+        return l;
+      }
+      int left = static_cast<int>(duration_cast<milliseconds>(deadline - steady_clock::now()).count());
+      if (left <= 0) return "";
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, left) != 1) return "";
+      char tmp[512];
+      ssize_t n = recv(fd_, tmp, sizeof(tmp), 0);
+      if (n <= 0) return "";
+      buf_.append(tmp, static_cast<size_t>(n));
+    }
+  }
+
+ private:
+  int fd_ = -1;
+  bool ok_ = false;
+  std::string buf_;
+};
+
+class MpLoopback : public ::testing::Test {
+ protected:
+  void start(double fail_rate = 0.0) {
+    mpHostReset();
+    binpick::sim::seed_controller_state();
+    BP_CONFIG cfg;
+    bpConfigDefaults(&cfg);
+    cfg.port = 0;  // ephemeral
+    cfg.bindAddr = 0x7F000001UL;
+    cfg.verbose = 0;
+    cfg.heartbeatMs = 200;
+    g_bpConfig = cfg;
+    // mpHostLastBoundPort is process-wide: wait for a fresh bind of this server
+    mpUsrRoot(0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
+    for (int k = 0; k < 300; ++k) {
+      port_ = mpHostLastBoundPort();
+      if (port_ != 0 && port_ != last_port_) break;
+      std::this_thread::sleep_for(milliseconds(5));
+    }
+    ASSERT_NE(port_, 0);
+    last_port_ = port_;
+    JobConfig jc;
+    jc.timings = {30, 5, 100, 30, 30, 10};
+    jc.fail_rate = fail_rate;
+    jc.seed = 3;
+    runner_ = std::make_unique<JobRunner>(jc);
+    runner_->start();
+  }
+  void TearDown() override {
+    if (runner_) runner_->stop();
+    bpServerRequestStop();
+    mpHostJoinTasks();
+  }
+  std::string hello(Client& c) {
+    std::string banner = c.line();
+    EXPECT_EQ(banner, "HELLO 0 1 binpick-fs100\n");
+    return banner;
+  }
+  int port_ = 0;
+  static int last_port_;
+  std::unique_ptr<JobRunner> runner_;
+};
+int MpLoopback::last_port_ = 0;
+
+TEST_F(MpLoopback, PickCycleOverRealSocket) {
+  start();
+  Client c(port_);
+  ASSERT_TRUE(c.ok());
+  hello(c);
+  ASSERT_TRUE(c.send_raw("HELLO 1 1 loopback\n"));
+  EXPECT_EQ(c.line(), "HELLO 1 1 binpick-fs100\n");
+  ASSERT_TRUE(c.send_raw(std::string("PICK 2 ") + kPickBody + "\n"));
+  EXPECT_EQ(c.line(), "ACK 2 P501\n");
+  EXPECT_EQ(c.line(), "PICKED 2\n");
+  EXPECT_EQ(c.line(), "CLEAR 2\n");
+  EXPECT_EQ(c.line(), "PLACED 2\n");
+  // a resend of the same request is answered from memory and not executed again
+  ASSERT_TRUE(c.send_raw(std::string("PICK 2 ") + kPickBody + "\n"));
+  EXPECT_EQ(c.line(), "ACK 2 P501\n");
+  EXPECT_EQ(c.line(400), "");  // no events: nothing moved
+  EXPECT_EQ(runner_->picks_taken(), 1u);
+  EXPECT_EQ(runner_->picks_placed(), 1u);
+  // heartbeats both ways; the PC's is answered with its number
+  ASSERT_TRUE(c.send_raw("HEARTBEAT 3\nSTATUS 4\n"));
+  EXPECT_EQ(c.line(), "HEARTBEAT 3\n");
+  EXPECT_EQ(c.line(), "STATUS 4 pending=0 active=0 queued=0\n");
+  // requests split across several TCP segments
+  const std::string pick3 = std::string("PICK 3 ") + kPickBody + "\n";
+  for (size_t k = 0; k < pick3.size(); k += 7) {
+    ASSERT_TRUE(c.send_raw(pick3.substr(k, 7)));
+    std::this_thread::sleep_for(milliseconds(2));
+  }
+  EXPECT_EQ(c.line(), "ACK 3 P501\n");
+  EXPECT_EQ(c.line(), "PICKED 3\n");
+}
+
+TEST_F(MpLoopback, DroppedMidLineThenReconnect) {
+  start();
+  {
+    Client c(port_);
+    ASSERT_TRUE(c.ok());
+    hello(c);
+    ASSERT_TRUE(c.send_raw("PICK 5 1 0 0 600 0 -1 0 100"));  // no LF: connection drops here
+    std::this_thread::sleep_for(milliseconds(50));
+    c.close_now();
+  }
+  std::this_thread::sleep_for(milliseconds(100));
+  int ready = -1;
+  mpHostGetB(BP_BVAR_POSE_READY, &ready);
+  EXPECT_EQ(ready, 0);
+  EXPECT_EQ(mpHostPWriteCount(BP_PVAR_PICK), 0u);
+  Client c2(port_);
+  ASSERT_TRUE(c2.ok());
+  hello(c2);
+  // the old partial line must not be glued to the new connection's first line
+  ASSERT_TRUE(c2.send_raw(" 0 0 -1 -400\n"));
+  EXPECT_EQ(c2.line(), "NAK 0 parse\n");
+  ASSERT_TRUE(c2.send_raw(std::string("PICK 5 ") + kPickBody + "\n"));
+  EXPECT_EQ(c2.line(), "ACK 5 P501\n");
+  EXPECT_EQ(c2.line(), "PICKED 5\n");
+  EXPECT_EQ(c2.line(), "CLEAR 5\n");
+  EXPECT_EQ(c2.line(), "PLACED 5\n");
+}
+
+TEST_F(MpLoopback, EventsWhileDisconnectedAreDeliveredOnReconnect) {
+  start();
+  {
+    Client c(port_);
+    hello(c);
+    ASSERT_TRUE(c.send_raw(std::string("PICK 8 ") + kPickBody + "\n"));
+    EXPECT_EQ(c.line(), "ACK 8 P501\n");
+  }
+  for (int k = 0; k < 300 && runner_->picks_placed() == 0; ++k)
+    std::this_thread::sleep_for(milliseconds(10));
+  ASSERT_EQ(runner_->picks_placed(), 1u);
+  Client c(port_);
+  hello(c);
+  EXPECT_EQ(c.line(), "PICKED 8\n");
+  EXPECT_EQ(c.line(), "CLEAR 8\n");
+  EXPECT_EQ(c.line(), "PLACED 8\n");
+  // the resend after reconnect is safe
+  ASSERT_TRUE(c.send_raw(std::string("PICK 8 ") + kPickBody + "\n"));
+  EXPECT_EQ(c.line(), "ACK 8 P501\n");
+  EXPECT_EQ(c.line(300), "");
+  EXPECT_EQ(runner_->picks_taken(), 1u);
+}
+
+TEST_F(MpLoopback, VacuumFailureAndRefusals) {
+  start(1.0);  // every pick loses vacuum
+  Client c(port_);
+  hello(c);
+  ASSERT_TRUE(c.send_raw(std::string("PICK 1 ") + kPickBody + "\n"));
+  EXPECT_EQ(c.line(), "ACK 1 P501\n");
+  EXPECT_EQ(c.line(), "FAILED 1 vacuum\n");
+  EXPECT_EQ(c.line(), "CLEAR 1\n");
+  ASSERT_TRUE(c.send_raw("PICK 2 1 0 0 600 0 -1 0 100 0 0 -1 -4000\n"));
+  EXPECT_EQ(c.line(), "NAK 2 workspace\n");
+  ASSERT_TRUE(c.send_raw("PICK 3 1 0 0 600 0 -1 0 100 0 0 1 -400\n"));
+  EXPECT_EQ(c.line(), "NAK 3 not_orthonormal\n");
+  ASSERT_TRUE(c.send_raw(std::string(300, 'A') + "\n"));
+  EXPECT_EQ(c.line(), "NAK 0 too_long\n");
+  ASSERT_TRUE(c.send_raw(std::string("PICK 4 ") + kPickBody + "\n"));  // still works
+  EXPECT_EQ(c.line(), "ACK 4 P501\n");
+  EXPECT_EQ(c.line(), "FAILED 4 vacuum\n");
+  EXPECT_EQ(c.line(), "CLEAR 4\n");
+  EXPECT_EQ(runner_->picks_failed(), 2u);
+  EXPECT_EQ(runner_->picks_placed(), 0u);
+}
+
+TEST_F(MpLoopback, SecondPcReplacesTheFirst) {
+  start();
+  Client a(port_);
+  hello(a);
+  Client b(port_);
+  hello(b);
+  ASSERT_TRUE(b.send_raw("HEARTBEAT 1\n"));
+  EXPECT_EQ(b.line(), "HEARTBEAT 1\n");
+  EXPECT_EQ(a.line(300), "");  // closed by the controller
+}
+
+// The executable: prints its ports, answers, and exits 0 within 2 s of SIGTERM / SIGINT.
+void run_sim_and_signal(int sig) {
+  int out[2];
+  ASSERT_EQ(pipe(out), 0);
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    dup2(out[1], 1);
+    close(out[0]);
+    execl(BINPICK_SIM_BINARY, BINPICK_SIM_BINARY, "--port", "0", "--hses-port", "0", "--verbose",
+          "0", "--pick-ms", "10", "--clear-ms", "10", "--place-ms", "10", "--return-ms", "10",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(out[1]);
+  std::string first;
+  char ch;
+  pollfd p{out[0], POLLIN, 0};
+  while (poll(&p, 1, 5000) == 1 && read(out[0], &ch, 1) == 1 && ch != '\n') first += ch;
+  int port = 0, hses = 0;
+  ASSERT_EQ(std::sscanf(first.c_str(), "binpick-controller-sim: line tcp 127.0.0.1:%d hses udp 127.0.0.1:%d",
+                        &port, &hses), 2)
+      << first;
+  {
+    Client c(port);
+    ASSERT_TRUE(c.ok());
+    EXPECT_EQ(c.line(), "HELLO 0 1 binpick-fs100\n");
+    ASSERT_TRUE(c.send_raw(std::string("PICK 1 ") + kPickBody + "\n"));
+    EXPECT_EQ(c.line(), "ACK 1 P501\n");
+    EXPECT_EQ(c.line(), "PICKED 1\n");
+    // signal while a client is connected and the job is mid-cycle
+    auto t0 = steady_clock::now();
+    kill(pid, sig);
+    int status = 0;
+    pid_t done = 0;
+    while ((done = waitpid(pid, &status, WNOHANG)) == 0 && steady_clock::now() - t0 < seconds(3))
+      std::this_thread::sleep_for(milliseconds(10));
+    const auto took = duration_cast<milliseconds>(steady_clock::now() - t0).count();
+    if (done == 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+    }
+    ASSERT_EQ(done, pid) << "did not exit within 3 s";
+    EXPECT_LT(took, 2000);
+    EXPECT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+  }
+  close(out[0]);
+}
+
+TEST(MpSimBinary, ExitsCleanlyOnSigterm) { run_sim_and_signal(SIGTERM); }
+TEST(MpSimBinary, ExitsCleanlyOnSigint) { run_sim_and_signal(SIGINT); }
+
+}  // namespace
