@@ -80,6 +80,7 @@ target_link_libraries(binpick PRIVATE binpick_app CLI11::CLI11)
 binpick_warnings(binpick)
 
 add_subdirectory(motoplus)
+add_subdirectory(robot_link)
 if(BINPICK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

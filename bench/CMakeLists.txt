@@ -2,3 +2,9 @@ add_executable(binpick_bench bench_localize.cpp)
 target_link_libraries(binpick_bench PRIVATE binpick_app benchmark::benchmark)
 target_compile_definitions(binpick_bench PRIVATE BINPICK_TEST_DATA_DIR="${BINPICK_DATA_DIR}")
 binpick_warnings(binpick_bench)
+
+# Robot link round trips on loopback (robot_link/, against the in-process controller simulator).
+add_executable(binpick_bench_robot bench_robot_link.cpp)
+target_link_libraries(binpick_bench_robot PRIVATE binpick_robot_link binpick_controller_sim_core
+  benchmark::benchmark)
+binpick_warnings(binpick_bench_robot)

@@ -1,0 +1,60 @@
+#pragma once
+/// \file motoplus_link.hpp
+/// `RobotLink` over the line protocol v1 (robot_link/PROTOCOL.md) to the MotoPlus application
+/// on the FS100 or to `binpick-controller-sim`.
+///
+/// One I/O thread owns the TCP connection: connect with timeout, HELLO with the protocol
+/// version and this process' session token, heartbeats both ways (the controller silent for
+/// `heartbeat_timeout_ms` -> reconnect), reconnect with exponential backoff, and resend of
+/// every PICK without an answer after a reconnect (same seq, so the controller answers from
+/// memory instead of moving twice). After a reconnect, STATUS tells whether an accepted pick
+/// still exists on the controller; one that vanished (controller restart) ends as
+/// `Failed` "lost_in_controller_restart" instead of waiting forever.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "binpick/robot.hpp"
+#include "robot_link/robot_link_config.hpp"
+
+namespace binpick {
+
+class MotoPlusLink final : public RobotLink {
+ public:
+  /// Counters, for tests and the state line.
+  struct Stats {
+    std::uint64_t connects = 0;       ///< sessions established (HELLO answered)
+    std::uint64_t disconnects = 0;    ///< established sessions lost
+    std::uint64_t resends = 0;        ///< PICK lines sent again after a reconnect or busy
+    std::uint64_t garbage_lines = 0;  ///< controller lines that did not parse
+    std::uint64_t unknown_seq = 0;    ///< answers/events for no request of ours
+    std::uint64_t heartbeats_sent = 0;
+  };
+
+  /// Starts the I/O thread, which connects at once. Uses config.host, config.port (0 =
+  /// 11000), config.limits, config.approach_mm and config.motoplus.
+  explicit MotoPlusLink(const RobotLinkConfig& config);
+  ~MotoPlusLink() override;
+  MotoPlusLink(const MotoPlusLink&) = delete;
+  MotoPlusLink& operator=(const MotoPlusLink&) = delete;
+
+  void setListener(Listener listener) override;
+  /// Checks the pose on the PC (finite, orthonormal, workspace box, approach range) and the
+  /// id (1..999999999, increasing); a failure is a `Rejected` event. Otherwise queues it; it
+  /// goes out as soon as a session is up.
+  bool submit(const PickRequest& request) override;
+  bool ready() const override;
+  void stop() override;
+  std::string describeState() const override;
+
+  Stats stats() const;
+  /// The HELLO session token in use.
+  std::string session() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace binpick

@@ -1,0 +1,368 @@
+// MotoPlusLink against binpick-controller-sim (child process) on loopback: full cycles,
+// torn lines, a silent peer, controller restarts, refusals on both sides, garbage.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "robot_link/line_protocol.hpp"
+#include "robot_link/motoplus_link.hpp"
+#include "robot_link/robot_link.hpp"
+#include "robot_link/testing/link_test_support.hpp"
+
+namespace {
+
+using namespace binpick;
+using namespace binpick::testing;
+using K = RobotEventKind;
+
+// Rows "1 0 0 600 / 0 -1 0 100 / 0 0 -1 -400": tool pointing down, inside every box.
+PickRequest pick(std::uint64_t id, double x = 600, double y = 100, double z = -400) {
+  PickRequest r;
+  r.id = id;
+  r.frame_id = id;
+  Eigen::Matrix3d R;
+  R << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  r.T_rob_pick.linear() = R;
+  r.T_rob_pick.translation() = Eigen::Vector3d(x, y, z);
+  r.approach_mm = 80;
+  return r;
+}
+
+RobotLinkConfig fastConfig(int port) {
+  RobotLinkConfig c;
+  c.kind = "motoplus";
+  c.port = port;
+  c.motoplus.connect_timeout_ms = 300;
+  c.motoplus.heartbeat_ms = 100;
+  c.motoplus.heartbeat_timeout_ms = 500;
+  c.motoplus.answer_timeout_ms = 1000;
+  c.motoplus.reconnect_min_ms = 20;
+  c.motoplus.reconnect_max_ms = 200;
+  c.motoplus.busy_retry_ms = 30;
+  return c;
+}
+
+const std::vector<K> kCycle = {K::Accepted, K::Picked, K::Clear, K::Placed};
+
+struct Linked {
+  explicit Linked(const RobotLinkConfig& c) : link(c) { link.setListener(rec.listener()); }
+  Recorder rec;
+  MotoPlusLink link;
+};
+
+TEST(MotoPlusLink, FullCycleAndQueuedPicksRunOnceInOrder) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  auto made = makeRobotLink(fastConfig(sim.port()));
+  Recorder rec;
+  made->setListener(rec.listener());
+  ASSERT_TRUE(waitUntil([&] { return made->ready(); }, 2s)) << made->describeState();
+  ASSERT_TRUE(made->submit(pick(1)));
+  ASSERT_TRUE(rec.waitFor(K::Placed, 1, 3s)) << rec.dump();
+  EXPECT_EQ(rec.kinds(1), kCycle);
+  // three at once: the controller may answer busy; all run, once each, in order
+  for (std::uint64_t id = 2; id <= 4; ++id) ASSERT_TRUE(made->submit(pick(id, 500 + 10.0 * id)));
+  ASSERT_TRUE(rec.waitFor(K::Placed, 4, 5s)) << rec.dump();
+  for (std::uint64_t id = 2; id <= 4; ++id) EXPECT_EQ(rec.kinds(id), kCycle) << id;
+  EXPECT_EQ(rec.count(K::Disconnected), 0);
+  made->stop();
+  EXPECT_FALSE(made->ready());
+  EXPECT_FALSE(made->submit(pick(9)));
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 4u);
+  EXPECT_EQ(s.placed, 4u);
+}
+
+TEST(MotoPlusLink, AnswerTornMidLineIsDroppedThenResentAndNotExecutedTwice) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  CuttingProxy proxy(sim.port());
+  proxy.cutAfter(CuttingProxy::ToPc, "ACK 1", 0);  // the PC sees "ACK 1" with no LF, then EOF
+  Linked l(fastConfig(proxy.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 4s)) << l.rec.dump();
+  EXPECT_EQ(proxy.cuts(), 1);
+  EXPECT_GE(l.rec.count(K::Disconnected), 1);
+  EXPECT_EQ(l.rec.kinds(1), kCycle);  // one Accepted: the torn ACK was never taken for one
+  EXPECT_GE(l.link.stats().resends, 1u);
+  const std::string sent = proxy.toControllerLog();
+  std::size_t picks = 0;
+  for (auto at = sent.find("PICK 1 "); at != std::string::npos; at = sent.find("PICK 1 ", at + 1))
+    ++picks;
+  EXPECT_EQ(picks, 2u);  // the original and the resend after reconnect
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 1u);  // answered from memory, not moved twice
+}
+
+TEST(MotoPlusLink, RequestTornMidLineIsNeverExecutedHalf) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  CuttingProxy proxy(sim.port());
+  proxy.cutAfter(CuttingProxy::ToController, "PICK 1 ", 25);  // half a PICK, then close
+  Linked l(fastConfig(proxy.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 4s)) << l.rec.dump();
+  EXPECT_EQ(proxy.cuts(), 1);
+  EXPECT_EQ(l.rec.kinds(1), kCycle);
+  EXPECT_GE(proxy.accepted(), 2);
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 1u);
+}
+
+TEST(MotoPlusLink, SilentPeerTimesOutThenReconnects) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  Linked l(fastConfig(sim.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  const auto t0 = Clock::now();
+  sim.pause();  // the TCP connection stays open, nothing answers
+  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, ~0ULL, 2s)) << l.rec.dump();
+  const auto took = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0);
+  EXPECT_GE(took.count(), 400);
+  EXPECT_LT(took.count(), 1200);
+  EXPECT_NE(l.rec.events().front().reason.find("heartbeat"), std::string::npos) << l.rec.dump();
+  EXPECT_FALSE(l.link.ready());
+  sim.resume();
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 3s)) << l.link.describeState();
+  EXPECT_GE(l.link.stats().connects, 2u);
+  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();
+  EXPECT_EQ(l.rec.kinds(1), kCycle);
+}
+
+TEST(MotoPlusLink, PcHeartbeatsKeepAQuietControllerAlive) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0, {"--heartbeat-ms", "60000"}));  // controller never volunteers
+  Linked l(fastConfig(sim.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  std::this_thread::sleep_for(1200ms);  // > 2 x heartbeat_timeout_ms
+  EXPECT_EQ(l.rec.count(K::Disconnected), 0) << l.rec.dump();
+  EXPECT_GE(l.link.stats().heartbeats_sent, 5u);
+  EXPECT_EQ(l.link.stats().connects, 1u);
+}
+
+TEST(MotoPlusLink, ControllerKilledBeforeAnsweringIsResentToTheNewOneAndRunsOnce) {
+  SimProcess a;
+  ASSERT_TRUE(a.start(0, 0));
+  const int port = a.port(), hses = a.hsesPort();
+  Linked l(fastConfig(port));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  a.pause();  // the PICK reaches the socket buffer but is never read
+  ASSERT_TRUE(l.link.submit(pick(1)));
+  std::this_thread::sleep_for(100ms);
+  a.kill9();  // gone with its RAM: the PICK was never executed there
+  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 1, 2s)) << l.rec.dump();
+  SimProcess b;
+  ASSERT_TRUE(b.start(port, hses));
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 4s)) << l.rec.dump();
+  EXPECT_EQ(l.rec.kinds(1), kCycle);
+  EXPECT_GE(l.link.stats().resends, 1u);
+  const auto s = b.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 1u);
+  EXPECT_EQ(s.placed, 1u);
+}
+
+TEST(MotoPlusLink, AcceptedPickLostInControllerRestartEndsFailedNotForgotten) {
+  SimProcess a;
+  ASSERT_TRUE(a.start(0, 0, {"--pick-ms", "400"}));
+  const int port = a.port(), hses = a.hsesPort();
+  Linked l(fastConfig(port));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.rec.waitFor(K::Accepted, 1, 2s));
+  a.kill9();  // mid-motion
+  SimProcess b;
+  ASSERT_TRUE(b.start(port, hses));
+  ASSERT_TRUE(l.rec.waitFor(K::Failed, 1, 3s)) << l.rec.dump();
+  EXPECT_EQ(l.rec.reason(K::Failed, 1), "lost_in_controller_restart");
+  ASSERT_TRUE(l.link.submit(pick(2)));  // the link goes on with the new controller
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 2, 3s)) << l.rec.dump();
+  EXPECT_EQ(l.rec.count(K::Placed, 1), 0);
+  const auto s = b.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 1u);  // pick 1 was not resent to the new controller
+}
+
+TEST(MotoPlusLink, PcRefusesBadPosesWithoutSending) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  CuttingProxy proxy(sim.port());  // records what reaches the controller
+  Linked l(fastConfig(proxy.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  l.link.submit(pick(1, 9000, 0, -400));  // outside the box
+  PickRequest skew = pick(2);
+  skew.T_rob_pick.linear()(0, 1) = 0.05;  // not a rotation
+  l.link.submit(skew);
+  PickRequest mirror = pick(3);
+  mirror.T_rob_pick.linear()(2, 2) = 1.0;  // det < 0
+  l.link.submit(mirror);
+  PickRequest nan = pick(4);
+  nan.T_rob_pick.translation().x() = std::nan("");
+  l.link.submit(nan);
+  l.link.submit(pick(5, 600, 100, 450));  // grasp inside, approach point 80 mm higher: outside
+  l.link.submit(pick(5));                 // id 5 was refused above, so it may be used now
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 5, 3s)) << l.rec.dump();
+  l.link.submit(pick(5));  // reused id
+  ASSERT_TRUE(waitUntil([&] { return l.rec.count(K::Rejected, 5) == 2; }, 1s)) << l.rec.dump();
+  EXPECT_EQ(l.rec.reason(K::Rejected, 1).rfind("workspace", 0), 0u) << l.rec.dump();
+  EXPECT_EQ(l.rec.reason(K::Rejected, 2).rfind("not_orthonormal", 0), 0u);
+  EXPECT_EQ(l.rec.reason(K::Rejected, 3).rfind("not_orthonormal", 0), 0u);
+  EXPECT_EQ(l.rec.reason(K::Rejected, 4).rfind("nan", 0), 0u);
+  EXPECT_EQ(l.rec.reason(K::Rejected, 5).rfind("workspace", 0), 0u);
+  EXPECT_EQ(l.rec.kinds(5), (std::vector<K>{K::Rejected, K::Accepted, K::Picked, K::Clear,
+                                            K::Placed, K::Rejected}));
+  std::this_thread::sleep_for(50ms);
+  const std::string sent = proxy.toControllerLog();
+  for (const char* never : {"PICK 1 ", "PICK 2 ", "PICK 3 ", "PICK 4 "})
+    EXPECT_EQ(sent.find(never), std::string::npos) << never;
+  std::size_t n5 = 0;
+  for (auto at = sent.find("PICK 5 "); at != std::string::npos; at = sent.find("PICK 5 ", at + 1))
+    ++n5;
+  EXPECT_EQ(n5, 1u);
+}
+
+TEST(MotoPlusLink, ControllerRefusesBadPosesToo) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  {  // raw socket: no PC check at all
+    RawClient c(sim.port());
+    ASSERT_TRUE(c.ok());
+    EXPECT_EQ(c.line(), "HELLO 0 1 binpick-fs100");
+    ASSERT_TRUE(c.send("PICK 7 1 0 0 9000 0 -1 0 100 0 0 -1 -400 80\n"));
+    EXPECT_EQ(c.line(), "NAK 7 workspace");
+    ASSERT_TRUE(c.send("PICK 8 1 0.05 0 600 0 -1 0 100 0 0 -1 -400 80\n"));
+    EXPECT_EQ(c.line(), "NAK 8 not_orthonormal");
+    ASSERT_TRUE(c.send(line::formatPick(9, pick(9, 600, 100, 480).T_rob_pick, 80)));
+    EXPECT_EQ(c.line(), "NAK 9 workspace");  // the approach point is above the box
+  }
+  {  // the link with its PC check opened wide: the controller's NAK becomes Rejected
+    RobotLinkConfig c = fastConfig(sim.port());
+    c.limits.ortho_tol = 1.0;
+    c.limits.workspace_min_mm = Eigen::Vector3d::Constant(-1e5);
+    c.limits.workspace_max_mm = Eigen::Vector3d::Constant(1e5);
+    Linked l(c);
+    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+    l.link.submit(pick(1, 9000, 0, -400));
+    PickRequest skew = pick(2);
+    skew.T_rob_pick.linear()(0, 1) = 0.05;
+    l.link.submit(skew);
+    ASSERT_TRUE(l.rec.waitFor(K::Rejected, 2, 2s)) << l.rec.dump();
+    EXPECT_EQ(l.rec.reason(K::Rejected, 1), "workspace");
+    EXPECT_EQ(l.rec.reason(K::Rejected, 2), "not_orthonormal");
+    EXPECT_EQ(l.rec.kinds(1), std::vector<K>{K::Rejected});
+  }
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 0u);
+}
+
+// A scripted controller that answers HELLO, then floods garbage around a valid cycle.
+TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
+  int port = 0;
+  const int lfd = listenTcp(port);
+  ASSERT_GE(lfd, 0);
+  std::thread peer([&] {
+    const int c = accept(lfd, nullptr, nullptr);
+    auto send = [&](const std::string& s) { ::send(c, s.data(), s.size(), MSG_NOSIGNAL); };
+    send("HELLO 0 1 binpick-fs100\n");
+    std::string in;
+    char buf[512];
+    std::mt19937 rng(7);
+    bool answered_pick = false;
+    const auto end = Clock::now() + 3s;
+    while (Clock::now() < end && !answered_pick) {
+      pollfd p{c, POLLIN, 0};
+      if (poll(&p, 1, 50) != 1) continue;
+      const ssize_t n = recv(c, buf, sizeof(buf), 0);
+      if (n <= 0) break;
+      in.append(buf, static_cast<std::size_t>(n));
+      std::size_t nl;
+      while ((nl = in.find('\n')) != std::string::npos) {
+        const std::string l = in.substr(0, nl);
+        in.erase(0, nl + 1);
+        if (l.rfind("HELLO ", 0) == 0) {
+          send(std::string("\x00\x01\xff garbage\n", 12));
+          send("HELLO " + l.substr(6, l.find(' ', 6) - 6) + " 1 binpick-fs100\n");
+          send(std::string(10000, 'x') + "\n");  // far too long
+          const char* junk[] = {"ACK 99 P501",
+                                "ACK 1",
+                                "ack 1 P501",
+                                "ACK 1 P501 extra",
+                                "ACK -1 P501",
+                                "ACK 1234567890 P501",
+                                "NAK 1",
+                                "PICKED",
+                                "PICKED 1 2",
+                                "STATUS 1 pending=x active=0 queued=0",
+                                "CLEAR 1.0",
+                                "FAILED 1 bad reason",
+                                "ACK 1 P\xc3\xa9",
+                                "POSE 0 P500 1 2 3",
+                                "PLACED 0x1",
+                                "\r",
+                                "",
+                                "ACK\t\t",
+                                "HEARTBEAT 1 2",
+                                "ACK 00000000001x P501"};
+          for (const char* j : junk) send(std::string(j) + "\n");
+          for (int k = 0; k < 200; ++k) {  // random bytes, LF-terminated lines
+            std::string r(static_cast<std::size_t>(rng() % 60), ' ');
+            for (auto& ch : r) ch = static_cast<char>(rng() % 256);
+            std::replace(r.begin(), r.end(), '\n', ' ');
+            if (r.rfind("ACK", 0) == 0 || r.rfind("NAK", 0) == 0) r[0] = '#';
+            send(r + "\n");
+          }
+        } else if (l.rfind("PICK 1 ", 0) == 0) {
+          send("ACK 1 P501\nPICKED 1\nCLEAR 1\nPLACED 1\n");
+          answered_pick = true;
+        }
+      }
+    }
+    std::this_thread::sleep_for(200ms);
+    close(c);
+  });
+  struct Join {
+    std::thread& t;
+    ~Join() { t.join(); }
+  } join{peer};
+  {
+    RobotLinkConfig c = fastConfig(port);
+    c.motoplus.heartbeat_timeout_ms = 2000;
+    Linked l(c);
+    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s)) << l.link.describeState();
+    ASSERT_TRUE(l.link.submit(pick(1)));
+    ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();
+    EXPECT_EQ(l.rec.kinds(1), kCycle);
+    EXPECT_GE(l.link.stats().garbage_lines, 200u);
+    EXPECT_GE(l.link.stats().unknown_seq, 1u);  // ACK 99
+    EXPECT_TRUE(l.link.ready());
+  }
+  close(lfd);
+}
+
+TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
+  int port = 0;
+  const int lfd = listenTcp(port);
+  close(lfd);  // a port nobody listens on
+  RobotLinkConfig c = fastConfig(port);
+  Linked l(c);
+  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 0, 1s));
+  std::this_thread::sleep_for(600ms);
+  EXPECT_EQ(l.rec.count(K::Disconnected), 1);  // not once per attempt
+  EXPECT_FALSE(l.link.ready());
+  EXPECT_NE(l.link.describeState().find("refused"), std::string::npos) << l.link.describeState();
+  // a pick submitted meanwhile waits, then goes out once a controller appears on that port
+  ASSERT_TRUE(l.link.submit(pick(1)));
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(port, 0));
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();
+  EXPECT_EQ(l.rec.kinds(1), kCycle);
+}
+
+}  // namespace
