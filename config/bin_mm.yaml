@@ -63,7 +63,8 @@ localize:
     max_hypotheses: 20
   icp:
     max_iterations: 30               # coarse pass
-    fine_iterations: 30              # fine and final passes
+    fine_iterations: 30              # fine pass of every hypothesis
+    polish_iterations: 200           # accepted ones only: flat faces converge slowly in their plane
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
     transformation_epsilon: 1.0e-6
@@ -75,7 +76,7 @@ localize:
     max_rmse_mm: 0.8
     max_incidence_deg: 80.0
     max_penetration: 0.02            # no part lies behind the bin floor
-    precheck_inlier_fraction: 0.4    # before ICP, at the coarse distance
+    precheck_inlier_fraction: 0.25   # before ICP, at the coarse distance (8 mm strips: 3 mm off loses 60 %)
   rank:
     merge_fraction: 0.3
     max_detections: 50

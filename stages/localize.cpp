@@ -19,7 +19,7 @@ class Timings {
     add(stage, std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     return result;
   }
-  void add(const char* stage, double ms) {
+  void add(const std::string& stage, double ms) {
     for (auto& t : list_)
       if (t.stage == stage) {
         t.ms += ms;
@@ -32,6 +32,22 @@ class Timings {
  private:
   std::vector<StageTiming> list_;
 };
+
+/// Copies the refined pose and its verification into `d`.
+void setRefined(Detection& d, const IcpResult& icp, const Verification& ver) {
+  d.T_cam_obj = icp.T;
+  d.T_icp = icp.T_icp;
+  d.score = ver.score;
+  d.inlier_fraction = ver.inlier_fraction;
+  d.coverage = ver.coverage;
+  d.rmse_mm = ver.rmse_mm;
+  d.supported = ver.supported;
+  d.violated = ver.violated;
+  d.occluded = ver.occluded;
+  d.judged = ver.judged;
+  d.accepted = ver.accepted && icp.converged;
+  d.reason = icp.converged ? ver.reason : "ICP did not converge";
+}
 
 std::size_t finiteCount(const Cloud& c) {
   return static_cast<std::size_t>(
@@ -86,113 +102,147 @@ void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& re
   }
 }
 
-LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
-                        const LocalizeConfig& config, std::optional<Intrinsics> intrinsics) {
-  LocalizeResult r;
+PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& config,
+                           std::optional<Intrinsics> intrinsics) {
+  PreparedScene p;
   Timings timings;
   if (!scene || scene->empty()) {
-    r.reason = "scene is empty";
-    return r;
+    p.reason = "scene is empty";
+    return p;
   }
-  r.input_points = finiteCount(*scene);
-  if (r.input_points == 0) {
-    r.reason = "scene has no finite points";
-    return r;
+  p.input_points = finiteCount(*scene);
+  if (p.input_points == 0) {
+    p.reason = "scene has no finite points";
+    return p;
   }
-  const bool ppf = config.matcher.method == "ppf";
-  if (ppf ? !model.ppf : (!model.index || model.features.size() == 0)) {
-    r.reason = ppf ? "model has no point pair table (prepare it with matcher.method: ppf)"
-                   : "model has no descriptors";
-    return r;
-  }
-
   auto cropped = timings.run("crop_box", [&] { return cropBox(*scene, config.crop_box); });
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
   auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });
-  auto clusters = timings.run("clusters", [&] { return clusterEuclidean(*planes.cloud, config.clusters); });
-  r.preprocessed_points = planes.cloud->size();
-  r.clusters = clusters.size();
+  p.clusters = timings.run("clusters", [&] { return clusterEuclidean(*planes.cloud, config.clusters); });
+  p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {
-    r.reason = "no points left after crop box and outlier removal";
-    r.timings = timings.take();
-    return r;
+    p.reason = "no points left after crop box and outlier removal";
+    p.clusters.clear();
+  } else if (p.clusters.empty()) {
+    p.reason = "no cluster of at least " + std::to_string(config.clusters.min_points) + " points";
+  } else {
+    p.view = timings.run("scene_view", [&] { return makeSceneView(scene, filtered, intrinsics, planes.planes); });
   }
-  if (clusters.empty()) {
-    r.reason = "no cluster of at least " + std::to_string(config.clusters.min_points) + " points";
-    r.timings = timings.take();
-    return r;
-  }
-  const SceneView view = timings.run("scene_view", [&] {
-    return makeSceneView(scene, filtered, intrinsics, planes.planes);
-  });
+  p.timings = timings.take();
+  return p;
+}
 
-  std::vector<Detection> accepted, rejected;
-  for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
-    const auto& cluster = clusters[ci];
-    auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
-    std::vector<Hypothesis> hypotheses;
-    if (ppf) {
-      hypotheses = timings.run("ppf", [&] { return matchPpf(*model.ppf, *cluster, *normals, config.ppf); });
-    } else {
-      auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });
-      auto features = timings.run("shot", [&] { return describeShot(keypoints, cluster, normals, config.shot); });
-      auto matches = timings.run("match", [&] { return matchDescriptors(*model.index, features, config.match); });
-      hypotheses = timings.run("hough", [&] { return houghVote(model.features, features, matches, config.hough); });
-      r.scene_keypoints += features.size();
-      r.matches += matches.size();
-    }
-    r.hypotheses += hypotheses.size();
-    const ScenePatch patch =
-        hypotheses.empty() ? ScenePatch{} : timings.run("icp", [&] { return makeScenePatch(cluster); });
-    // Cheap rejection first: a hypothesis far from the surface never reaches ICP.
-    VerifyConfig coarse = config.verify;
-    coarse.inlier_mm = config.icp.coarse_distance_mm;
-    coarse.depth_tolerance_mm = std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
-    for (const auto& h : hypotheses) {
-      if (config.verify.precheck_inlier_fraction > 0) {
-        const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, view, coarse); });
-        if (pre.inlier_fraction < config.verify.precheck_inlier_fraction) {
-          Detection d;
-          d.T_cam_obj = d.T_init = h.T_init;
-          d.correspondences = h.votes;
-          d.cluster = static_cast<int>(ci);
-          d.inlier_fraction = pre.inlier_fraction;
-          d.reason = "coarse check before ICP: inlier fraction " + std::to_string(pre.inlier_fraction);
-          rejected.push_back(d);
-          continue;
-        }
+ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Model& model,
+                            const LocalizeConfig& config) {
+  ClusterSearch out;
+  Timings timings;
+  const bool ppf = config.matcher.method == "ppf";
+  if (ci >= scene.clusters.size() || (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
+    return out;
+  const CloudPtr& cluster = scene.clusters[ci];
+  auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
+  std::vector<Hypothesis> hypotheses;
+  if (ppf) {
+    hypotheses = timings.run("ppf", [&] { return matchPpf(*model.ppf, *cluster, *normals, config.ppf); });
+  } else {
+    auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });
+    auto features = timings.run("shot", [&] { return describeShot(keypoints, cluster, normals, config.shot); });
+    auto matches = timings.run("match", [&] { return matchDescriptors(*model.index, features, config.match); });
+    hypotheses = timings.run("hough", [&] { return houghVote(model.features, features, matches, config.hough); });
+    out.scene_keypoints = features.size();
+    out.matches = matches.size();
+  }
+  out.hypotheses = hypotheses.size();
+  if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster); });
+  // Cheap rejection first: a hypothesis far from the surface never reaches ICP.
+  VerifyConfig coarse = config.verify;
+  coarse.inlier_mm = config.icp.coarse_distance_mm;
+  coarse.depth_tolerance_mm = std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
+  for (const auto& h : hypotheses) {
+    Detection d;
+    d.T_cam_obj = d.T_init = h.T_init;
+    d.correspondences = h.votes;
+    d.cluster = static_cast<int>(ci);
+    if (config.verify.precheck_inlier_fraction > 0) {
+      const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, scene.view, coarse); });
+      if (pre.inlier_fraction < config.verify.precheck_inlier_fraction) {
+        d.inlier_fraction = pre.inlier_fraction;
+        d.reason = "coarse check before ICP: inlier fraction " + std::to_string(pre.inlier_fraction);
+        out.rejected.push_back(d);
+        continue;
       }
-      auto icp = timings.run("icp", [&] { return refineIcp(model, patch, h.T_init, config.icp); });
-      auto ver = timings.run("verify", [&] { return verifyHypothesis(model, icp.T, view, config.verify); });
-      Detection d;
-      d.T_cam_obj = icp.T;
-      d.T_init = h.T_init;
-      d.T_icp = icp.T_icp;
-      d.score = ver.score;
-      d.inlier_fraction = ver.inlier_fraction;
-      d.coverage = ver.coverage;
-      d.rmse_mm = ver.rmse_mm;
-      d.correspondences = h.votes;
-      d.supported = ver.supported;
-      d.violated = ver.violated;
-      d.occluded = ver.occluded;
-      d.judged = ver.judged;
-      d.cluster = static_cast<int>(ci);
-      d.accepted = ver.accepted && icp.converged;
-      d.reason = icp.converged ? ver.reason : "ICP did not converge";
-      (d.accepted ? accepted : rejected).push_back(d);
     }
+    auto icp = timings.run("icp", [&] { return refineIcp(model, out.patch, h.T_init, config.icp); });
+    auto ver = timings.run("verify", [&] { return verifyHypothesis(model, icp.T, scene.view, config.verify); });
+    setRefined(d, icp, ver);
+    (d.accepted ? out.accepted : out.rejected).push_back(d);
+  }
+  out.timings = timings.take();
+  return out;
+}
+
+LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
+                                const Model& model, const LocalizeConfig& config) {
+  LocalizeResult r;
+  Timings timings;
+  for (const auto& t : scene.timings) timings.add(t.stage, t.ms);
+  r.input_points = scene.input_points;
+  r.preprocessed_points = scene.preprocessed_points;
+  r.clusters = scene.clusters.size();
+  r.reason = scene.reason;
+  std::vector<Detection> accepted, rejected;
+  std::vector<const ScenePatch*> patch_of(scene.clusters.size(), nullptr);
+  for (auto& c : searches) {
+    for (const auto& t : c.timings) timings.add(t.stage, t.ms);
+    r.hypotheses += c.hypotheses;
+    r.scene_keypoints += c.scene_keypoints;
+    r.matches += c.matches;
+    for (auto& d : c.accepted) {
+      if (d.cluster >= 0 && static_cast<std::size_t>(d.cluster) < patch_of.size())
+        patch_of[static_cast<std::size_t>(d.cluster)] = &c.patch;
+      accepted.push_back(std::move(d));
+    }
+    for (auto& d : c.rejected) rejected.push_back(std::move(d));
   }
   const auto t0 = Clock::now();
   rankDetections(accepted, rejected, model, config.rank);
   timings.add("rank", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  if (config.icp.polish_iterations > 0) {
+    for (auto& d : accepted) {
+      const ScenePatch* patch = patch_of[static_cast<std::size_t>(d.cluster)];
+      if (!patch) continue;
+      auto icp = timings.run("polish", [&] { return polishIcp(model, *patch, d.T_cam_obj, config.icp); });
+      auto ver = timings.run("polish", [&] { return verifyHypothesis(model, icp.T, scene.view, config.verify); });
+      if (!icp.converged || !ver.accepted) continue;  // keep the pose that passed
+      icp.T_icp = icp.T * d.T_init.inverse();         // eq. 18 from the hypothesis
+      setRefined(d, icp, ver);
+    }
+    std::stable_sort(accepted.begin(), accepted.end(),
+                     [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  }
   r.detections = std::move(accepted);
   r.rejected = std::move(rejected);
-  if (r.detections.empty())
-    r.reason = r.hypotheses ? "no hypothesis passed verification" : "no hypothesis from Hough voting";
+  if (r.detections.empty() && r.reason.empty())
+    r.reason = r.hypotheses ? "no hypothesis passed verification" : "no pose hypothesis";
   r.timings = timings.take();
   return r;
+}
+
+LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
+                        const LocalizeConfig& config, std::optional<Intrinsics> intrinsics) {
+  const bool ppf = config.matcher.method == "ppf";
+  if (ppf ? !model.ppf : (!model.index || model.features.size() == 0)) {
+    LocalizeResult r;
+    r.reason = ppf ? "model has no point pair table (prepare it with matcher.method: ppf)"
+                   : "model has no descriptors";
+    return r;
+  }
+  PreparedScene prepared = prepareScene(scene, config, intrinsics);
+  std::vector<ClusterSearch> searches;
+  for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
+    searches.push_back(searchCluster(prepared, ci, model, config));
+  return gatherDetections(std::move(prepared), std::move(searches), model, config);
 }
 
 }  // namespace binpick

@@ -124,8 +124,38 @@ struct LocalizeResult {
   double total_ms() const;
 };
 
-/// Localizes every instance of `model` in `scene` (mm, camera frame). Never throws on bad
-/// clouds: empty, all-NaN or degenerate input gives an empty result with a reason.
+/// Steps 3-6 of one scene, shared read-only by the searches of its clusters.
+struct PreparedScene {
+  std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
+  SceneView view;                   ///< for verification (whole filtered scene)
+  std::vector<StageTiming> timings;
+  std::string reason;               ///< non-empty when there is nothing to search
+  std::size_t input_points = 0, preprocessed_points = 0;
+};
+/// Crop, voxel, outliers, planes, clusters and the verification view. Never throws on bad
+/// clouds: empty or all-NaN input gives no clusters and a reason.
+PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& config,
+                           std::optional<Intrinsics> intrinsics = std::nullopt);
+
+/// Steps 7-13 on one cluster: normals, hypotheses (SHOT + Hough or PPF), ICP, verification.
+/// Independent per cluster: the cell runs the clusters of a frame in parallel.
+struct ClusterSearch {
+  std::vector<Detection> accepted, rejected;
+  ScenePatch patch;                 ///< the cluster's kd-tree, reused by the polish
+  std::vector<StageTiming> timings;
+  std::size_t hypotheses = 0, scene_keypoints = 0, matches = 0;
+};
+ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, const Model& model,
+                            const LocalizeConfig& config);
+
+/// Step 14 and the polish: ranks and merges the detections of all clusters, refines the
+/// accepted ones further (icp.polish_iterations) and re-verifies them.
+LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
+                                const Model& model, const LocalizeConfig& config);
+
+/// The three above in sequence: localizes every instance of `model` in `scene` (mm, camera
+/// frame). Never throws on bad clouds: empty, all-NaN or degenerate input gives an empty result
+/// with a reason.
 LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
                         const LocalizeConfig& config,
                         std::optional<Intrinsics> intrinsics = std::nullopt);

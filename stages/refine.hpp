@@ -10,12 +10,16 @@ namespace binpick {
 
 struct IcpConfig {
   int max_iterations = 30;            ///< coarse pass (on the 2 mm model subsample)
-  int fine_iterations = 15;           ///< fine and final passes (full model)
+  int fine_iterations = 15;           ///< fine and final passes
   double coarse_distance_mm = 5.0;    ///< first pass: correspondences closer than this
   double fine_distance_mm = 1.5;      ///< second pass
-  double final_distance_mm = 1.0;     ///< third pass (scene to model)
-  double transformation_epsilon = 1e-6;
+  double final_distance_mm = 1.0;     ///< third pass; 0 skips it
+  double transformation_epsilon = 1e-6;  ///< converged: squared translation step below (mm^2)
+  double rotation_epsilon_deg = 0.001;   ///< ... and rotation step below (deg)
   double max_incidence_deg = 75.0;    ///< model points seen more obliquely are left out
+  int polish_iterations = 0;          ///< accepted detections: a longer fine pass (0: none)
+  double visibility_cell_mm = 3.0;    ///< z-buffer cell for the model's self-occlusion
+  double observed_fraction = 0.1;     ///< final pass: directions weaker than this (of the best) stay put
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
@@ -23,9 +27,16 @@ void describe(V& v, IcpConfig& c) {
   v("fine_iterations", c.fine_iterations, "", "ICP iterations of the fine and final passes");
   v("coarse_distance_mm", c.coarse_distance_mm, "mm", "max correspondence distance, first pass");
   v("fine_distance_mm", c.fine_distance_mm, "mm", "max correspondence distance, second pass");
-  v("final_distance_mm", c.final_distance_mm, "mm", "third pass, scene to model; 0 skips it");
-  v("transformation_epsilon", c.transformation_epsilon, "", "convergence: change of transform");
+  v("final_distance_mm", c.final_distance_mm, "mm", "third pass (scene to model, point to plane); 0 skips it");
+  v("transformation_epsilon", c.transformation_epsilon, "mm^2", "converged when the squared translation step is below this ...");
+  v("rotation_epsilon_deg", c.rotation_epsilon_deg, "deg", "... and the rotation step below this");
   v("max_incidence_deg", c.max_incidence_deg, "deg", "model points seen more obliquely are left out");
+  v("polish_iterations", c.polish_iterations, "",
+    "after ranking, the accepted detections get a fine pass this long (in-plane convergence on flat faces is slow); 0 skips it");
+  v("visibility_cell_mm", c.visibility_cell_mm, "mm",
+    "z-buffer cell of the model's self-occlusion test; larger than the model's sample spacing");
+  v("observed_fraction", c.observed_fraction, "",
+    "final pass: pose directions observed less than this fraction of the best one are left as they are");
 }
 
 struct IcpResult {
@@ -42,12 +53,18 @@ struct ScenePatch {
 };
 ScenePatch makeScenePatch(const CloudConstPtr& cloud);
 
-/// Three passes of point-to-point ICP. Coarse and fine: the model points that face the camera
-/// at the current pose onto the scene patch (hidden faces would be pulled onto whatever lies
-/// behind the part; visibility is re-evaluated between passes). Final: the scene points within
-/// final_distance_mm of the posed model onto the whole model, which has a true counterpart for
-/// every one of them, so grazing-angle dropouts on the scene side bias nothing.
+/// Three ICP passes. Coarse and fine, point to point: the model points that face the camera at
+/// the current pose (2 mm subsample, then full surface) onto the scene patch; hidden faces would
+/// be pulled onto whatever lies behind the part. Final, point to plane (Chen & Medioni 1992):
+/// the scene points within final_distance_mm of the posed model onto the whole model with its
+/// exact normals; every such point has a true counterpart, so grazing-angle dropouts bias
+/// nothing, and depth and tilt settle where point to point crawls on flat faces.
 IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
+                    const IcpConfig& config);
+
+/// The fine and final passes again from an accepted pose, with polish_iterations point-to-point
+/// iterations: only the few accepted detections pay for the slow in-plane convergence.
+IcpResult polishIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
                     const IcpConfig& config);
 
 }  // namespace binpick
