@@ -44,6 +44,7 @@ localize:
     threads: 1
   matcher:
     method: ppf                      # point pair features (Drost 2010): the better one for CAD parts
+    max_icp_per_part: 3              # duplicates and rivals enough for the ambiguity test
   ppf:
     sampling_fraction: 0.05          # 3.9 mm for the 78 mm bracket
     angle_bins: 30
@@ -64,7 +65,8 @@ localize:
   icp:
     max_iterations: 30               # coarse pass
     fine_iterations: 30              # fine pass of every hypothesis
-    polish_iterations: 200           # accepted ones only: flat faces converge slowly in their plane
+    dense_fine_pass: true            # every hypothesis on the full surface (false: 2.5x faster ICP, recall 4 -> 3 on two of six seeds)
+    polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
     transformation_epsilon: 1.0e-6

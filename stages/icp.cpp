@@ -146,14 +146,16 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
 namespace {
 /// Fine point-to-point pass (`iterations`) then the final point-to-plane pass, from T.
 bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& config, int iterations,
-                  Eigen::Isometry3d& T, IcpResult& r) {
+                  bool dense, Eigen::Isometry3d& T, IcpResult& r) {
   const double cos_max = std::cos(config.max_incidence_deg * 3.14159265358979323846 / 180.0);
   // Point to point, model onto scene, on the full surface. Only the model points the camera
   // sees take part: hidden faces would be pulled onto whatever lies behind the part. Model
   // points beyond the edge of the seen surface pull the part into place in the plane of a flat
   // face, which scene-to-model matching cannot see; that pull is weak (only the edges carry it),
   // so this pass converges slowly in the plane and gets its own iteration count.
-  auto source = visibleModel(*model.points, *model.normals, model, T, cos_max, config.visibility_cell_mm);
+  auto source = dense ? visibleModel(*model.points, *model.normals, model, T, cos_max, config.visibility_cell_mm)
+                      : visibleModel(*model.verify_points, *model.verify_normals, model, T, cos_max,
+                                     config.visibility_cell_mm);
   if (source->size() < 10) return false;
   const auto step = align(source, scene.cloud, scene.tree, config.fine_distance_mm, iterations, config, &r.fitness);
   if (!step) return false;
@@ -190,7 +192,7 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
                           config.max_iterations, config, &r.fitness);
   if (!step) return r;
   T = *step * T;
-  if (!fineAndFinal(model, scene, config, config.fine_iterations, T, r)) return r;
+  if (!fineAndFinal(model, scene, config, config.fine_iterations, config.dense_fine_pass, T, r)) return r;
   r.converged = true;
   r.T = T;
   r.T_icp = T * T_init.inverse();  // eq. 18: T = T_icp * T_init
@@ -203,7 +205,7 @@ IcpResult polishIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
   Eigen::Isometry3d T = T_init;
-  if (!fineAndFinal(model, scene, config, config.polish_iterations, T, r)) return r;
+  if (!fineAndFinal(model, scene, config, config.polish_iterations, true, T, r)) return r;
   r.converged = true;
   r.T = T;
   r.T_icp = T * T_init.inverse();

@@ -155,27 +155,67 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
   }
   out.hypotheses = hypotheses.size();
   if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster); });
-  // Cheap rejection first: a hypothesis far from the surface never reaches ICP.
+  // Cheap rejection first: a hypothesis far from the surface or through the bin floor never
+  // reaches ICP (checked at the coarse distance, with twice its depth tolerance).
   VerifyConfig coarse = config.verify;
   coarse.inlier_mm = config.icp.coarse_distance_mm;
   coarse.depth_tolerance_mm = std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
+  const double max_penetrating = config.verify.max_penetration * static_cast<double>(model.verify_points->size());
+  struct Candidate {
+    const Hypothesis* h;
+    int supported;
+  };
+  std::vector<Candidate> candidates;
   for (const auto& h : hypotheses) {
+    if (config.verify.precheck_inlier_fraction <= 0) {
+      candidates.push_back({&h, 0});
+      continue;
+    }
+    const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, scene.view, coarse); });
+    std::string why;
+    if (pre.penetrating > max_penetrating)
+      why = "coarse check before ICP: through the bin floor (" + std::to_string(pre.penetrating) + " points)";
+    else if (pre.inlier_fraction < config.verify.precheck_inlier_fraction)
+      why = "coarse check before ICP: inlier fraction " + std::to_string(pre.inlier_fraction);
+    if (why.empty()) {
+      candidates.push_back({&h, pre.supported});
+      continue;
+    }
     Detection d;
     d.T_cam_obj = d.T_init = h.T_init;
     d.correspondences = h.votes;
     d.cluster = static_cast<int>(ci);
-    if (config.verify.precheck_inlier_fraction > 0) {
-      const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, scene.view, coarse); });
-      if (pre.inlier_fraction < config.verify.precheck_inlier_fraction) {
-        d.inlier_fraction = pre.inlier_fraction;
-        d.reason = "coarse check before ICP: inlier fraction " + std::to_string(pre.inlier_fraction);
-        out.rejected.push_back(d);
-        continue;
-      }
+    d.inlier_fraction = pre.inlier_fraction;
+    d.reason = why;
+    out.rejected.push_back(d);
+  }
+  // Best supported first; a part that already has max_icp_per_part refined hypotheses (its
+  // duplicates and rivals, enough for the ranking's ambiguity test) gets no more.
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.supported > b.supported; });
+  const double merge = config.rank.merge_fraction * model.diameter;
+  std::vector<std::pair<Eigen::Vector3d, int>> parts;  // accepted centre, hypotheses refined there
+  for (const auto& c : candidates) {
+    Detection d;
+    d.T_cam_obj = d.T_init = c.h->T_init;
+    d.correspondences = c.h->votes;
+    d.cluster = static_cast<int>(ci);
+    const Eigen::Vector3d centre = c.h->T_init * model.centroid;
+    auto part = std::find_if(parts.begin(), parts.end(),
+                             [&](const auto& p) { return (p.first - centre).norm() < merge; });
+    if (config.matcher.max_icp_per_part > 0 && part != parts.end() && part->second >= config.matcher.max_icp_per_part) {
+      d.reason = "not refined: " + std::to_string(part->second) + " hypotheses already refined on this part";
+      out.rejected.push_back(d);
+      continue;
     }
-    auto icp = timings.run("icp", [&] { return refineIcp(model, out.patch, h.T_init, config.icp); });
+    auto icp = timings.run("icp", [&] { return refineIcp(model, out.patch, c.h->T_init, config.icp); });
     auto ver = timings.run("verify", [&] { return verifyHypothesis(model, icp.T, scene.view, config.verify); });
     setRefined(d, icp, ver);
+    const Eigen::Vector3d refined = d.T_cam_obj * model.centroid;
+    part = std::find_if(parts.begin(), parts.end(),
+                        [&](const auto& p) { return (p.first - refined).norm() < merge; });
+    if (part != parts.end()) ++part->second;
+    else if (d.accepted) parts.push_back({refined, 1});
     (d.accepted ? out.accepted : out.rejected).push_back(d);
   }
   out.timings = timings.take();

@@ -49,10 +49,13 @@ void describe(V& v, RankConfig& c) {
 /// Which matcher produces the pose hypotheses of a cluster.
 struct MatcherConfig {
   std::string method = "shot_hough";  ///< "shot_hough" (thesis) or "ppf" (Drost 2010)
+  int max_icp_per_part = 0;           ///< refine at most this many hypotheses per found part (0: all)
 };
 template <class V>
 void describe(V& v, MatcherConfig& c) {
   v("method", c.method, "", "hypotheses from \"shot_hough\" (keypoints, SHOT, Hough) or \"ppf\"");
+  v("max_icp_per_part", c.max_icp_per_part, "",
+    "ICP at most this many hypotheses near an accepted part, best supported first (0: every hypothesis, thesis)");
 }
 
 /// Every parameter of the localization, one section per stage.

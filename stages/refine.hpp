@@ -17,6 +17,7 @@ struct IcpConfig {
   double transformation_epsilon = 1e-6;  ///< converged: squared translation step below (mm^2)
   double rotation_epsilon_deg = 0.001;   ///< ... and rotation step below (deg)
   double max_incidence_deg = 75.0;    ///< model points seen more obliquely are left out
+  bool dense_fine_pass = true;        ///< fine pass on the full surface (false: on the subsample)
   int polish_iterations = 0;          ///< accepted detections: a longer fine pass (0: none)
   double visibility_cell_mm = 3.0;    ///< z-buffer cell for the model's self-occlusion
   double observed_fraction = 0.1;     ///< final pass: directions weaker than this (of the best) stay put
@@ -31,6 +32,8 @@ void describe(V& v, IcpConfig& c) {
   v("transformation_epsilon", c.transformation_epsilon, "mm^2", "converged when the squared translation step is below this ...");
   v("rotation_epsilon_deg", c.rotation_epsilon_deg, "deg", "... and the rotation step below this");
   v("max_incidence_deg", c.max_incidence_deg, "deg", "model points seen more obliquely are left out");
+  v("dense_fine_pass", c.dense_fine_pass, "",
+    "fine pass of every hypothesis on the full model surface; false: on the verification subsample (4x fewer points; the polish is always dense)");
   v("polish_iterations", c.polish_iterations, "",
     "after ranking, the accepted detections get a fine pass this long (in-plane convergence on flat faces is slow); 0 skips it");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
