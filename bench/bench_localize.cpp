@@ -39,10 +39,13 @@ Case makeMilk(bool reference) {
 Case makeBin(bool reference, int downscale) {
   Case c;
   c.config = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
-  if (reference) {  // the thesis' matcher: SHOT + Hough, one neighbour, Hough threshold 5
+  if (reference) {  // the thesis' matcher: SHOT + Hough, one neighbour, Hough threshold 5,
+                    // every hypothesis refined once (no cap per part, no polish)
     c.config.matcher.method = "shot_hough";
+    c.config.matcher.max_icp_per_part = 0;
     c.config.match.neighbors = 1;
     c.config.hough.threshold = 5;
+    c.config.icp.polish_iterations = 0;
   }
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;
