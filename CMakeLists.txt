@@ -57,7 +57,7 @@ add_library(binpick_stages
   stages/clustering.cpp stages/normals.cpp stages/keypoints.cpp stages/shot.cpp
   stages/matching.cpp stages/hough.cpp stages/icp.cpp stages/verify.cpp stages/model.cpp
   stages/localize.cpp stages/ppf.cpp stages/synth.cpp)
-target_link_libraries(binpick_stages PUBLIC binpick_core nlohmann_json::nlohmann_json)
+target_link_libraries(binpick_stages PUBLIC binpick_core nlohmann_json::nlohmann_json TBB::tbb)
 binpick_warnings(binpick_stages)
 
 # Application layer: config files, model loading, pictures, reports.

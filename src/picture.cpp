@@ -134,7 +134,7 @@ void writeDetectionPicture(const std::string& path, const Cloud& scene,
   char summary[160];
   std::snprintf(summary, sizeof summary, "%s  %zu found, %zu rejected, %.0f ms",
                 options.title.c_str(), result.detections.size(), result.rejected.size(),
-                result.total_ms());
+                result.wall_ms > 0 ? result.wall_ms : result.total_ms());
   label(img, summary, cv::Point2d(img.cols / 2.0, 18), cv::Scalar(255, 255, 255));
   if (result.detections.empty())
     label(img, "no detections: " + result.reason, cv::Point2d(img.cols / 2.0, img.rows / 2.0),

@@ -125,6 +125,7 @@ nlohmann::json resultJson(const LocalizeResult& r, const Model& model,
   j["timings_ms"] = nlohmann::json::object();
   for (const auto& t : r.timings) j["timings_ms"][t.stage] = t.ms;
   j["total_ms"] = r.total_ms();
+  j["wall_ms"] = r.wall_ms;
   return j;
 }
 
@@ -164,7 +165,7 @@ std::string formatResult(const LocalizeResult& r, const Model& model,
   os << "rejected hypotheses: " << r.rejected.size() << "\n";
   os << "timings (ms):";
   for (const auto& t : r.timings) os << " " << t.stage << "=" << fmt("%.1f", t.ms);
-  os << " total=" << fmt("%.1f", r.total_ms()) << "\n";
+  os << " total=" << fmt("%.1f", r.total_ms()) << " wall=" << fmt("%.1f", r.wall_ms) << "\n";
   (void)model;
   return os.str();
 }

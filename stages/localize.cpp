@@ -1,5 +1,7 @@
 #include "stages/localize.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -271,6 +273,7 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
 
 LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
                         const LocalizeConfig& config, std::optional<Intrinsics> intrinsics) {
+  const auto t0 = Clock::now();
   const bool ppf = config.matcher.method == "ppf";
   if (ppf ? !model.ppf : (!model.index || model.features.size() == 0)) {
     LocalizeResult r;
@@ -279,10 +282,16 @@ LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
     return r;
   }
   PreparedScene prepared = prepareScene(scene, config, intrinsics);
-  std::vector<ClusterSearch> searches;
-  for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
-    searches.push_back(searchCluster(prepared, ci, model, config));
-  return gatherDetections(std::move(prepared), std::move(searches), model, config);
+  // Clusters are independent: searched in parallel in the caller's task arena (one thread per
+  // cluster at a time; the OpenMP classes inside run with config.normals.threads). The result
+  // does not depend on the schedule: gatherDetections sees them in cluster order.
+  std::vector<ClusterSearch> searches(prepared.clusters.size());
+  tbb::parallel_for(std::size_t{0}, prepared.clusters.size(), [&](std::size_t ci) {
+    searches[ci] = searchCluster(prepared, ci, model, config);
+  });
+  LocalizeResult r = gatherDetections(std::move(prepared), std::move(searches), model, config);
+  r.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return r;
 }
 
 }  // namespace binpick

@@ -124,7 +124,8 @@ struct LocalizeResult {
   std::size_t input_points = 0, preprocessed_points = 0, clusters = 0, hypotheses = 0;
   std::size_t scene_keypoints = 0;   ///< with a finite descriptor, over all clusters
   std::size_t matches = 0;           ///< descriptor correspondences, over all clusters
-  double total_ms() const;
+  double wall_ms = 0;                ///< elapsed, start to end (stages of parallel clusters overlap)
+  double total_ms() const;           ///< sum of the stage timings (CPU-side work; >= wall_ms when parallel)
 };
 
 /// Steps 3-6 of one scene, shared read-only by the searches of its clusters.
