@@ -81,6 +81,7 @@ binpick_warnings(binpick)
 
 add_subdirectory(motoplus)
 add_subdirectory(robot_link)
+include(cmake/cell.cmake)
 if(BINPICK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -8,3 +8,8 @@ add_executable(binpick_bench_robot bench_robot_link.cpp)
 target_link_libraries(binpick_bench_robot PRIVATE binpick_robot_link binpick_controller_sim_core
   benchmark::benchmark)
 binpick_warnings(binpick_bench_robot)
+
+# The cell's flow graph: pipelined vs sequential cycle with sleep-based stand-ins (issue 3).
+add_executable(binpick_bench_cycle bench_cycle.cpp)
+target_link_libraries(binpick_bench_cycle PRIVATE binpick_cell benchmark::benchmark)
+binpick_warnings(binpick_bench_cycle)

@@ -106,7 +106,7 @@ struct RobotLinkConfig {
 
 template <class V>
 void describe(V& v, RobotLinkConfig& c) {
-  v("kind", c.kind, "", "robot backend: motoplus (line protocol) | hses (UDP 10040)");
+  v("kind", c.kind, "", "robot backend: motoplus (line protocol) | hses (UDP 10040); the cell adds sim");
   v("host", c.host, "", "controller address (IPv4 or host name)");
   v("port", c.port, "", "controller port; 0 = 11000 (motoplus) or 10040 (hses)");
   v("approach_mm", c.approach_mm, "mm", ">= 0 overrides the approach of every pick; < 0 keeps it");

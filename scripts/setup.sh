@@ -12,6 +12,7 @@ packages=(
   libopencv-dev libopencv-contrib-dev
   libbenchmark-dev libgtest-dev
   libyaml-cpp-dev libspdlog-dev libcli11-dev nlohmann-json3-dev
+  libcpp-httplib-dev libsystemd-dev
 )
 
 missing=()

@@ -3,6 +3,8 @@
 #include "binpick/cloud_io.hpp"
 
 #include <filesystem>
+#include <initializer_list>
+#include <utility>
 
 namespace binpick {
 
@@ -11,6 +13,72 @@ namespace fs = std::filesystem;
 namespace {
 void positive(double v, const char* key) {
   if (!(v > 0)) throw ConfigError(std::string("config key '") + key + "' must be > 0");
+}
+void oneOf(const std::string& v, std::initializer_list<const char*> allowed, const char* key) {
+  std::string list;
+  for (const char* a : allowed) {
+    if (v == a) return;
+    list += (list.empty() ? "" : " | ") + std::string(a);
+  }
+  throw ConfigError(std::string("config key '") + key + "': expected " + list + ", got '" + v +
+                    "'");
+}
+
+void atLeast(double v, double lo, const char* key) {
+  if (!(v >= lo))
+    throw ConfigError(std::string("config key '") + key + "' must be >= " +
+                      std::to_string(static_cast<long long>(lo)));
+}
+
+void validateCell(const AppConfig& c) {
+  oneOf(c.camera.kind, {"synthetic", "files", "zivid"}, "camera.kind");
+  oneOf(c.robot.link.kind, {"sim", "motoplus", "hses"}, "robot.kind");
+  positive(c.camera.timeout_ms, "camera.timeout_ms");
+  atLeast(c.camera.retries, 0, "camera.retries");
+  positive(c.camera.backoff_min_ms, "camera.backoff_min_ms");
+  if (c.camera.backoff_max_ms < c.camera.backoff_min_ms)
+    throw ConfigError("config key 'camera.backoff_max_ms' must be >= 'backoff_min_ms'");
+  const auto& s = c.camera.synthetic;
+  atLeast(s.parts, 0, "camera.synthetic.parts");
+  atLeast(s.downscale, 1, "camera.synthetic.downscale");
+  atLeast(s.noise_mm, 0, "camera.synthetic.noise_mm");
+  atLeast(s.capture_ms, 0, "camera.synthetic.capture_ms");
+  positive(s.grasp_tolerance_mm, "camera.synthetic.grasp_tolerance_mm");
+  if (c.camera.kind == "files" && c.camera.files.path.empty())
+    throw ConfigError("config key 'camera.files.path' must name a directory or file (kind: files)");
+  if (!c.camera.files.units.empty()) {
+    try {
+      parseUnits(c.camera.files.units);
+    } catch (const std::exception&) {
+      throw ConfigError("config key 'camera.files.units': expected mm or m, got '" +
+                        c.camera.files.units + "'");
+    }
+  }
+  const auto& r = c.robot.sim;
+  for (const auto& [v, key] : {std::pair{r.pick_ms, "robot.sim.pick_ms"},
+                               {r.clear_ms, "robot.sim.clear_ms"},
+                               {r.place_ms, "robot.sim.place_ms"},
+                               {r.return_ms, "robot.sim.return_ms"}})
+    atLeast(v, 0, key);
+  positive(r.time_scale, "robot.sim.time_scale");
+  if (!(r.fail_rate >= 0 && r.fail_rate <= 1))
+    throw ConfigError("config key 'robot.sim.fail_rate' must be in 0..1");
+  if ((r.reach_min_mm.array() >= r.reach_max_mm.array()).any())
+    throw ConfigError("config key 'robot.sim.reach_min_mm' must be below 'reach_max_mm'");
+  if (c.robot.link.port < 0 || c.robot.link.port > 65535)
+    throw ConfigError("config key 'robot.port' must be in 0..65535");
+  const auto& g = c.cell;
+  atLeast(g.threads, 1, "cell.threads");
+  atLeast(g.frames_in_flight, 1, "cell.frames_in_flight");
+  atLeast(g.picks_per_scan, 1, "cell.picks_per_scan");
+  atLeast(g.stuck_scans, 1, "cell.stuck_scans");
+  atLeast(g.max_shakes, 0, "cell.max_shakes");
+  atLeast(g.neighbourhood, 0, "cell.neighbourhood");
+  atLeast(g.approach_mm, 0, "cell.approach_mm");
+  positive(g.empty_poll_ms, "cell.empty_poll_ms");
+  if (c.service.port < -1 || c.service.port > 65535)
+    throw ConfigError("config key 'service.port' must be in -1..65535");
+  positive(c.service.stop_timeout_ms, "service.stop_timeout_ms");
 }
 }  // namespace
 
@@ -51,17 +119,57 @@ void validate(const AppConfig& c) {
   positive(l.verify.inlier_mm, "localize.verify.inlier_mm");
   positive(l.model.sample_spacing_mm, "localize.model.sample_spacing_mm");
   positive(l.model.verify_spacing_mm, "localize.model.verify_spacing_mm");
+  validateCell(c);
 }
 
+namespace {
+/// The path keys of a config, resolved relative to the file that sets them.
+std::vector<std::string*> pathKeys(AppConfig& c) {
+  return {&c.part.model, &c.camera.files.path, &c.camera.zivid.settings_file,
+          &c.cell.hand_eye.file, &c.cell.reference.file};
+}
+
+void loadLayer(const std::string& file, AppConfig& c, int depth) {
+  if (depth > 8) throw ConfigError(file + ": config key 'base': profiles nest too deep (a cycle?)");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError("cannot read config file '" + file + "'");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError("config file '" + file + "': " + e.what());
+  }
+  if (root.IsMap() && root["base"] && root["base"].IsScalar()) {
+    fs::path base = root["base"].as<std::string>();
+    if (base.is_relative()) base = fs::path(file).parent_path() / base;
+    loadLayer(base.lexically_normal().string(), c, depth + 1);
+  }
+  AppConfig before = c;
+  try {
+    YamlLoader loader(root, "");
+    describe(loader, c);
+    loader.finish();
+  } catch (const ConfigError& e) {
+    throw ConfigError(file + ": " + e.what());
+  }
+  const auto was = pathKeys(before);
+  const auto now = pathKeys(c);
+  for (std::size_t i = 0; i < now.size(); ++i) {
+    std::string& p = *now[i];
+    if (p != *was[i] && !p.empty() && fs::path(p).is_relative())
+      p = (fs::path(file).parent_path() / p).lexically_normal().string();
+  }
+}
+}  // namespace
+
 AppConfig loadAppConfig(const std::string& file) {
-  AppConfig c = loadConfigFile<AppConfig>(file);
+  AppConfig c;
+  loadLayer(file, c, 0);
   try {
     validate(c);
   } catch (const ConfigError& e) {
     throw ConfigError(file + ": " + e.what());
   }
-  if (!c.part.model.empty() && fs::path(c.part.model).is_relative())
-    c.part.model = (fs::path(file).parent_path() / c.part.model).lexically_normal().string();
   return c;
 }
 

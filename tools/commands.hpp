@@ -16,6 +16,7 @@ Action addPose(CLI::App& app);
 Action addSynth(CLI::App& app);
 Action addDemo(CLI::App& app);
 Action addConfig(CLI::App& app);
+Action addRun(CLI::App& app);
 
 }  // namespace binpick::cli
 

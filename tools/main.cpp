@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   add(binpick::cli::addSynth);
   add(binpick::cli::addDemo);
   add(binpick::cli::addConfig);
+  add(binpick::cli::addRun);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

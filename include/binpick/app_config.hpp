@@ -3,6 +3,7 @@
 /// The YAML configuration of a cell. One file describes a cell; every key has a default and a
 /// comment (see `binpick config --defaults`), and an unknown key is an error that names it.
 
+#include "binpick/cell_config.hpp"
 #include "binpick/config_io.hpp"
 #include "stages/localize.hpp"
 
@@ -30,19 +31,33 @@ void describe(V& v, SceneConfig& c) {
   v("units", c.units, "", "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
 }
 
+/// A cell: the part, the scene unit and the localization (every tool), plus the camera, robot,
+/// flow graph and service sections that `binpick run` and `binpick demo` use.
 struct AppConfig {
+  std::string base;  ///< a profile this file extends: loaded first, keys here override it
   PartConfig part;
   SceneConfig scene;
   LocalizeConfig localize;
+  CameraConfig camera;
+  RobotConfig robot;
+  CellConfig cell;
+  ServiceConfig service;
 };
 template <class V>
 void describe(V& v, AppConfig& c) {
+  v("base", c.base, "",
+    "profile this file extends, relative to it (loaded first; keys given here override)");
   v.section("part", c.part, "the part to pick");
   v.section("scene", c.scene, "scene clouds");
   v.section("localize", c.localize, "localization pipeline, one section per stage");
+  v.section("camera", c.camera, "camera source of `binpick run`");
+  v.section("robot", c.robot, "robot backend of `binpick run`: sim | motoplus | hses");
+  v.section("cell", c.cell, "flow graph and pick logic of `binpick run`");
+  v.section("service", c.service, "status endpoint, logging and shutdown of `binpick run`");
 }
 
-/// Loads and validates a cell config. Paths inside it are resolved relative to its folder.
+/// Loads and validates a cell config. Paths inside it are resolved relative to its folder;
+/// with `base:` the named profile is loaded first and this file's keys override it.
 /// Throws ConfigError naming the file and key.
 AppConfig loadAppConfig(const std::string& file);
 

@@ -40,7 +40,9 @@ void usage() {
       "  --seed N             seed of the failure draw (default 1)\n"
       "  --fail-rate F        probability that a pick loses vacuum, 0..1 (default 0)\n"
       "  --heartbeat-ms N     controller HEARTBEAT period when idle (default 1000)\n"
-      "  --verbose N          0 errors, 1 info (default), 2 every line\n");
+      "  --verbose N          0 errors, 1 info (default), 2 every line\n"
+      "  --hses-only          leave the MotoPlus application out: only the BINPICK job and\n"
+      "                       HSES run, so an HSES client answers the job's events itself\n");
 }
 
 bool parse_int(const char* s, long lo, long hi, long* out) {
@@ -78,6 +80,7 @@ bool parse_box(const char* s, double mn[3], double mx[3]) {
 int main(int argc, char** argv) {
   using binpick::sim::JobConfig;
   long port = 11000, hses_port = 10040, verbose = 1, heartbeat = 1000;
+  bool hses_only = false;
   std::string bind_addr = "127.0.0.1";
   JobConfig job;
   BP_CONFIG cfg;
@@ -135,6 +138,8 @@ int main(int argc, char** argv) {
       ok = end != s && *end == '\0' && job.fail_rate >= 0.0 && job.fail_rate <= 1.0;
     } else if (a == "--heartbeat-ms") {
       ok = parse_int(need(a.c_str()), 10, 600000, &heartbeat);
+    } else if (a == "--hses-only") {
+      hses_only = true;
     } else if (a == "--verbose") {
       ok = parse_int(need("--verbose"), 0, 2, &verbose);
     } else {
@@ -174,12 +179,16 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cannot bind HSES udp %s:%ld\n", bind_addr.c_str(), hses_port);
     return 1;
   }
-  mpUsrRoot(0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
-  // wait until the server has bound its port (so scripts can read it from our first line)
+  // In HSES mode only the INFORM job runs on the controller: the application would answer
+  // the job's B011 events before the HSES client could see them.
   int bound = 0;
-  for (int k = 0; k < 200 && (bound = mpHostLastBoundPort()) == 0; ++k)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  if (bound == 0) {
+  if (!hses_only) {
+    mpUsrRoot(0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
+    // wait until the server has bound its port (so scripts can read it from our first line)
+    for (int k = 0; k < 200 && (bound = mpHostLastBoundPort()) == 0; ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!hses_only && bound == 0) {
     std::fprintf(stderr, "line protocol server did not bind %s:%ld\n", bind_addr.c_str(), port);
     bpServerRequestStop();
     mpHostJoinTasks();
@@ -197,8 +206,10 @@ int main(int argc, char** argv) {
   while (sig < 0) sig = sigtimedwait(&stop_set, nullptr, &ts);
 
   runner.stop();
-  bpServerRequestStop();
-  mpHostJoinTasks();
+  if (!hses_only) {
+    bpServerRequestStop();
+    mpHostJoinTasks();
+  }
   hses.stop();
   std::printf("binpick-controller-sim: signal %d, %llu picks taken, %llu placed, %llu failed\n", sig,
               static_cast<unsigned long long>(runner.picks_taken()),

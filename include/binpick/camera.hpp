@@ -1,0 +1,121 @@
+#pragma once
+/// \file camera.hpp
+/// Camera sources of the cell behind one small interface: file replay, the synthetic cell (a
+/// simulated bin that loses the parts the robot picks) and, when built with the Zivid SDK, a
+/// Zivid camera. Clouds are organized and in millimetres, camera frame, NaN where no return.
+
+#include "binpick/cell_config.hpp"
+#include "binpick/cloud_io.hpp"
+#include "binpick/types.hpp"
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace binpick {
+
+/// A part of a synthetic bin as the camera saw it (tests and the demo compare against it).
+struct TruthPart {
+  int part = -1;                                                 ///< stable id within the bin
+  Eigen::Isometry3d T_cam_obj = Eigen::Isometry3d::Identity();  ///< model -> camera, mm
+  double visible_fraction = 0;
+};
+
+/// One capture.
+struct Frame {
+  std::uint64_t id = 0;  ///< increasing per camera
+  std::chrono::system_clock::time_point stamp{};
+  CloudConstPtr cloud;   ///< organized, mm, camera frame
+  std::string source;    ///< camera name and, for files, the file
+  std::optional<Intrinsics> intrinsics;
+  std::vector<TruthPart> truth;  ///< synthetic sources only: the parts in the bin
+};
+using FramePtr = std::shared_ptr<const Frame>;
+
+/// A capture that failed (timeout, no device, unreadable file). The cell retries with backoff.
+class CameraError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Camera {
+ public:
+  virtual ~Camera() = default;
+  /// Blocks until a frame is there. Throws CameraError on failure or timeout.
+  virtual Frame capture() = 0;
+  /// A short name for logs and /status.
+  virtual std::string name() const = 0;
+};
+
+/// Replays PCD/PLY clouds in order (a directory sorted by name, one file, or a .txt list).
+class FileReplayCamera : public Camera {
+ public:
+  /// Throws CameraError when the path holds no cloud file.
+  FileReplayCamera(const FileCameraConfig& config, Units units);
+  Frame capture() override;
+  std::string name() const override { return "files"; }
+  const std::vector<std::string>& files() const { return files_; }
+
+ private:
+  std::vector<std::string> files_;
+  bool loop_;
+  Units units_;
+  std::size_t next_ = 0;
+  std::uint64_t id_ = 0;
+  std::mutex mu_;
+};
+
+/// A simulated bin under a Zivid-like camera (stages/synth.hpp). Keeps the state of the bin:
+/// `takePart` removes the part a grasp reaches (its neighbours may settle a little), and every
+/// capture renders what is left. An empty bin gives frames with the floor and walls only.
+class SyntheticCellCamera : public Camera {
+ public:
+  SyntheticCellCamera(Mesh part, const SyntheticCameraConfig& config);
+  Frame capture() override;
+  std::string name() const override { return "synthetic"; }
+
+  /// A grasp at the part origin `T_cam_obj` (camera frame): removes the nearest part within
+  /// grasp_tolerance_mm and returns its id, or -1 when the grasp reaches no part.
+  int takePart(const Eigen::Isometry3d& T_cam_obj);
+  /// Shakes the bin: the parts left are dropped again with a new seed. Returns false when the
+  /// bin is empty.
+  bool shake();
+  /// Parts still in the bin and, per part id, how often it was taken (0 or 1).
+  std::size_t partsLeft() const;
+  std::vector<int> takenCounts() const;
+  /// The camera pose above the bin floor (world frame of synth.hpp).
+  Eigen::Isometry3d T_cam_world() const { return T_cam_world_; }
+
+ private:
+  Mesh part_;
+  SyntheticCameraConfig config_;
+  mutable std::mutex mu_;
+  std::vector<int> ids_;                       ///< part id per pose
+  std::vector<Eigen::Isometry3d> T_world_obj_;  ///< parts still in the bin
+  std::vector<int> taken_;
+  Eigen::Isometry3d T_cam_world_ = Eigen::Isometry3d::Identity();
+  std::uint64_t id_ = 0;
+  std::uint64_t draws_ = 0;  ///< settle and shake draws, advance the seed
+};
+
+#if BINPICK_HAVE_ZIVID
+/// Zivid camera through the Zivid C++ SDK: connects at construction, one 3D capture per call.
+class ZividCamera : public Camera {
+ public:
+  explicit ZividCamera(const ZividCameraConfig& config);
+  ~ZividCamera() override;
+  Frame capture() override;
+  std::string name() const override { return "zivid"; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+#endif
+
+}  // namespace binpick

@@ -1,0 +1,189 @@
+/// \file camera.cpp
+/// File replay and the synthetic cell camera.
+
+#include "binpick/camera.hpp"
+
+#include "stages/synth.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <thread>
+
+namespace binpick {
+
+namespace fs = std::filesystem;
+
+namespace {
+bool isCloudFile(const fs::path& p) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  return e == ".pcd" || e == ".ply";
+}
+}  // namespace
+
+FileReplayCamera::FileReplayCamera(const FileCameraConfig& config, Units units)
+    : loop_(config.loop), units_(units) {
+  const fs::path p(config.path);
+  std::error_code ec;
+  if (fs::is_directory(p, ec)) {
+    for (const auto& e : fs::directory_iterator(p, ec))
+      if (e.is_regular_file() && isCloudFile(e.path())) files_.push_back(e.path().string());
+    std::sort(files_.begin(), files_.end());
+  } else if (p.extension() == ".txt") {
+    std::ifstream in(p);
+    if (!in) throw CameraError("camera.files.path: cannot read list '" + config.path + "'");
+    std::string line;
+    while (std::getline(in, line)) {
+      line.erase(0, line.find_first_not_of(" \t\r"));
+      line.erase(line.find_last_not_of(" \t\r") + 1);
+      if (line.empty() || line[0] == '#') continue;
+      fs::path f(line);
+      if (f.is_relative()) f = p.parent_path() / f;
+      files_.push_back(f.lexically_normal().string());
+    }
+  } else if (fs::is_regular_file(p, ec)) {
+    files_.push_back(p.string());
+  }
+  if (files_.empty())
+    throw CameraError("camera.files.path: no .pcd or .ply file in '" + config.path + "'");
+}
+
+Frame FileReplayCamera::capture() {
+  std::string file;
+  std::uint64_t id;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    if (next_ >= files_.size()) {
+      if (!loop_) throw CameraError("file replay: no more files (" +
+                                    std::to_string(files_.size()) + " replayed, loop off)");
+      next_ = 0;
+    }
+    file = files_[next_++];
+    id = id_++;
+  }
+  Frame f;
+  f.id = id;
+  f.stamp = std::chrono::system_clock::now();
+  f.source = "files:" + fs::path(file).filename().string();
+  try {
+    f.cloud = loadCloud(file, units_, CloudRole::Scene);
+  } catch (const std::exception& e) {
+    throw CameraError(std::string("file replay: ") + e.what());
+  }
+  return f;
+}
+
+// ------------------------------------------------------------------------------------------
+
+namespace {
+SynthConfig synthConfig(const SyntheticCameraConfig& c, std::uint64_t seed_offset, int count) {
+  SynthConfig s;
+  s.count = count;
+  s.seed = static_cast<std::uint64_t>(c.seed) + seed_offset;
+  s.downscale = c.downscale;
+  s.noise_mm = c.noise_mm;
+  return s;
+}
+
+/// Uniform in [0, 1) from the top 53 bits (portable, unlike std::uniform_real_distribution).
+double uniform(std::mt19937_64& g) { return static_cast<double>(g() >> 11) * 0x1.0p-53; }
+}  // namespace
+
+SyntheticCellCamera::SyntheticCellCamera(Mesh part, const SyntheticCameraConfig& config)
+    : part_(std::move(part)), config_(config) {
+  T_world_obj_ = dropParts(part_, synthConfig(config_, 0, config_.parts));
+  for (std::size_t i = 0; i < T_world_obj_.size(); ++i) ids_.push_back(static_cast<int>(i));
+  taken_.assign(T_world_obj_.size(), 0);
+  // The camera pose does not depend on the parts: render an empty bin once at a tiny size.
+  SynthConfig probe = synthConfig(config_, 0, 0);
+  probe.downscale = 16;
+  T_cam_world_ = renderScene(part_, {}, probe).T_cam_world;
+}
+
+Frame SyntheticCellCamera::capture() {
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<int> ids;
+  std::uint64_t id;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    poses = T_world_obj_;
+    ids = ids_;
+    id = id_++;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  // The noise differs per frame, as a real camera's does.
+  const SynthScene s = renderScene(part_, poses, synthConfig(config_, 1000 + id, 0));
+  Frame f;
+  f.id = id;
+  f.stamp = std::chrono::system_clock::now();
+  f.cloud = s.cloud;
+  f.intrinsics = s.intrinsics;
+  f.source = "synthetic";
+  for (std::size_t i = 0; i < s.instances.size(); ++i)
+    f.truth.push_back({ids[i], s.instances[i].T_cam_obj, s.instances[i].visible_fraction});
+  const auto until = start + std::chrono::microseconds(static_cast<long>(config_.capture_ms * 1e3));
+  std::this_thread::sleep_until(until);
+  return f;
+}
+
+int SyntheticCellCamera::takePart(const Eigen::Isometry3d& T_cam_obj) {
+  std::lock_guard<std::mutex> lk(mu_);
+  const Eigen::Vector3d p_world = T_cam_world_.inverse() * T_cam_obj.translation();
+  std::size_t best = T_world_obj_.size();
+  double best_d = config_.grasp_tolerance_mm;
+  for (std::size_t i = 0; i < T_world_obj_.size(); ++i) {
+    const double d = (T_world_obj_[i].translation() - p_world).norm();
+    if (d <= best_d) {
+      best_d = d;
+      best = i;
+    }
+  }
+  if (best == T_world_obj_.size()) return -1;
+  const int id = ids_[best];
+  const Eigen::Vector3d taken_at = T_world_obj_[best].translation();
+  T_world_obj_.erase(T_world_obj_.begin() + static_cast<long>(best));
+  ids_.erase(ids_.begin() + static_cast<long>(best));
+  ++taken_[static_cast<std::size_t>(id)];
+  // Neighbours settle: a small random shift in the floor plane and a turn about the vertical.
+  if (config_.settle_mm > 0) {
+    std::mt19937_64 g(static_cast<std::uint64_t>(config_.seed) * 7919u + ++draws_);
+    for (auto& T : T_world_obj_) {
+      const Eigen::Vector3d d = T.translation() - taken_at;
+      if (d.head<2>().norm() > config_.settle_radius_mm) continue;
+      const double a = 2.0 * 3.14159265358979323846 * uniform(g);
+      const double r = config_.settle_mm * uniform(g);
+      const double turn = (uniform(g) - 0.5) * 2.0 * config_.settle_mm / 40.0;  // ~40 mm arm
+      Eigen::Isometry3d S = Eigen::Isometry3d::Identity();
+      S.translation() = T.translation();
+      S.rotate(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()));
+      S.translate(-T.translation());
+      T = S * T;
+      T.translation() += Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0.0);
+    }
+  }
+  return id;
+}
+
+bool SyntheticCellCamera::shake() {
+  std::lock_guard<std::mutex> lk(mu_);
+  if (T_world_obj_.empty()) return false;
+  ++draws_;
+  T_world_obj_ = dropParts(
+      part_, synthConfig(config_, 100000 + draws_, static_cast<int>(T_world_obj_.size())));
+  return true;
+}
+
+std::size_t SyntheticCellCamera::partsLeft() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return T_world_obj_.size();
+}
+
+std::vector<int> SyntheticCellCamera::takenCounts() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return taken_;
+}
+
+}  // namespace binpick

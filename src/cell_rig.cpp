@@ -1,0 +1,100 @@
+/// \file cell_rig.cpp
+#include "binpick/cell_rig.hpp"
+
+#include "binpick/mesh.hpp"
+#include "binpick/model_io.hpp"
+#include "robot_link/robot_link.hpp"
+
+namespace binpick {
+
+std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) {
+  auto rig = std::make_unique<CellRig>();
+  rig->config = config;
+  rig->frames = resolvePickFrames(config.cell);
+  const Units scene_units = parseUnits(config.scene.units);
+
+  // camera
+  const std::string& kind = config.camera.kind;
+  if (kind == "synthetic") {
+    if (config.part.model.empty() || !isMeshFile(config.part.model))
+      throw ConfigError("config key 'camera.kind': a synthetic bin needs a mesh part.model (got '" +
+                        config.part.model + "')");
+    Mesh mesh = loadMesh(config.part.model, toMillimetres(parseUnits(config.part.units)));
+    auto cam = std::make_unique<SyntheticCellCamera>(std::move(mesh), config.camera.synthetic);
+    rig->synthetic = cam.get();
+    rig->camera = std::move(cam);
+  } else if (kind == "files") {
+    const Units u = config.camera.files.units.empty() ? scene_units
+                                                      : parseUnits(config.camera.files.units);
+    try {
+      rig->camera = std::make_unique<FileReplayCamera>(config.camera.files, u);
+    } catch (const CameraError& e) {
+      throw ConfigError(std::string("config key '") + e.what());
+    }
+  } else if (kind == "zivid") {
+#if BINPICK_HAVE_ZIVID
+    rig->camera = std::make_unique<ZividCamera>(config.camera.zivid);
+#else
+    throw ConfigError("config key 'camera.kind': zivid, but this build has no Zivid SDK "
+                      "(configure with the SDK installed; see README)");
+#endif
+  } else {
+    throw ConfigError("config key 'camera.kind': unknown '" + kind + "'");
+  }
+
+  // robot
+  SyntheticCellCamera* syn = rig->synthetic;
+  const PickFrames frames = rig->frames;
+  auto take = [syn, frames](const PickRequest& r) {
+    return syn->takePart(detectionFromPick(frames, r.T_rob_pick)) >= 0;
+  };
+  CellHooks hooks;
+  if (config.robot.link.kind == "sim") {
+    SimRobot::GraspHook grasp;
+    if (syn) grasp = take;
+    auto sim = std::make_unique<SimRobot>(config.robot.sim, grasp);
+    rig->sim = sim.get();
+    rig->robot = std::move(sim);
+  } else {
+    rig->robot = makeRobotLink(config.robot.link);
+    // A real robot's Picked takes the part out of the simulated bin.
+    if (syn) hooks.on_picked = [take](const PickRequest& r) { take(r); };
+  }
+  if (syn) hooks.shake_bin = [syn] { return syn->shake(); };
+
+  // localizer
+  Localizer loc;
+  if (options.localizer) {
+    loc = std::move(*options.localizer);
+  } else {
+    if (config.part.model.empty()) throw ConfigError("config key 'part.model' is empty");
+    rig->model = std::make_shared<const Model>(
+        loadModel(config.part.model, parseUnits(config.part.units), config.localize));
+    loc = pclLocalizer(rig->model, config.localize);
+  }
+
+  // the user's hooks after the rig's
+  CellHooks user = std::move(options.hooks);
+  if (user.shake_bin) hooks.shake_bin = user.shake_bin;
+  if (user.on_picked) {
+    auto mine = hooks.on_picked;
+    hooks.on_picked = [mine, u = user.on_picked](const PickRequest& r) {
+      if (mine) mine(r);
+      u(r);
+    };
+  }
+  hooks.on_pick_done = user.on_pick_done;
+  hooks.on_frame = user.on_frame;
+
+  CellSettings s;
+  s.cell = config.cell;
+  s.camera = config.camera;
+  s.limits = config.robot.link.limits;
+  s.frames = rig->frames;
+  s.log_cycles = config.service.log_cycles;
+  s.log = options.log;
+  rig->cell = std::make_unique<Cell>(s, *rig->camera, *rig->robot, std::move(loc), std::move(hooks));
+  return rig;
+}
+
+}  // namespace binpick

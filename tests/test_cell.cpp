@@ -1,0 +1,370 @@
+// The cell's flow graph with the truth localizer (fast, deterministic): bin emptied exactly,
+// frame order, no pick twice, back-pressure, rejection -> next candidate, camera failure and
+// recovery, shutdown in the middle of a cycle, the status endpoint while the graph is busy,
+// config errors naming the key.
+#include <gtest/gtest.h>
+
+#include "binpick/app_config.hpp"
+#include "binpick/camera.hpp"
+#include "binpick/cell.hpp"
+#include "binpick/mesh.hpp"
+#include "binpick/service.hpp"
+#include "binpick/sim_robot.hpp"
+
+#include <httplib.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <map>
+#include <set>
+
+namespace {
+
+using namespace binpick;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+Mesh bracket() { return loadMesh(std::string(BINPICK_TEST_DATA_DIR) + "/bracket.stl"); }
+
+std::shared_ptr<spdlog::logger> quietLog() {
+  auto l = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+  return l;
+}
+
+SyntheticCameraConfig smallBin(int parts, int seed = 3) {
+  SyntheticCameraConfig c;
+  c.parts = parts;
+  c.seed = seed;
+  c.downscale = 8;  // 240x150: the truth localizer needs only the visibility
+  c.settle_mm = 0.5;
+  return c;
+}
+
+SimRobotConfig fastRobot(double scale = 0.02) {
+  SimRobotConfig r;
+  r.time_scale = scale;  // 1400 ms of motion -> 28 ms
+  return r;
+}
+
+CellSettings settings(int frames_in_flight = 2, int picks_per_scan = 3) {
+  CellSettings s;
+  s.cell.frames_in_flight = frames_in_flight;
+  s.cell.picks_per_scan = picks_per_scan;
+  s.cell.empty_poll_ms = 50;
+  s.cell.stuck_scans = 2;
+  s.cell.max_shakes = 0;
+  s.camera.backoff_min_ms = 20;
+  s.camera.backoff_max_ms = 200;
+  s.frames = resolvePickFrames(s.cell);
+  s.log = quietLog();
+  return s;
+}
+
+bool ended(const CellStatus& s) {
+  return s.state == CellState::BinEmpty || s.state == CellState::NothingPickable;
+}
+
+/// The synthetic camera with the robot's grasp wired to it (as buildCell does).
+struct SynthRig {
+  explicit SynthRig(const SyntheticCameraConfig& cam, const SimRobotConfig& rob,
+                    const CellSettings& s)
+      : camera(bracket(), cam),
+        robot(rob, [this, f = s.frames](const PickRequest& r) {
+          return camera.takePart(detectionFromPick(f, r.T_rob_pick)) >= 0;
+        }) {}
+  SyntheticCellCamera camera;
+  SimRobot robot;
+};
+
+TEST(Cell, EmptiesTheBinPickingEveryPartExactlyOnce) {
+  const CellSettings s = settings();
+  SynthRig rig(smallBin(8), fastRobot(), s);
+  std::atomic<int> picked_hooks{0};
+  CellHooks hooks;
+  hooks.on_picked = [&](const PickRequest&) { ++picked_hooks; };
+  Cell cell(s, rig.camera, rig.robot, truthLocalizer({}), hooks);
+  cell.start();
+  ASSERT_TRUE(cell.waitFor(ended, 30s)) << toString(cell.status().state);
+  EXPECT_EQ(cell.status().state, CellState::BinEmpty) << cell.status().reason;
+  // pipelined: the empty scan may come while the last part is still being placed; stop()
+  // lets that pick finish
+  EXPECT_TRUE(cell.stop());
+  const CellStatus st = cell.status();
+  EXPECT_EQ(rig.camera.partsLeft(), 0u);
+  const auto taken = rig.camera.takenCounts();
+  ASSERT_EQ(taken.size(), 8u);
+  for (std::size_t i = 0; i < taken.size(); ++i) EXPECT_EQ(taken[i], 1) << "part " << i;
+  EXPECT_EQ(st.metrics.picks, 8u);
+  EXPECT_EQ(st.metrics.failures, 0u);
+  EXPECT_EQ(picked_hooks.load(), 8);
+  EXPECT_GE(st.metrics.empty_bin_events, 1u);
+  // several picks per scan: fewer frames than picks + the empty one
+  EXPECT_LT(st.metrics.frames, 9u);
+}
+
+TEST(Cell, DispatchesPicksInFrameOrderAndNeverTwice) {
+  CellSettings s = settings(2, 2);
+  SimRobotConfig r = fastRobot();
+  r.fail_rate = 0.3;  // failed grasps: next candidates and new scans
+  r.seed = 5;
+  SynthRig rig(smallBin(10, 4), r, s);
+  Cell cell(s, rig.camera, rig.robot, truthLocalizer({}));
+  cell.start();
+  ASSERT_TRUE(cell.waitFor(ended, 40s)) << toString(cell.status().state);
+  cell.stop();
+  const auto picks = cell.picks();
+  ASSERT_GE(picks.size(), 10u);
+  std::set<std::uint64_t> ids;
+  std::set<std::pair<std::uint64_t, int>> frame_rank;
+  for (std::size_t i = 0; i < picks.size(); ++i) {
+    EXPECT_TRUE(ids.insert(picks[i].request).second) << "request " << picks[i].request;
+    EXPECT_TRUE(frame_rank.insert({picks[i].frame_seq, picks[i].rank}).second)
+        << "frame " << picks[i].frame_seq << " detection " << picks[i].rank << " sent twice";
+    if (i > 0) {
+      EXPECT_GT(picks[i].request, picks[i - 1].request);
+      EXPECT_GE(picks[i].frame_seq, picks[i - 1].frame_seq) << "pick " << picks[i].request;
+    }
+  }
+  const auto st = cell.status();
+  EXPECT_GT(st.metrics.failures, 0u);
+  EXPECT_EQ(rig.robot.stats().failed, st.metrics.failures);
+  // every part that left the bin left it once
+  for (int t : rig.camera.takenCounts()) EXPECT_LE(t, 1);
+  EXPECT_EQ(st.metrics.picks + rig.camera.partsLeft(), 10u);
+}
+
+/// A camera that counts captures and where they happened relative to the robot.
+class CountingCamera : public Camera {
+ public:
+  explicit CountingCamera(Camera& inner) : inner_(inner) {}
+  Frame capture() override {
+    ++captures;
+    return inner_.capture();
+  }
+  std::string name() const override { return "counting"; }
+  std::atomic<int> captures{0};
+
+ private:
+  Camera& inner_;
+};
+
+TEST(Cell, SlowRobotNeverLetsFramesPileUp) {
+  for (int limit : {1, 2}) {
+    CellSettings s = settings(limit, 1);
+    SimRobotConfig r = fastRobot(0.2);  // 280 ms per pick against a ~1 ms localizer
+    SynthRig rig(smallBin(12), r, s);   // more parts than picks in the time observed
+    CountingCamera cam(rig.camera);
+    Cell cell(s, cam, rig.robot, truthLocalizer({}));
+    cell.start();
+    int max_seen = 0;
+    const auto until = Clock::now() + 1200ms;
+    while (Clock::now() < until) {
+      max_seen = std::max(max_seen, cell.status().frames_in_flight);
+      std::this_thread::sleep_for(2ms);
+    }
+    cell.stop();
+    const auto st = cell.status();
+    EXPECT_LE(max_seen, limit) << "limit " << limit;
+    EXPECT_EQ(st.max_frames_in_flight, limit) << "limit " << limit;  // reached, never passed
+    EXPECT_GE(st.metrics.picks, 2u);
+    // one capture per pick (plus the one in flight): the camera never runs ahead of the robot
+    EXPECT_LE(cam.captures.load(), static_cast<int>(st.metrics.dispatched) + 1) << limit;
+  }
+}
+
+TEST(Cell, SequentialCellCapturesOnlyAfterThePlace) {
+  // frames_in_flight 1: the next capture waits until the frame's pick has ended, so a
+  // capture never overlaps the place motion.
+  CellSettings s = settings(1, 1);
+  s.cell.pipelined = false;
+  SynthRig rig(smallBin(3), fastRobot(0.1), s);
+  Cell cell(s, rig.camera, rig.robot, truthLocalizer({}));
+  cell.start();
+  ASSERT_TRUE(cell.waitFor(ended, 20s));
+  cell.stop();
+  const auto frames = cell.frames();
+  ASSERT_GE(frames.size(), 3u);
+  for (std::size_t i = 1; i < frames.size(); ++i) EXPECT_LT(frames[i].hidden_ms, 1.0) << i;
+}
+
+TEST(Cell, RejectedPickSendsTheNextCandidateOfTheSameFrame) {
+  CellSettings s = settings(2, 1);
+  SimRobotConfig r = fastRobot();
+  r.reach_min_mm.y() = 0.0;  // the robot reaches only half of the bin (robot y >= 0)
+  SynthRig rig(smallBin(8, 6), r, s);
+  Cell cell(s, rig.camera, rig.robot, truthLocalizer({}));
+  cell.start();
+  ASSERT_TRUE(cell.waitFor(ended, 30s));
+  const CellState end_state = cell.status().state;
+  cell.stop();
+  const auto picks = cell.picks();
+  int same_frame = 0;
+  for (std::size_t i = 0; i + 1 < picks.size(); ++i) {
+    if (picks[i].outcome != PickOutcome::Rejected) continue;
+    EXPECT_EQ(picks[i].reason, "unreachable");
+    // the next request comes from the same frame (a lower-ranked detection) unless the
+    // frame had no other candidate
+    if (picks[i + 1].frame_seq == picks[i].frame_seq) {
+      EXPECT_GT(picks[i + 1].rank, picks[i].rank);
+      ++same_frame;
+    }
+  }
+  EXPECT_GT(same_frame, 0);
+  const auto st = cell.status();
+  EXPECT_GT(st.metrics.rejections, 0u);
+  EXPECT_GT(st.metrics.picks, 0u);
+  // parts out of reach stay: the cell says so instead of spinning
+  if (rig.camera.partsLeft() > 0) EXPECT_EQ(end_state, CellState::NothingPickable);
+  for (const auto& p : picks)
+    if (p.outcome == PickOutcome::Placed) EXPECT_GE(p.T_rob_pick.translation().y(), -1e-6);
+}
+
+/// Fails `failures` captures, then delegates.
+class FlakyCamera : public Camera {
+ public:
+  FlakyCamera(Camera& inner, int failures) : inner_(inner), left_(failures) {}
+  Frame capture() override {
+    times.push_back(Clock::now());
+    if (left_-- > 0) throw CameraError("no frame (simulated timeout)");
+    return inner_.capture();
+  }
+  std::string name() const override { return "flaky"; }
+  std::vector<Clock::time_point> times;  // only the camera thread touches it while running
+
+ private:
+  Camera& inner_;
+  int left_;
+};
+
+TEST(Cell, CameraFailureIsRetriedWithBackoffThenRecovers) {
+  CellSettings s = settings();
+  s.camera.retries = 2;
+  SynthRig rig(smallBin(3), fastRobot(), s);
+  FlakyCamera cam(rig.camera, 5);
+  Cell cell(s, cam, rig.robot, truthLocalizer({}));
+  cell.start();
+  EXPECT_TRUE(cell.waitFor([](const CellStatus& st) { return st.state == CellState::CameraError; }, 5s));
+  EXPECT_NE(cell.status().reason.find("simulated timeout"), std::string::npos);
+  ASSERT_TRUE(cell.waitFor(ended, 20s)) << toString(cell.status().state);
+  cell.stop();
+  const auto st = cell.status();
+  EXPECT_EQ(st.metrics.camera_errors, 5u);
+  EXPECT_EQ(st.metrics.picks, 3u);
+  ASSERT_GE(cam.times.size(), 6u);
+  // backoff 20, 40, 80, 160, 200 ms: no busy loop
+  const double first_five = std::chrono::duration<double, std::milli>(cam.times[5] - cam.times[0]).count();
+  EXPECT_GE(first_five, 20 + 40 + 80 + 160 - 5);
+  using Ms = std::chrono::duration<double, std::milli>;
+  EXPECT_GE(Ms(cam.times[1] - cam.times[0]).count(), 19.0);
+}
+
+TEST(Cell, StopsWithinTwoSecondsInTheMiddleOfACycle) {
+  CellSettings s = settings();
+  SimRobotConfig r;  // real time: 1.4 s per pick
+  SynthRig rig(smallBin(6), r, s);
+  TruthLocalizerOptions o;
+  o.prepare_ms = 100;
+  o.search_ms = 200;
+  Cell cell(s, rig.camera, rig.robot, truthLocalizer(o));
+  cell.start();
+  // in the middle: the first pick is moving and the next frame is being localized
+  ASSERT_TRUE(cell.waitFor([](const CellStatus& st) { return st.metrics.dispatched >= 1; }, 5s));
+  std::this_thread::sleep_for(500ms);
+  const auto t = Clock::now();
+  EXPECT_TRUE(cell.stop(1000ms, 1800ms));
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  EXPECT_LT(ms, 2000.0);
+  EXPECT_EQ(cell.status().state, CellState::Stopped);
+  EXPECT_FALSE(rig.robot.ready());
+  EXPECT_EQ(rig.robot.describeState(), "sim robot: stopped");
+}
+
+TEST(Cell, StatusEndpointAnswersWhileTheGraphIsBusy) {
+  CellSettings s = settings();
+  SynthRig rig(smallBin(3), fastRobot(), s);
+  TruthLocalizerOptions o;
+  o.search_ms = 800;  // the graph is busy in the search node
+  Cell cell(s, rig.camera, rig.robot, truthLocalizer(o));
+  StatusServer server({[&] { return cell.statusJson(); }, [&] { return cell.metricsText(); },
+                       [] { return std::string(); }});
+  const int port = server.start("127.0.0.1", 0);
+  cell.start();
+  std::this_thread::sleep_for(300ms);  // inside the first search
+  httplib::Client http("127.0.0.1", port);
+  http.set_read_timeout(1, 0);
+  const auto t = Clock::now();
+  auto res = http.Get("/status");
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_LT(ms, 500.0);
+  const auto j = nlohmann::json::parse(res->body);
+  EXPECT_EQ(j.at("state"), "running");
+  EXPECT_EQ(j.at("counters").at("frames"), 0);  // the first frame is still in the search
+  auto m = http.Get("/metrics");
+  ASSERT_TRUE(m);
+  EXPECT_NE(m->body.find("binpick_picks_total 0"), std::string::npos);
+  EXPECT_NE(m->body.find("binpick_camera_errors_total"), std::string::npos);
+  auto h = http.Get("/healthz");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  // and after the first frame, the stage histograms are there
+  ASSERT_TRUE(cell.waitFor([](const CellStatus& st) { return st.metrics.picks >= 1; }, 10s));
+  m = http.Get("/metrics");
+  ASSERT_TRUE(m);
+  EXPECT_NE(m->body.find("binpick_stage_seconds_count{stage=\"search\"} 1"), std::string::npos)
+      << m->body;
+  cell.stop();
+  server.stop();
+}
+
+TEST(Cell, MetricsHistogramIsCumulative) {
+  Histogram h;
+  h.observe(0.003);
+  h.observe(0.2);
+  h.observe(100);
+  const std::string t = h.text("x_seconds", "");
+  EXPECT_NE(t.find("x_seconds_bucket{le=\"0.005\"} 1"), std::string::npos) << t;
+  EXPECT_NE(t.find("x_seconds_bucket{le=\"0.25\"} 2"), std::string::npos) << t;
+  EXPECT_NE(t.find("x_seconds_bucket{le=\"60\"} 2"), std::string::npos) << t;
+  EXPECT_NE(t.find("x_seconds_bucket{le=\"+Inf\"} 3"), std::string::npos) << t;
+  EXPECT_NE(t.find("x_seconds_count 3"), std::string::npos) << t;
+}
+
+TEST(CellConfig, UnknownKeyIsRefusedNamingIt) {
+  try {
+    loadConfigString<AppConfig>("cell:\n  frames_in_fligth: 2\n");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'cell.frames_in_fligth'"), std::string::npos) << e.what();
+  }
+  AppConfig c = loadConfigString<AppConfig>("robot:\n  kind: simulated\n");
+  try {
+    validate(c);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'robot.kind'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CellConfig, ShippedCellProfilesLoad) {
+  for (const char* name : {"cell_sim.yaml", "cell_motoplus.yaml"}) {
+    const AppConfig c = loadAppConfig(configPath(name));
+    EXPECT_EQ(c.camera.kind, "synthetic") << name;
+  }
+  EXPECT_EQ(loadAppConfig(configPath("cell_sim.yaml")).robot.link.kind, "sim");
+  EXPECT_EQ(loadAppConfig(configPath("cell_motoplus.yaml")).robot.link.kind, "motoplus");
+}
+
+TEST(CellFrames, PickPoseMapsBackToTheDetection) {
+  const PickFrames f = resolvePickFrames(CellConfig{});
+  Detection d;
+  d.T_cam_obj = Eigen::Translation3d(10, -20, 950) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX());
+  const Eigen::Isometry3d back = detectionFromPick(f, pickPose(f, d));
+  EXPECT_LT((back.matrix() - d.T_cam_obj.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  // the default synthetic cell: camera 1 m above the floor, floor at robot z = -400
+  EXPECT_NEAR((f.T_rob_cam * Eigen::Vector3d(0, 0, 1000)).z(), -400.0, 1e-9);
+}
+
+}  // namespace

@@ -1,0 +1,254 @@
+// The cell as a process and with real parts: `binpick run` under SIGTERM and with a bad
+// config, the cell against the controller simulator (line protocol and HSES), and one run
+// with the real localizer on a small bin.
+#include <gtest/gtest.h>
+
+#include "binpick/app_config.hpp"
+#include "binpick/cell_rig.hpp"
+#include "binpick/mesh.hpp"
+#include "binpick/pose.hpp"
+#include "robot_link/robot_link.hpp"
+#include "robot_link/testing/link_test_support.hpp"
+
+#include <httplib.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+
+namespace {
+
+using namespace binpick;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+std::shared_ptr<spdlog::logger> quietLog() {
+  return std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+}
+
+fs::path writeConfig(const std::string& name, const std::string& text) {
+  const fs::path p = fs::temp_directory_path() / ("binpick_" + std::to_string(getpid()) + "_" + name);
+  std::ofstream(p) << text;
+  return p;
+}
+
+/// `binpick run` as a child process with its stderr on a pipe.
+struct RunProcess {
+  pid_t pid = -1;
+  int err = -1;
+  std::string log;
+  explicit RunProcess(const fs::path& config) {
+    int fds[2];
+    if (pipe(fds) != 0) return;
+    pid = fork();
+    if (pid == 0) {
+      dup2(fds[1], 2);
+      close(fds[0]);
+      close(fds[1]);
+      execl(BINPICK_BINARY, BINPICK_BINARY, "run", "--config", config.c_str(), nullptr);
+      _exit(127);
+    }
+    close(fds[1]);
+    err = fds[0];
+    fcntl(err, F_SETFL, O_NONBLOCK);
+  }
+  ~RunProcess() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+    if (err >= 0) close(err);
+  }
+  void drain(int timeout_ms) {
+    pollfd p{err, POLLIN, 0};
+    char buf[4096];
+    while (poll(&p, 1, timeout_ms) == 1) {
+      const ssize_t n = read(err, buf, sizeof(buf));
+      if (n <= 0) break;
+      log.append(buf, static_cast<std::size_t>(n));
+      timeout_ms = 0;
+    }
+  }
+  /// Waits for a log line matching `re`; returns its first group.
+  std::string waitFor(const std::regex& re, std::chrono::milliseconds timeout) {
+    const auto until = Clock::now() + timeout;
+    std::smatch m;
+    while (Clock::now() < until) {
+      drain(50);
+      if (std::regex_search(log, m, re)) return m.size() > 1 ? m[1].str() : m[0].str();
+    }
+    return "";
+  }
+  /// Waits for the exit; returns the wait status or -1 on timeout.
+  int waitExit(std::chrono::milliseconds timeout) {
+    const auto until = Clock::now() + timeout;
+    while (Clock::now() < until) {
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) == pid) {
+        pid = -1;
+        drain(0);
+        return st;
+      }
+      std::this_thread::sleep_for(5ms);
+    }
+    return -1;
+  }
+};
+
+TEST(CellRun, SigtermInTheMiddleOfACycleExitsZeroWithinTwoSeconds) {
+  const fs::path cfg = writeConfig("run.yaml", "base: " + configPath("cell_sim.yaml") + R"(
+camera:
+  synthetic: {parts: 4, downscale: 4}
+robot:
+  sim: {time_scale: 0.3}
+service:
+  port: 0
+)");
+  RunProcess run(cfg);
+  ASSERT_GT(run.pid, 0);
+  const std::string port = run.waitFor(std::regex("status endpoint http://127.0.0.1:(\\d+)/status"), 20s);
+  ASSERT_FALSE(port.empty()) << run.log;
+  httplib::Client http("127.0.0.1", std::stoi(port));
+  auto h = http.Get("/healthz");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  auto s = http.Get("/status");
+  ASSERT_TRUE(s);
+  EXPECT_NE(s->body.find("\"state\":\"running\""), std::string::npos) << s->body;
+  // mid-cycle: the first frame is being localized (PCL) or the robot is moving
+  std::this_thread::sleep_for(2500ms);
+  const auto t = Clock::now();
+  ASSERT_EQ(kill(run.pid, SIGTERM), 0);
+  const int st = run.waitExit(3s);
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  ASSERT_NE(st, -1) << "still running 3 s after SIGTERM\n" << run.log;
+  EXPECT_TRUE(WIFEXITED(st)) << run.log;
+  EXPECT_EQ(WEXITSTATUS(st), 0) << run.log;
+  EXPECT_LT(ms, 2000.0) << run.log;
+  EXPECT_NE(run.log.find("signal SIGTERM: stopping"), std::string::npos) << run.log;
+  fs::remove(cfg);
+}
+
+TEST(CellRun, ConfigWithAnUnknownKeyIsRefusedNamingIt) {
+  const fs::path cfg = writeConfig("bad.yaml", "base: " + configPath("cell_sim.yaml") +
+                                                   "\ncell:\n  pick_per_scan: 2\n");
+  RunProcess run(cfg);
+  const int st = run.waitExit(10s);
+  ASSERT_NE(st, -1);
+  EXPECT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 2);
+  EXPECT_NE(run.log.find("unknown config key 'cell.pick_per_scan'"), std::string::npos) << run.log;
+  EXPECT_NE(run.log.find("refusing to start"), std::string::npos) << run.log;
+  fs::remove(cfg);
+}
+
+/// The cell with the truth localizer and a synthetic bin against binpick-controller-sim.
+void pickSmallBinThrough(const RobotLinkConfig& link, binpick::testing::SimProcess& sim) {
+  SyntheticCameraConfig cc;
+  cc.parts = 3;
+  cc.downscale = 8;
+  SyntheticCellCamera camera(loadMesh(std::string(BINPICK_TEST_DATA_DIR) + "/bracket.stl"), cc);
+  auto robot = makeRobotLink(link);
+  CellSettings s;
+  s.cell.empty_poll_ms = 50;
+  s.frames = resolvePickFrames(s.cell);
+  s.limits = link.limits;
+  s.log = quietLog();
+  CellHooks hooks;
+  hooks.on_picked = [&](const PickRequest& r) {
+    camera.takePart(detectionFromPick(s.frames, r.T_rob_pick));
+  };
+  Cell cell(s, camera, *robot, truthLocalizer({}), hooks);
+  cell.start();
+  EXPECT_TRUE(cell.waitFor([](const CellStatus& st) { return st.state == CellState::BinEmpty; }, 30s))
+      << toString(cell.status().state) << " " << robot->describeState();
+  EXPECT_TRUE(cell.stop());
+  const auto st = cell.status();
+  EXPECT_EQ(st.metrics.picks, 3u);
+  EXPECT_EQ(camera.partsLeft(), 0u);
+  for (int t : camera.takenCounts()) EXPECT_EQ(t, 1);
+  robot->stop();
+  const auto summary = sim.terminate();
+  ASSERT_TRUE(summary.ok);
+  EXPECT_EQ(summary.taken, 3u);
+}
+
+TEST(CellRun, MotoPlusLinkAgainstTheControllerSimulator) {
+  binpick::testing::SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  RobotLinkConfig c;
+  c.kind = "motoplus";
+  c.port = sim.port();
+  c.motoplus.connect_timeout_ms = 300;
+  c.motoplus.heartbeat_ms = 100;
+  c.motoplus.busy_retry_ms = 30;
+  pickSmallBinThrough(c, sim);
+}
+
+TEST(CellRun, HsesLinkAgainstTheControllerSimulatorInHsesOnlyMode) {
+  binpick::testing::SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0, {"--hses-only"}));
+  RobotLinkConfig c;
+  c.kind = "hses";
+  c.port = sim.hsesPort();
+  c.hses.timeout_ms = 40;
+  c.hses.retries = 1;
+  c.hses.poll_ms = 5;
+  c.hses.status_ms = 50;
+  pickSmallBinThrough(c, sim);
+}
+
+TEST(CellEndToEnd, RealLocalizerPicksASmallBin) {
+  AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
+  cfg.camera.synthetic.parts = 3;
+  cfg.camera.synthetic.downscale = 3;
+  cfg.camera.synthetic.seed = 2;
+  cfg.robot.sim.time_scale = 0.1;
+  cfg.robot.sim.fail_rate = 0;
+  cfg.cell.stuck_scans = 2;
+  cfg.cell.max_shakes = 1;
+  cfg.cell.empty_poll_ms = 50;
+  std::mutex mu;
+  std::map<std::uint64_t, std::vector<TruthPart>> truth;
+  RigOptions opt;
+  opt.log = quietLog();
+  opt.hooks.on_frame = [&](const Frame& f, const LocalizeResult&, const FrameRecord& r) {
+    std::lock_guard<std::mutex> lk(mu);
+    truth[r.seq] = f.truth;
+  };
+  auto rig = buildCell(cfg, opt);
+  const auto t = Clock::now();
+  rig->cell->start();
+  ASSERT_TRUE(rig->cell->waitFor(
+      [](const CellStatus& s) {
+        return s.state == CellState::BinEmpty || s.state == CellState::NothingPickable;
+      },
+      60s));
+  rig->cell->stop(1000ms, 30s);
+  const double s = std::chrono::duration<double>(Clock::now() - t).count();
+  const auto picks = rig->cell->picks();
+  int placed = 0;
+  for (const auto& p : picks) {
+    if (p.outcome != PickOutcome::Placed) continue;
+    ++placed;
+    double best = 1e9;
+    for (const auto& k : truth[p.frame_seq]) best = std::min(best, translationDistance(k.T_cam_obj, p.T_cam_obj));
+    EXPECT_LT(best, 3.0) << "pick " << p.request;
+  }
+  EXPECT_GE(placed, 2) << s << " s";
+  for (int n : rig->synthetic->takenCounts()) EXPECT_LE(n, 1);
+  EXPECT_EQ(static_cast<std::size_t>(placed) + rig->synthetic->partsLeft(), 3u);
+  RecordProperty("seconds", std::to_string(s));
+}
+
+}  // namespace

@@ -1,0 +1,143 @@
+// binpick run: the cell as a service (systemd Type=notify), until SIGTERM/SIGINT.
+#include "commands.hpp"
+
+#include "binpick/app_config.hpp"
+#include "binpick/cell_rig.hpp"
+#include "binpick/service.hpp"
+
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdlib>
+#include <iostream>
+
+namespace binpick::cli {
+
+namespace {
+
+std::shared_ptr<spdlog::logger> stderrLogger() {
+  auto log = std::make_shared<spdlog::logger>("binpick",
+                                              std::make_shared<spdlog::sinks::stderr_sink_mt>());
+  // journald stamps every line itself; the time is kept for runs from a terminal.
+  log->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
+  log->flush_on(spdlog::level::info);
+  return log;
+}
+
+struct RunArgs {
+  std::string config;
+  int port = -2;  // -2: from the config
+};
+
+int runService(const RunArgs& a) {
+  // Block the stop signals before any thread exists, so every thread inherits the mask and
+  // only the sigtimedwait below sees them.
+  sigset_t stop_set;
+  sigemptyset(&stop_set);
+  sigaddset(&stop_set, SIGINT);
+  sigaddset(&stop_set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_set, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  AppConfig cfg;
+  try {
+    cfg = loadAppConfig(a.config);
+  } catch (const ConfigError& e) {
+    std::cerr << "binpick run: refusing to start: " << e.what() << "\n";
+    return 2;
+  }
+  if (a.port != -2) cfg.service.port = a.port;
+  auto log = stderrLogger();
+  log->info("binpick {} run: config {}, camera {}, robot {}, {} threads, {} frames in flight, "
+            "{} picks per scan",
+            BINPICK_VERSION, a.config, cfg.camera.kind, cfg.robot.link.kind, cfg.cell.threads,
+            cfg.cell.frames_in_flight, cfg.cell.picks_per_scan);
+  RigOptions opt;
+  opt.log = log;
+  std::unique_ptr<CellRig> rig;
+  try {
+    rig = buildCell(cfg, opt);
+  } catch (const ConfigError& e) {
+    std::cerr << "binpick run: refusing to start: " << e.what() << "\n";
+    return 2;
+  }
+  Cell& cell = *rig->cell;
+
+  std::unique_ptr<StatusServer> http;
+  if (cfg.service.port >= 0) {
+    StatusServer::Handlers h;
+    h.status_json = [&cell] { return cell.statusJson(); };
+    h.metrics_text = [&cell] { return cell.metricsText(); };
+    h.health = [&cell]() -> std::string {
+      const auto age = std::chrono::steady_clock::now() - cell.lastHeartbeat();
+      if (age > std::chrono::seconds(2)) return "supervisor stalled";
+      const CellStatus s = cell.status();
+      if (s.state == CellState::CameraError || s.state == CellState::RobotError)
+        return std::string(toString(s.state)) + ": " + s.reason;
+      return "";
+    };
+    http = std::make_unique<StatusServer>(h);
+    const int port = http->start(cfg.service.bind, cfg.service.port);
+    // Scripts and tests read the port from this line.
+    log->info("status endpoint http://{}:{}/status", cfg.service.bind, port);
+  }
+  cell.start();
+  systemd::ready("running");
+  const auto watchdog = systemd::watchdogPeriod();
+  if (watchdog) log->info("systemd watchdog every {} ms", watchdog->count() / 1000);
+
+  int sig = -1;
+  auto last_ping = std::chrono::steady_clock::now();
+  std::string last_state;
+  while (sig < 0) {
+    timespec ts{0, 100 * 1000 * 1000};
+    sig = sigtimedwait(&stop_set, nullptr, &ts);
+    const auto now = std::chrono::steady_clock::now();
+    // Ping only while the supervisor turns: a hung cell is restarted by systemd.
+    if (watchdog && now - last_ping >= *watchdog / 2 &&
+        now - cell.lastHeartbeat() < std::chrono::seconds(2)) {
+      systemd::watchdog();
+      last_ping = now;
+    }
+    const std::string st = toString(cell.status().state);
+    if (st != last_state) {
+      systemd::status(st);
+      last_state = st;
+    }
+  }
+  log->info("signal {}: stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+  systemd::stopping();
+  const auto finish = std::chrono::milliseconds(static_cast<long>(cfg.service.stop_timeout_ms));
+  const bool drained = cell.stop(finish, finish + std::chrono::milliseconds(300));
+  if (http) http->stop();
+  const CellStatus s = cell.status();
+  log->info("{} picks, {} failures, {} frames", s.metrics.picks, s.metrics.failures,
+            s.metrics.frames);
+  if (!drained) {
+    // A PCL call cannot be interrupted; the robot and camera are stopped, so leave now rather
+    // than miss the stop deadline (systemd would SIGKILL us).
+    log->warn("a localization is still running: exiting without waiting for it");
+    log->flush();
+    std::fflush(nullptr);
+    std::_Exit(0);
+  }
+  return 0;
+}
+
+}  // namespace
+
+Action addRun(CLI::App& app) {
+  auto* cmd = app.add_subcommand("run", "run the cell: camera, localization, robot (a service)");
+  cmd->footer("Runs until SIGTERM or SIGINT. Example:\n  binpick run --config config/cell_sim.yaml\n"
+              "  curl -s 127.0.0.1:8090/status");
+  auto a = std::make_shared<RunArgs>();
+  cmd->add_option("--config", a->config, "cell config YAML")->required();
+  cmd->add_option("--port", a->port, "status port (overrides service.port; 0 = any free)")
+      ->check(CLI::Range(-1, 65535));
+  return [a] { return runService(*a); };
+}
+
+}  // namespace binpick::cli
