@@ -25,7 +25,7 @@ endif()
 find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search features filters segmentation
              sample_consensus keypoints recognition registration surface)
 find_package(Eigen3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
 find_package(TBB REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
@@ -65,7 +65,8 @@ add_library(binpick_app
   src/app_config.cpp
   src/model_io.cpp
   src/picture.cpp
-  src/report.cpp)
+  src/report.cpp
+  src/board.cpp src/calibration.cpp src/teach.cpp)
 target_link_libraries(binpick_app PUBLIC binpick_stages ${OpenCV_LIBS} yaml-cpp
   nlohmann_json::nlohmann_json spdlog::spdlog)
 target_compile_definitions(binpick_app PUBLIC
@@ -75,7 +76,8 @@ binpick_warnings(binpick_app)
 
 add_executable(binpick
   tools/main.cpp tools/cmd_locate.cpp tools/cmd_pose.cpp tools/cmd_synth.cpp tools/cmd_demo.cpp
-  tools/cmd_config.cpp)
+  tools/cmd_config.cpp
+  tools/cmd_calibrate.cpp tools/cmd_teach.cpp)
 target_link_libraries(binpick PRIVATE binpick_app CLI11::CLI11)
 binpick_warnings(binpick)
 

@@ -16,6 +16,8 @@ Action addPose(CLI::App& app);
 Action addSynth(CLI::App& app);
 Action addDemo(CLI::App& app);
 Action addConfig(CLI::App& app);
+Action addCalibrate(CLI::App& app);
+Action addTeach(CLI::App& app);
 Action addRun(CLI::App& app);
 
 }  // namespace binpick::cli

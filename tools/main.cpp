@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
   add(binpick::cli::addSynth);
   add(binpick::cli::addDemo);
   add(binpick::cli::addConfig);
+  add(binpick::cli::addCalibrate);
+  add(binpick::cli::addTeach);
   add(binpick::cli::addRun);
   try {
     app.parse(argc, argv);

@@ -1,0 +1,123 @@
+// binpick teach: the model cloud and the taught reference pose of a part.
+#include <filesystem>
+#include <iostream>
+
+#include "binpick/app_config.hpp"
+#include "binpick/calibration.hpp"
+#include "binpick/cloud_io.hpp"
+#include "binpick/mesh.hpp"
+#include "binpick/pose.hpp"
+#include "binpick/report.hpp"
+#include "binpick/teach.hpp"
+#include "commands.hpp"
+
+namespace binpick::cli {
+
+namespace fs = std::filesystem;
+
+Action addTeach(CLI::App& app) {
+  auto* cmd = app.add_subcommand("teach",
+                                 "teach a part: model cloud from one capture (or a mesh) "
+                                 "and the reference pose T_rob_ref / T_cam_ref");
+  cmd->footer(
+      "Examples:\n"
+      "  binpick teach --capture part.pcd --hand-eye hand_eye.yaml --pvar 513422 -147647 -445163 "
+      "-1799952 21 -999981 --out-dir taught\n"
+      "  binpick teach --mesh tests/data/bracket.stl --hand-eye hand_eye.yaml --grasp-xyz 0 0 5 "
+      "--grasp-rxyz 180 0 0 --out-dir taught --config cell.yaml\n"
+      "The reference (--pvar in Yaskawa units, or --reference-file with T_rob_ref 4x4 / any robot\n"
+      "pose file) is the robot's TCP taught on the part as it lies in the capture.\n"
+      "Exit status: 0 taught, 2 bad input.");
+  struct Args {
+    std::string capture, mesh, hand_eye, reference_file, out_dir = "taught", config, units = "mm",
+                                                         name = "part";
+    std::vector<double> pvar, grasp_xyz, grasp_rxyz;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("--capture", a->capture,
+                  "organized cloud of the part alone in the bin (PCD/PLY)");
+  cmd->add_option("--mesh", a->mesh, "CAD mesh (STL/PLY) instead of a capture");
+  cmd->add_option("--hand-eye", a->hand_eye, "YAML with T_rob_cam (binpick calibrate's output)")
+      ->required();
+  cmd->add_option("--pvar", a->pvar,
+                  "taught TCP as P-variable X Y Z Rx Ry Rz (0.001 mm, 0.0001 deg)")
+      ->expected(6);
+  cmd->add_option("--reference-file", a->reference_file,
+                  "taught TCP: YAML with T_rob_ref (4x4) / T_rob_ref_pvar, or any robot pose file");
+  cmd->add_option("--grasp-xyz", a->grasp_xyz, "mesh: grasp offset in the CAD frame, mm")
+      ->expected(3);
+  cmd->add_option("--grasp-rxyz", a->grasp_rxyz, "mesh: grasp rotation, deg, R = Rz*Ry*Rx")
+      ->expected(3);
+  cmd->add_option("--out-dir", a->out_dir,
+                  "where part_model.pcd, part_model.png, reference.yaml go");
+  cmd->add_option("--name", a->name, "file name stem of the model (default: part)");
+  cmd->add_option("--units", a->units, "unit of the capture")->check(CLI::IsMember({"mm", "m"}));
+  cmd->add_option("--config", a->config,
+                  "cell config: its localize settings are used, and part.model and "
+                  "cell.reference.file are set in place (a .bak copy is kept)");
+  return [a] {
+    if (a->capture.empty() == a->mesh.empty())
+      throw std::runtime_error("give exactly one of --capture or --mesh");
+    const Eigen::Isometry3d T_rob_cam = loadPoseFile(a->hand_eye, "T_rob_cam");
+    fs::create_directories(a->out_dir);
+    TaughtReference ref;
+    if (!a->capture.empty()) {
+      Eigen::Isometry3d T_rob_ref;
+      if (a->pvar.size() == 6) {
+        PVar p{static_cast<std::int32_t>(a->pvar[0]), static_cast<std::int32_t>(a->pvar[1]),
+               static_cast<std::int32_t>(a->pvar[2]), static_cast<std::int32_t>(a->pvar[3]),
+               static_cast<std::int32_t>(a->pvar[4]), static_cast<std::int32_t>(a->pvar[5])};
+        T_rob_ref = pvarToPose(p);
+      } else if (!a->reference_file.empty()) {
+        try {
+          T_rob_ref = loadPoseFile(a->reference_file, "T_rob_ref");
+        } catch (const std::exception&) {
+          T_rob_ref = loadRobotPose(a->reference_file);
+        }
+      } else {
+        throw std::runtime_error(
+            "give the taught TCP: --pvar X Y Z Rx Ry Rz or --reference-file FILE");
+      }
+      const AppConfig cfg =
+          loadAppConfig(a->config.empty() ? configPath("bin_mm.yaml") : a->config);
+      std::vector<std::string> warnings;
+      const CloudPtr cap = loadCloud(a->capture, parseUnits(a->units), CloudRole::Scene, &warnings);
+      const TeachExtraction t = extractPart(*cap, cfg.localize);
+      for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
+      for (const auto& w : t.warnings) std::cerr << "warning: " << w << "\n";
+      const fs::path model = fs::path(a->out_dir) / (a->name + "_model.pcd");
+      saveCloud(*t.part, model);
+      const fs::path png = fs::path(a->out_dir) / (a->name + "_model.png");
+      writeTeachPicture(png, *cap, *t.part,
+                        a->name + ": " + std::to_string(t.part->size()) + " points kept");
+      std::cout << "capture " << a->capture << ": " << t.input_points << " points, " << t.cropped
+                << " in the crop box, " << t.after_outliers << " after outlier removal, "
+                << t.after_planes << " after plane removal, " << t.clusters << " clusters; kept "
+                << t.part->size() << " points\nmodel: " << model.string()
+                << "\npicture: " << png.string() << "\n";
+      ref = referenceFromCapture(fs::absolute(model).string(), T_rob_cam, T_rob_ref);
+    } else {
+      (void)loadMesh(a->mesh);  // fails early, naming the file, if it is no mesh
+      Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+      if (a->grasp_xyz.size() == 3)
+        G.translation() << a->grasp_xyz[0], a->grasp_xyz[1], a->grasp_xyz[2];
+      if (a->grasp_rxyz.size() == 3)
+        G.linear() = zyxToRotation(Eigen::Vector3d(
+            deg2rad(a->grasp_rxyz[0]), deg2rad(a->grasp_rxyz[1]), deg2rad(a->grasp_rxyz[2])));
+      ref = referenceFromMesh(fs::absolute(a->mesh).string(), T_rob_cam, G);
+    }
+    const fs::path out = fs::path(a->out_dir) / "reference.yaml";
+    writeReferenceYaml(out, ref, a->capture.empty() ? a->mesh : a->capture);
+    std::cout << "T_rob_ref:\n"
+              << formatMatrix(ref.T_rob_ref, 6) << "\nT_cam_ref:\n"
+              << formatMatrix(ref.T_cam_ref, 6) << "\nwrote " << out.string() << "\n";
+    if (!a->config.empty())
+      for (const auto& m : updateCellConfig(
+               a->config,
+               {{"part.model", ref.model}, {"cell.reference.file", fs::absolute(out).string()}}))
+        std::cout << a->config << ": " << m << "\n";
+    return 0;
+  };
+}
+
+}  // namespace binpick::cli
