@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(
-  build-essential cmake pkg-config ccache ninja-build
+  build-essential cmake pkg-config ccache ninja-build clang
   libpcl-dev libeigen3-dev libflann-dev libtbb-dev
   libopencv-dev libopencv-contrib-dev
   libbenchmark-dev libgtest-dev

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Runs binpick's test suite: the whole GoogleTest suite (ctest) on the Release build in build/,
-# then the pose, config and bad-input tests again under AddressSanitizer + UndefinedBehaviorSanitizer
-# in build-asan/, with the mesh and synthesis tests. Sets up dependencies and builds first when needed.
+# then the pose, config, bad-input, mesh, synthesis, controller-application and robot-link tests
+# again under AddressSanitizer + UndefinedBehaviorSanitizer in build-asan/, then the fuzzers.
+# Sets up dependencies and builds first when needed.
 #   scripts/test.sh            everything
 #   BINPICK_NO_ASAN=1 scripts/test.sh   skip the sanitizer pass (quicker while developing)
+#   BINPICK_FUZZ_SECONDS=N              run each libFuzzer target N s (default 60; 0 skips them)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)
@@ -19,10 +21,18 @@ fi
 if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBINPICK_SANITIZE=ON \
     -DBINPICK_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null
-  cmake --build build-asan -j "$jobs" --target test_bad_input test_pose test_mesh binpick
+  cmake --build build-asan -j "$jobs" --target test_bad_input test_pose test_mesh binpick \
+    binpick_motoplus_tests binpick_robot_link_tests
   # PCL's STL reader frees with a mismatched operator (a PCL bug, not ours); OpenMP's and
   # VTK's one-time allocations are reported as leaks at exit.
   export ASAN_OPTIONS=alloc_dealloc_mismatch=0:detect_leaks=0:abort_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  (cd build-asan && ctest --output-on-failure -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth|PoseFiles)')
+  (cd build-asan && ctest --output-on-failure -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth|PoseFiles|motoplus\.|robot_link\.)')
+fi
+
+# libFuzzer targets of the controller's line parser and the HSES decoder (clang, from setup.sh):
+# a crash, sanitizer report or failed round-trip property fails the run.
+fuzz_seconds="${BINPICK_FUZZ_SECONDS:-60}"
+if [ "$fuzz_seconds" != "0" ]; then
+  FUZZ_BUILD_JOBS="$jobs" scripts/fuzz.sh "$fuzz_seconds"
 fi
