@@ -19,7 +19,8 @@ fi
 (cd build && ctest --output-on-failure -j "$jobs")
 
 if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
-  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBINPICK_SANITIZE=ON \
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" \
+    -DCMAKE_C_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" -DBINPICK_SANITIZE=ON \
     -DBINPICK_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null
   cmake --build build-asan -j "$jobs" --target test_bad_input test_pose test_mesh binpick \
     binpick_motoplus_tests binpick_robot_link_tests
