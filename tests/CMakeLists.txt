@@ -20,3 +20,7 @@ binpick_test(test_calibration test_calibration.cpp)
 binpick_test(test_teach test_teach.cpp)
 add_dependencies(test_teach binpick)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cell_tests.cmake)
+add_test(NAME Docs.ConfigurationReferenceIsCurrent
+  COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick>
+    -D HEAD=${PROJECT_SOURCE_DIR}/docs/configuration.head.md
+    -D DOC=${PROJECT_SOURCE_DIR}/docs/configuration.md -P ${CMAKE_CURRENT_SOURCE_DIR}/check_config_doc.cmake)
