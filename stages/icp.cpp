@@ -1,5 +1,7 @@
 #include "stages/refine.hpp"
 
+#include "binpick/pose.hpp"
+
 #include <pcl/registration/icp.h>
 
 #include <Eigen/Eigenvalues>
@@ -51,7 +53,7 @@ std::optional<Eigen::Isometry3d> align(const CloudPtr& source, const CloudConstP
   icp.setTransformationEpsilon(config.transformation_epsilon);
   // PCL's default rotation threshold is cos(angle) > 1 - transformation_epsilon, i.e. 0.08 deg
   // per iteration for 1e-6: a slow in-plane crawl would count as converged.
-  icp.setTransformationRotationEpsilon(std::cos(config.rotation_epsilon_deg * 3.14159265358979323846 / 180.0));
+  icp.setTransformationRotationEpsilon(std::cos(deg2rad(config.rotation_epsilon_deg)));
   Cloud aligned;
   icp.align(aligned);
   if (!icp.hasConverged() || !icp.getFinalTransformation().allFinite()) return std::nullopt;
@@ -141,14 +143,11 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
   }
   return step;
 }
-}  // namespace
-
-namespace {
 /// Fine point-to-point pass (`iterations`) then the final point-to-plane pass, from T.
 bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& config, int iterations,
                   bool dense, Eigen::Isometry3d& T, IcpResult& r) {
-  const double cos_max = std::cos(config.max_incidence_deg * 3.14159265358979323846 / 180.0);
-  // Point to point, model onto scene, on the full surface. Only the model points the camera
+  const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
+  // Point to point, model onto scene (full surface, or the subsample). Only the model points the camera
   // sees take part: hidden faces would be pulled onto whatever lies behind the part. Model
   // points beyond the edge of the seen surface pull the part into place in the plane of a flat
   // face, which scene-to-model matching cannot see; that pull is weak (only the edges carry it),
@@ -181,7 +180,7 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   IcpResult r;
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
-  const double cos_max = std::cos(config.max_incidence_deg * 3.14159265358979323846 / 180.0);
+  const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
   Eigen::Isometry3d T = T_init;
   // Coarse, point to point: the visible verification subsample (2 mm voxels) onto the scene,
   // which has the wider basin of convergence.
