@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -20,6 +21,28 @@
 namespace binpick {
 
 namespace fs = std::filesystem;
+
+double viewThickness(const Cloud& part) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : part) mean += p.getVector3fMap().cast<double>();
+  mean /= static_cast<double>(std::max<std::size_t>(part.size(), 1));
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : part) {
+    const Eigen::Vector3d d = p.getVector3fMap().cast<double>() - mean;
+    cov += d * d.transpose();
+  }
+  cov /= static_cast<double>(std::max<std::size_t>(part.size(), 1));
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  return 4.0 * std::sqrt(std::max(eig.eigenvalues()(0), 0.0));
+}
+
+namespace {
+std::string fmtMm(double v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(1) << v;
+  return o.str();
+}
+}  // namespace
 
 TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& cfg) {
   TeachExtraction t;
@@ -46,6 +69,15 @@ TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& cfg) {
     t.warnings.push_back("a second cluster of " + std::to_string(clusters[1]->size()) +
                          " points (the kept one has " + std::to_string(clusters[0]->size()) +
                          "): teach with one part alone in view");
+  // A view that is one flat face fixes the part's in-plane rotation by its outline alone, and
+  // a rectangle or disc outline not even that (it matches itself turned by 180 degrees).
+  const double thickness = viewThickness(*t.part);
+  if (thickness < 2.0)
+    t.warnings.push_back("the kept view is nearly flat (" + fmtMm(thickness) +
+                         " mm across its plane): its in-plane rotation rests on the outline alone, "
+                         "and an outline that matches itself turned (a rectangle, a disc) is "
+                         "ambiguous; if the part has a stable pose that shows more than one "
+                         "face, teach that one");
   return t;
 }
 

@@ -1,66 +1,126 @@
-#include "stages/refine.hpp"
-
-#include "binpick/pose.hpp"
-
-#include <pcl/registration/icp.h>
-
 #include <Eigen/Eigenvalues>
-
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
+#include "binpick/pose.hpp"
+#include "stages/refine.hpp"
+
 namespace binpick {
 
-ScenePatch makeScenePatch(const CloudConstPtr& cloud) {
+ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals) {
   ScenePatch p;
   p.cloud = cloud;
+  if (normals && cloud && normals->size() == cloud->size()) p.normals = std::move(normals);
   p.tree = std::make_shared<pcl::search::KdTree<Point>>();
   if (cloud && !cloud->empty()) p.tree->setInputCloud(cloud);
   return p;
 }
 
 namespace {
-/// Model points the camera (at the origin) sees when the model is at T, in the camera frame:
-/// front-facing, not seen more obliquely than acos(cos_max), and not hidden behind another part
-/// of the model (an orthographic z-buffer along the ray to the part's centre; the inside of an L
-/// shades itself, and a shaded point would pull the model onto the face in front of it).
-CloudPtr visibleModel(const Cloud& points, const NormalCloud& normals, const Model& model,
+/// Model points the camera (at the origin) sees when the model is at T, with their normals, in
+/// the model frame: front-facing, not seen more obliquely than acos(cos_max), and not hidden
+/// behind another part of the model (an orthographic z-buffer along the ray to the part's
+/// centre; the inside of an L shades itself, and a shaded point would pull the model onto the
+/// face in front of it).
+struct Oriented {
+  std::vector<Eigen::Vector3d> p, n;
+  std::size_t size() const { return p.size(); }
+};
+Oriented visibleModel(const Cloud& points, const NormalCloud& normals, const Model& model,
                       const Eigen::Isometry3d& T, double cos_max, double cell_mm) {
-  auto out = std::make_shared<Cloud>();
+  Oriented out;
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d view = R.transpose() * (T * model.centroid).normalized();
   for (const int i : visibleFrom(points, normals, view, cell_mm)) {
     const auto k = static_cast<std::size_t>(i);
-    const Eigen::Vector3d p = T * points[k].getVector3fMap().cast<double>();
-    const Eigen::Vector3d n = R * normals[k].getNormalVector3fMap().cast<double>();
-    if (-n.dot(p.normalized()) < cos_max) continue;
-    out->push_back(Point(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+    const Eigen::Vector3d q = points[k].getVector3fMap().cast<double>();
+    const Eigen::Vector3d n = normals[k].getNormalVector3fMap().cast<double>();
+    if (-(R * n).dot((T * q).normalized()) < cos_max) continue;
+    out.p.push_back(q);
+    out.n.push_back(n);
   }
   return out;
 }
 
-/// One ICP run of `source` onto `target`; returns the correction (identity on failure).
-std::optional<Eigen::Isometry3d> align(const CloudPtr& source, const CloudConstPtr& target,
-                                       const std::shared_ptr<pcl::search::KdTree<Point>>& tree,
-                                       double distance, int iterations, const IcpConfig& config,
-                                       double* fitness) {
-  pcl::IterativeClosestPoint<Point, Point> icp;
-  icp.setInputSource(source);
-  icp.setInputTarget(target);
-  icp.setSearchMethodTarget(tree, true);  // built once, shared by every hypothesis
-  icp.setMaxCorrespondenceDistance(distance);
-  icp.setMaximumIterations(iterations);
-  icp.setTransformationEpsilon(config.transformation_epsilon);
-  // PCL's default rotation threshold is cos(angle) > 1 - transformation_epsilon, i.e. 0.08 deg
-  // per iteration for 1e-6: a slow in-plane crawl would count as converged.
-  icp.setTransformationRotationEpsilon(std::cos(deg2rad(config.rotation_epsilon_deg)));
-  Cloud aligned;
-  icp.align(aligned);
-  if (!icp.hasConverged() || !icp.getFinalTransformation().allFinite()) return std::nullopt;
-  Eigen::Isometry3d step(icp.getFinalTransformation().cast<double>());
-  step.linear() = Eigen::Quaterniond(step.rotation()).normalized().toRotationMatrix();
-  if (fitness) *fitness = icp.getFitnessScore(distance);
-  return step;
+/// Point-to-point ICP (Besl & McKay 1992) of model points (model frame) onto the scene patch
+/// from T: nearest scene point within `distance`, and, when the patch has normals, only pairs
+/// whose normals agree within `normal_compat_deg` (the orientation test of Zhang 1994; a side
+/// face that only one of the two views shows would otherwise drag the edge of the face next to
+/// it). Each step is the closed-form least-squares rigid motion (Umeyama 1991, no scale).
+/// Returns the refined pose, or nullopt when fewer than 10 pairs remain at the start.
+std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch& scene,
+                                       const Eigen::Isometry3d& T_init, double distance,
+                                       int iterations, const IcpConfig& config, double* fitness,
+                                       const Model& model) {
+  const double r2 = distance * distance;
+  const bool check_normals = scene.normals && config.normal_compat_deg < 180.0;
+  const double cos_n = std::cos(deg2rad(std::min(config.normal_compat_deg, 180.0)));
+  const double rot_eps = deg2rad(config.rotation_epsilon_deg);
+  Eigen::Isometry3d T = T_init;
+  Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(source.size()));
+  Eigen::Matrix3Xd dst(3, static_cast<Eigen::Index>(source.size()));
+  pcl::Indices nn(1);
+  std::vector<float> d2(1);
+  bool moved = false;
+  using Vector6 = Eigen::Matrix<double, 6, 1>;
+  Vector6 prev_twist = Vector6::Zero();
+  double prev_norm = 0;
+  int boost = 1;
+  const double length = std::max(0.5 * model.diameter, 1.0);
+  for (int it = 0; it < iterations; ++it) {
+    Eigen::Index m = 0;
+    double sum = 0;
+    const Eigen::Matrix3d R = T.linear();
+    for (std::size_t i = 0; i < source.size(); ++i) {
+      const Eigen::Vector3d p = T * source.p[i];
+      const Point pp(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                     static_cast<float>(p.z()));
+      if (scene.tree->nearestKSearch(pp, 1, nn, d2) != 1 || d2[0] > r2) continue;
+      const auto j = static_cast<std::size_t>(nn[0]);
+      if (check_normals) {
+        const Eigen::Vector3d ns = (*scene.normals)[j].getNormalVector3fMap().cast<double>();
+        if (ns.allFinite() && (R * source.n[i]).dot(ns) < cos_n) continue;
+      }
+      src.col(m) = p;
+      dst.col(m) = (*scene.cloud)[j].getVector3fMap().cast<double>();
+      sum += d2[0];
+      ++m;
+    }
+    if (m < 10) {
+      if (!moved) return std::nullopt;
+      break;
+    }
+    if (fitness) *fitness = sum / static_cast<double>(m);
+    const Eigen::Isometry3d step(
+        Eigen::Matrix4d(Eigen::umeyama(src.leftCols(m), dst.leftCols(m), false)));
+    if (!step.matrix().allFinite()) return std::nullopt;
+    const Eigen::AngleAxisd aa(step.linear());
+    // The step as a twist about the part's centre (rotation scaled by its radius), to compare
+    // the directions of successive steps.
+    const Eigen::Vector3d c = T * model.centroid;
+    Vector6 twist;
+    twist << aa.angle() * aa.axis() * length, step * c - c;
+    // Accelerated ICP (Besl & McKay 1992, sec. IV-C, here as a doubling step length): while
+    // successive steps point the same way, as in the slow crawl of a flat face along its own
+    // plane, the step is repeated up to 16 times; a turn resets it.
+    const double norm = twist.norm();
+    if (norm > 0 && prev_norm > 0 && twist.dot(prev_twist) > 0.95 * norm * prev_norm)
+      boost = std::min(2 * boost, 16);
+    else
+      boost = 1;
+    prev_twist = twist;
+    prev_norm = norm;
+    Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
+    scaled.linear() = Eigen::AngleAxisd(boost * aa.angle(), aa.axis()).toRotationMatrix();
+    scaled.translation() = c + boost * (step * c - c) - scaled.linear() * c;
+    T = scaled * T;
+    moved = true;
+    if (step.translation().squaredNorm() < config.transformation_epsilon && aa.angle() < rot_eps)
+      break;
+  }
+  T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
+  return T;
 }
 /// The scene points within `distance` of the model posed at T, brought into the model frame.
 std::vector<Eigen::Vector3d> scenePointsOnModel(const Model& model, const Cloud& scene,
@@ -110,7 +170,8 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
     int used = 0;
     for (const auto& s : source) {
       const Eigen::Vector3d p = step * s;
-      const Point pp(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+      const Point pp(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                     static_cast<float>(p.z()));
       if (model.tree->nearestKSearch(pp, 1, nn, d2) != 1 || d2[0] > r2) continue;
       const auto idx = static_cast<std::size_t>(nn[0]);
       const Eigen::Vector3d n = (*model.normals)[idx].getNormalVector3fMap().cast<double>();
@@ -130,43 +191,48 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
     Vector6d inv = Vector6d::Zero();
     for (int k = 0; k < 6; ++k)
       if (lambda(k) > config.observed_fraction * lambda(5)) inv(k) = 1.0 / lambda(k);
-    const Vector6d x =
-        -(eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose() * g).cwiseProduct(scale);
+    const Vector6d x = -(eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose() * g)
+                            .cwiseProduct(scale);
     if (!x.allFinite()) return std::nullopt;
     Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
     const double angle = x.head<3>().norm();
-    if (angle > 0) delta.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
+    if (angle > 0)
+      delta.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
     delta.translation() = x.tail<3>();
     step = delta * step;
     // Converged when the step moves no point of the part by more than sqrt(epsilon) mm.
-    if (std::pow(angle * length, 2) + x.tail<3>().squaredNorm() < config.transformation_epsilon) break;
+    if (std::pow(angle * length, 2) + x.tail<3>().squaredNorm() < config.transformation_epsilon)
+      break;
   }
   return step;
 }
 /// Fine point-to-point pass (`iterations`) then the final point-to-plane pass, from T.
-bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& config, int iterations,
-                  bool dense, Eigen::Isometry3d& T, IcpResult& r) {
+bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& config,
+                  int iterations, bool dense, Eigen::Isometry3d& T, IcpResult& r) {
   const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
-  // Point to point, model onto scene (full surface, or the subsample). Only the model points the camera
-  // sees take part: hidden faces would be pulled onto whatever lies behind the part. Model
+  // Point to point, model onto scene (full surface, or the subsample). Only the model points the
+  // camera sees take part: hidden faces would be pulled onto whatever lies behind the part. Model
   // points beyond the edge of the seen surface pull the part into place in the plane of a flat
   // face, which scene-to-model matching cannot see; that pull is weak (only the edges carry it),
   // so this pass converges slowly in the plane and gets its own iteration count.
-  auto source = dense ? visibleModel(*model.points, *model.normals, model, T, cos_max, config.visibility_cell_mm)
+  auto source = dense ? visibleModel(*model.points, *model.normals, model, T, cos_max,
+                                     config.visibility_cell_mm)
                       : visibleModel(*model.verify_points, *model.verify_normals, model, T, cos_max,
                                      config.visibility_cell_mm);
-  if (source->size() < 10) return false;
-  const auto step = align(source, scene.cloud, scene.tree, config.fine_distance_mm, iterations, config, &r.fitness);
-  if (!step) return false;
-  T = *step * T;
-  r.scene_points = static_cast<int>(source->size());
+  if (source.size() < 10) return false;
+  const auto fine =
+      align(source, scene, T, config.fine_distance_mm, iterations, config, &r.fitness, model);
+  if (!fine) return false;
+  T = *fine;
+  r.scene_points = static_cast<int>(source.size());
   if (config.final_distance_mm > 0) {
     // Final, point to plane, scene onto model: every scene point on the part has a true
     // counterpart on the model with an exact normal, so depth and tilt settle precisely where
     // point to point crawls on flat faces.
     const auto on_model = scenePointsOnModel(model, *scene.cloud, T, config.final_distance_mm);
     if (on_model.size() >= 10) {
-      const auto fin = alignToSurface(on_model, model, config.final_distance_mm, config, &r.fitness);
+      const auto fin =
+          alignToSurface(on_model, model, config.final_distance_mm, config, &r.fitness);
       if (fin) T = T * fin->inverse();  // fin maps the scene (model frame) onto the model
       r.scene_points = static_cast<int>(on_model.size());
     }
@@ -186,12 +252,13 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   // which has the wider basin of convergence.
   auto source = visibleModel(*model.verify_points, *model.verify_normals, model, T, cos_max,
                              config.visibility_cell_mm);
-  if (source->size() < 10) return r;
-  const auto step = align(source, scene.cloud, scene.tree, config.coarse_distance_mm,
-                          config.max_iterations, config, &r.fitness);
-  if (!step) return r;
-  T = *step * T;
-  if (!fineAndFinal(model, scene, config, config.fine_iterations, config.dense_fine_pass, T, r)) return r;
+  if (source.size() < 10) return r;
+  const auto coarse = align(source, scene, T, config.coarse_distance_mm, config.max_iterations,
+                            config, &r.fitness, model);
+  if (!coarse) return r;
+  T = *coarse;
+  if (!fineAndFinal(model, scene, config, config.fine_iterations, config.dense_fine_pass, T, r))
+    return r;
   r.converged = true;
   r.T = T;
   r.T_icp = T * T_init.inverse();  // eq. 18: T = T_icp * T_init

@@ -158,7 +158,7 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
     out.matches = matches.size();
   }
   out.hypotheses = hypotheses.size();
-  if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster); });
+  if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster, normals); });
   // Cheap rejection first: a hypothesis far from the surface or through the bin floor never
   // reaches ICP (checked at the coarse distance, with twice its depth tolerance).
   VerifyConfig coarse = config.verify;

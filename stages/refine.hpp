@@ -2,25 +2,27 @@
 /// \file refine.hpp
 /// Step 12: ICP refinement of a hypothesis (Besl & McKay 1992), coarse to fine.
 
-#include "stages/model.hpp"
-
 #include <optional>
+
+#include "stages/model.hpp"
 
 namespace binpick {
 
 struct IcpConfig {
-  int max_iterations = 30;            ///< coarse pass (on the 2 mm model subsample)
-  int fine_iterations = 15;           ///< fine and final passes
-  double coarse_distance_mm = 5.0;    ///< first pass: correspondences closer than this
-  double fine_distance_mm = 1.5;      ///< second pass
-  double final_distance_mm = 1.0;     ///< third pass; 0 skips it
+  int max_iterations = 30;               ///< coarse pass (on the 2 mm model subsample)
+  int fine_iterations = 15;              ///< fine and final passes
+  double coarse_distance_mm = 5.0;       ///< first pass: correspondences closer than this
+  double fine_distance_mm = 1.5;         ///< second pass
+  double final_distance_mm = 1.0;        ///< third pass; 0 skips it
   double transformation_epsilon = 1e-6;  ///< converged: squared translation step below (mm^2)
   double rotation_epsilon_deg = 0.001;   ///< ... and rotation step below (deg)
-  double max_incidence_deg = 75.0;    ///< model points seen more obliquely are left out
-  bool dense_fine_pass = true;        ///< fine pass on the full surface (false: on the subsample)
-  int polish_iterations = 0;          ///< accepted detections: a longer fine pass (0: none)
-  double visibility_cell_mm = 3.0;    ///< z-buffer cell for the model's self-occlusion
-  double observed_fraction = 0.1;     ///< final pass: directions weaker than this (of the best) stay put
+  double max_incidence_deg = 75.0;       ///< model points seen more obliquely are left out
+  bool dense_fine_pass = true;      ///< fine pass on the full surface (false: on the subsample)
+  int polish_iterations = 0;        ///< accepted detections: a longer fine pass (0: none)
+  double visibility_cell_mm = 3.0;  ///< z-buffer cell for the model's self-occlusion
+  double observed_fraction =
+      0.1;  ///< final pass: directions weaker than this (of the best) stay put
+  double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
@@ -28,33 +30,44 @@ void describe(V& v, IcpConfig& c) {
   v("fine_iterations", c.fine_iterations, "", "ICP iterations of the fine and final passes");
   v("coarse_distance_mm", c.coarse_distance_mm, "mm", "max correspondence distance, first pass");
   v("fine_distance_mm", c.fine_distance_mm, "mm", "max correspondence distance, second pass");
-  v("final_distance_mm", c.final_distance_mm, "mm", "third pass (scene to model, point to plane); 0 skips it");
-  v("transformation_epsilon", c.transformation_epsilon, "mm^2", "converged when the squared translation step is below this ...");
+  v("final_distance_mm", c.final_distance_mm, "mm",
+    "third pass (scene to model, point to plane); 0 skips it");
+  v("transformation_epsilon", c.transformation_epsilon, "mm^2",
+    "converged when the squared translation step is below this ...");
   v("rotation_epsilon_deg", c.rotation_epsilon_deg, "deg", "... and the rotation step below this");
-  v("max_incidence_deg", c.max_incidence_deg, "deg", "model points seen more obliquely are left out");
+  v("max_incidence_deg", c.max_incidence_deg, "deg",
+    "model points seen more obliquely are left out");
   v("dense_fine_pass", c.dense_fine_pass, "",
-    "fine pass of every hypothesis on the full model surface; false: on the verification subsample (4x fewer points; the polish is always dense)");
+    "fine pass of every hypothesis on the full model surface; false: on the verification subsample "
+    "(4x fewer points; the polish is always dense)");
   v("polish_iterations", c.polish_iterations, "",
-    "after ranking, the accepted detections get a fine pass this long (in-plane convergence on flat faces is slow); 0 skips it");
+    "after ranking, the accepted detections get a fine pass this long (in-plane convergence on "
+    "flat faces is slow); 0 skips it");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
     "z-buffer cell of the model's self-occlusion test; larger than the model's sample spacing");
   v("observed_fraction", c.observed_fraction, "",
-    "final pass: pose directions observed less than this fraction of the best one are left as they are");
+    "final pass: pose directions observed less than this fraction of the best one are left as they "
+    "are");
+  v("normal_compat_deg", c.normal_compat_deg, "deg",
+    "point-to-point passes: a model point and its nearest scene point whose normals differ more "
+    "than this are no pair (a side face seen in one view only pulls an edge); 180 disables");
 }
 
 struct IcpResult {
   Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();  ///< eq. 18: T = T_icp * T_init
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();      ///< refined model -> scene
   bool converged = false;
-  double fitness = 0;      ///< mean squared correspondence distance, mm^2
-  int scene_points = 0;    ///< scene points used
+  double fitness = 0;    ///< mean squared correspondence distance, mm^2
+  int scene_points = 0;  ///< scene points used
 };
 /// A scene cluster with its kd-tree, built once and shared by every hypothesis on it.
 struct ScenePatch {
   CloudConstPtr cloud;
+  NormalCloudConstPtr normals;  ///< per point of `cloud`, towards the camera; may be null
   std::shared_ptr<pcl::search::KdTree<Point>> tree;
 };
-ScenePatch makeScenePatch(const CloudConstPtr& cloud);
+/// `normals` (same size as `cloud`, or null: no normal compatibility test).
+ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals = nullptr);
 
 /// Three ICP passes. Coarse and fine, point to point: the model points that face the camera at
 /// the current pose (2 mm subsample, then full surface) onto the scene patch; hidden faces would

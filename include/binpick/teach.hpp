@@ -32,6 +32,11 @@ struct TeachExtraction {
 /// which step left nothing.
 TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& config);
 
+/// How far a view of a part extends across its best-fitting plane: four standard deviations
+/// along the least principal axis, mm. Under 2 mm, extractPart() warns that the view is one
+/// flat face.
+double viewThickness(const Cloud& part);
+
 /// A grey depth picture of the capture with the kept points in green (organized captures are
 /// drawn through intrinsics estimated from the cloud, others top-down).
 void writeTeachPicture(const std::filesystem::path& path, const Cloud& capture, const Cloud& kept,
