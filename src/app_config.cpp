@@ -179,14 +179,34 @@ std::string findIn(const std::vector<fs::path>& dirs, const std::string& name) {
     if (fs::exists(d / name)) return (d / name).string();
   return (dirs.front() / name).string();
 }
+
+/// <prefix>/share/binpick when this executable runs from <prefix>/bin of an install (the .deb:
+/// /usr/bin/binpick -> /usr/share/binpick), else empty. Computed from /proc/self/exe, so an
+/// installed tree can be moved (cmake --install --prefix, DESTDIR) and still finds its data,
+/// while a binary in the build tree keeps using the source tree.
+fs::path installedShareDir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec || exe.parent_path().filename() != "bin") return {};
+  const fs::path share = exe.parent_path().parent_path() / "share" / "binpick";
+  return fs::is_directory(share, ec) ? share : fs::path();
+}
+
+std::vector<fs::path> searchDirs(const char* source_dir, const char* sub) {
+  std::vector<fs::path> dirs;
+  if (const fs::path share = installedShareDir(); !share.empty()) dirs.push_back(share / sub);
+  dirs.emplace_back(source_dir);
+  dirs.push_back(fs::path("/usr/share/binpick") / sub);
+  return dirs;
+}
 }  // namespace
 
 std::string configPath(const std::string& name) {
-  return findIn({BINPICK_CONFIG_DIR, "/usr/share/binpick/config"}, name);
+  return findIn(searchDirs(BINPICK_CONFIG_DIR, "config"), name);
 }
 
 std::string dataPath(const std::string& name) {
-  return findIn({BINPICK_DATA_DIR, "/usr/share/binpick/data"}, name);
+  return findIn(searchDirs(BINPICK_DATA_DIR, "data"), name);
 }
 
 }  // namespace binpick

@@ -65,9 +65,11 @@ AppConfig loadAppConfig(const std::string& file);
 /// Throws ConfigError naming the key.
 void validate(const AppConfig& config);
 
-/// The config profiles shipped in config/ (searched next to the sources, then the install).
+/// The config profiles shipped in config/: searched in <prefix>/share/binpick/config when this
+/// binary runs from an install (<prefix>/bin), then next to the sources, then /usr/share/binpick.
 std::string configPath(const std::string& name);
-/// A data file shipped in tests/data (meshes, the PCL clouds, demo scenes).
+/// A data file shipped in tests/data (meshes, the PCL clouds, demo scenes); installed to
+/// <prefix>/share/binpick/data, searched in the same order as configPath.
 std::string dataPath(const std::string& name);
 
 }  // namespace binpick
