@@ -10,7 +10,8 @@ if(BINPICK_WITH_ZIVID)
 endif()
 
 add_library(binpick_cell
-  src/camera.cpp src/sim_robot.cpp src/metrics.cpp src/cell.cpp src/cell_rig.cpp src/service.cpp)
+  src/camera.cpp src/sim_robot.cpp src/metrics.cpp src/cell.cpp src/cell_rig.cpp src/service.cpp
+  src/status_page.cpp)
 target_link_libraries(binpick_cell PUBLIC binpick_app binpick_robot_link TBB::tbb spdlog::spdlog
   PRIVATE PkgConfig::HTTPLIB)
 if(SYSTEMD_FOUND)

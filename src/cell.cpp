@@ -1000,6 +1000,7 @@ nlohmann::json frameJson(const FrameRecord& r) {
 std::string Cell::statusJson() const {
   const CellStatus s = status();
   nlohmann::json j;
+  j["version"] = BINPICK_VERSION;
   j["state"] = toString(s.state);
   j["reason"] = s.reason;
   j["uptime_s"] = s.uptime_s;

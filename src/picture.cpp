@@ -49,11 +49,9 @@ void label(cv::Mat& img, const std::string& text, cv::Point2d at, const cv::Scal
   cv::putText(img, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 2, cv::LINE_AA);
 }
 
-}  // namespace
-
-void writeDetectionPicture(const std::string& path, const Cloud& scene,
-                           const std::optional<Intrinsics>& given, const Model& model,
-                           const LocalizeResult& result, const PictureOptions& options) {
+cv::Mat renderPicture(const Cloud& scene, const std::optional<Intrinsics>& given,
+                      const Model& model, const LocalizeResult& result,
+                      const PictureOptions& options) {
   std::optional<Intrinsics> k = given;
   if (!k && scene.isOrganized()) k = estimateIntrinsics(scene);
   if (k && (k->width != static_cast<int>(scene.width) || k->height != static_cast<int>(scene.height)))
@@ -128,8 +126,11 @@ void writeDetectionPicture(const std::string& path, const Cloud& scene,
     cv::Point2d c;
     if (!project(d.T_cam_obj * model.centroid, c)) continue;
     char text[64];
-    std::snprintf(text, sizeof text, "#%zu %.2f", i + 1, d.score);
-    label(img, text, c, colourFor(i));
+    const bool chosen = static_cast<int>(i) == options.highlight;
+    std::snprintf(text, sizeof text, "%s#%zu %.2f", chosen ? "PICK " : "", i + 1, d.score);
+    if (chosen)
+      cv::circle(img, c, std::max(12, img.cols / 25), cv::Scalar(0, 255, 255), 3, cv::LINE_AA);
+    label(img, text, c, chosen ? cv::Scalar(0, 255, 255) : colourFor(i));
   }
   char summary[160];
   std::snprintf(summary, sizeof summary, "%s  %zu found, %zu rejected, %.0f ms",
@@ -139,7 +140,28 @@ void writeDetectionPicture(const std::string& path, const Cloud& scene,
   if (result.detections.empty())
     label(img, "no detections: " + result.reason, cv::Point2d(img.cols / 2.0, img.rows / 2.0),
           cv::Scalar(80, 80, 255));
+  return img;
+}
+
+}  // namespace
+
+void writeDetectionPicture(const std::string& path, const Cloud& scene,
+                           const std::optional<Intrinsics>& intrinsics, const Model& model,
+                           const LocalizeResult& result, const PictureOptions& options) {
+  const cv::Mat img = renderPicture(scene, intrinsics, model, result, options);
   if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": could not write PNG");
+}
+
+std::vector<unsigned char> encodeDetectionPicture(const Cloud& scene,
+                                                  const std::optional<Intrinsics>& intrinsics,
+                                                  const Model& model, const LocalizeResult& result,
+                                                  const PictureOptions& options) {
+  const cv::Mat img = renderPicture(scene, intrinsics, model, result, options);
+  std::vector<unsigned char> png;
+  // Fast compression: the page reloads it every second.
+  if (!cv::imencode(".png", img, png, {cv::IMWRITE_PNG_COMPRESSION, 1}))
+    throw std::runtime_error("could not encode PNG");
+  return png;
 }
 
 }  // namespace binpick

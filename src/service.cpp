@@ -1,5 +1,5 @@
 /// \file service.cpp
-/// HTTP status endpoint and systemd notifications.
+/// HTTP status endpoint (with the status page of status_page.cpp) and systemd notifications.
 
 #include "binpick/service.hpp"
 
@@ -34,6 +34,23 @@ StatusServer::StatusServer(Handlers handlers) : impl_(std::make_unique<Impl>()) 
   });
   s.Get("/metrics", [&h](const httplib::Request&, httplib::Response& res) {
     res.set_content(h.metrics_text ? h.metrics_text() : "", "text/plain; version=0.0.4");
+  });
+  s.Get("/", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content(statusPageHtml(), "text/html; charset=utf-8");
+  });
+  s.Get("/history.json", [&h](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(h.history_json ? h.history_json() : "{}", "application/json");
+  });
+  s.Get("/frame.png", [&h](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    const std::string png = h.frame_png ? h.frame_png() : "";
+    if (png.empty()) {
+      res.status = 404;
+      res.set_content("no frame yet\n", "text/plain");
+      return;
+    }
+    res.set_content(png, "image/png");
   });
 }
 

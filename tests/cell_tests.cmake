@@ -14,3 +14,13 @@ endfunction()
 binpick_cell_test(test_cell test_cell.cpp)
 binpick_cell_test(test_cell_run test_cell_run.cpp)
 add_dependencies(test_cell_run binpick binpick-controller-sim)
+
+# The status page (issue 7): served content, and a headless Chromium reading it (label
+# `browser`; the Chromium test skips itself only when /usr/bin/chromium is absent).
+add_executable(test_status_page test_status_page.cpp)
+target_link_libraries(test_status_page PRIVATE binpick_app PkgConfig::HTTPLIB GTest::gtest
+  GTest::gtest_main)
+target_compile_definitions(test_status_page PRIVATE BINPICK_BINARY="$<TARGET_FILE:binpick>")
+binpick_warnings(test_status_page)
+add_dependencies(test_status_page binpick)
+gtest_discover_tests(test_status_page DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 LABELS browser)

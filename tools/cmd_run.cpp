@@ -3,7 +3,10 @@
 
 #include "binpick/app_config.hpp"
 #include "binpick/cell_rig.hpp"
+#include "binpick/picture.hpp"
 #include "binpick/service.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
@@ -13,6 +16,7 @@
 
 #include <cstdlib>
 #include <iostream>
+#include <mutex>
 
 namespace binpick::cli {
 
@@ -25,6 +29,77 @@ std::shared_ptr<spdlog::logger> stderrLogger() {
   log->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   log->flush_on(spdlog::level::info);
   return log;
+}
+
+/// Points in the status page's plots.
+constexpr std::size_t kHistoryPoints = 60;
+
+/// The last localized frame, kept for the status page's /frame.png: the cloud is shared with
+/// the graph (no copy), the picture is rendered on request and reused until a new frame or
+/// pick changes it, so the pipeline pays one shared_ptr copy per frame.
+struct LastFrame {
+  std::mutex mu;
+  CloudConstPtr cloud;
+  std::optional<Intrinsics> intrinsics;
+  LocalizeResult result;
+  std::uint64_t seq = 0;
+  std::string png;  ///< rendered for png_key
+  std::string png_key;
+
+  void keep(const Frame& f, const LocalizeResult& r, const FrameRecord& rec) {
+    std::lock_guard<std::mutex> lk(mu);
+    cloud = f.cloud;
+    intrinsics = f.intrinsics;
+    result = r;
+    seq = rec.seq;
+  }
+
+  /// PNG bytes, the chosen pick highlighted when it came from this frame; "" before a frame.
+  std::string picture(const Model& model, const std::optional<PickRecord>& pick) {
+    std::unique_lock<std::mutex> lk(mu);
+    if (!cloud) return "";
+    const int chosen = pick && pick->frame_seq == seq ? pick->rank : -1;
+    const std::string key = std::to_string(seq) + "/" + std::to_string(chosen);
+    if (key == png_key) return png;
+    const CloudConstPtr c = cloud;
+    const auto k = intrinsics;
+    const LocalizeResult r = result;
+    const std::uint64_t s = seq;
+    lk.unlock();
+    PictureOptions po;
+    po.max_width = 640;
+    po.highlight = chosen;
+    po.title = "frame " + std::to_string(s);
+    const auto bytes = encodeDetectionPicture(*c, k, model, r, po);
+    lk.lock();
+    png.assign(bytes.begin(), bytes.end());
+    png_key = key;
+    return png;
+  }
+};
+
+/// The status page's plots: cycle times of the last picks, stage times of the last frames.
+std::string historyJson(const Cell& cell) {
+  nlohmann::json j;
+  auto cycles = nlohmann::json::array();
+  const auto picks = cell.picks();
+  std::vector<double> c;
+  for (const auto& p : picks)
+    if (p.cycle_ms > 0) c.push_back(p.cycle_ms);
+  for (std::size_t i = c.size() > kHistoryPoints ? c.size() - kHistoryPoints : 0; i < c.size(); ++i)
+    cycles.push_back(c[i]);
+  j["cycle_ms"] = cycles;
+  auto frames = nlohmann::json::array();
+  const auto fr = cell.frames();
+  const std::size_t first = fr.size() > kHistoryPoints ? fr.size() - kHistoryPoints : 0;
+  for (std::size_t i = first; i < fr.size(); ++i) {
+    const auto& f = fr[i];
+    frames.push_back({{"seq", f.seq}, {"capture", f.capture_ms}, {"prepare", f.prepare_ms},
+                      {"search", f.search_ms}, {"gather", f.gather_ms}, {"choose", f.choose_ms},
+                      {"vision", f.vision_ms}});
+  }
+  j["frames"] = frames;
+  return j.dump();
 }
 
 struct RunArgs {
@@ -57,6 +132,10 @@ int runService(const RunArgs& a) {
             cfg.cell.frames_in_flight, cfg.cell.picks_per_scan);
   RigOptions opt;
   opt.log = log;
+  auto last = std::make_shared<LastFrame>();
+  opt.hooks.on_frame = [last](const Frame& f, const LocalizeResult& r, const FrameRecord& rec) {
+    last->keep(f, r, rec);
+  };
   std::unique_ptr<CellRig> rig;
   try {
     rig = buildCell(cfg, opt);
@@ -71,6 +150,11 @@ int runService(const RunArgs& a) {
     StatusServer::Handlers h;
     h.status_json = [&cell] { return cell.statusJson(); };
     h.metrics_text = [&cell] { return cell.metricsText(); };
+    h.history_json = [&cell] { return historyJson(cell); };
+    h.frame_png = [&cell, last, model = rig->model]() -> std::string {
+      if (!model) return "";
+      return last->picture(*model, cell.status().last_pick);
+    };
     h.health = [&cell]() -> std::string {
       const auto age = std::chrono::steady_clock::now() - cell.lastHeartbeat();
       if (age > std::chrono::seconds(2)) return "supervisor stalled";
@@ -83,6 +167,7 @@ int runService(const RunArgs& a) {
     const int port = http->start(cfg.service.bind, cfg.service.port);
     // Scripts and tests read the port from this line.
     log->info("status endpoint http://{}:{}/status", cfg.service.bind, port);
+    log->info("status page http://{}:{}/", cfg.service.bind, port);
   }
   cell.start();
   systemd::ready("running");

@@ -8,6 +8,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace binpick {
 
@@ -15,11 +16,19 @@ struct PictureOptions {
   int max_width = 1280;       ///< the picture is scaled down to at most this width
   bool draw_rejected = true;
   std::string title;          ///< drawn in the top-left corner
+  int highlight = -1;         ///< index into result.detections drawn as the chosen pick; -1: none
 };
 
 /// Writes a PNG. Throws std::runtime_error when the file cannot be written.
 void writeDetectionPicture(const std::string& path, const Cloud& scene,
                            const std::optional<Intrinsics>& intrinsics, const Model& model,
                            const LocalizeResult& result, const PictureOptions& options = {});
+
+/// The same picture encoded as PNG in memory (the status page's /frame.png).
+/// Throws std::runtime_error when it cannot be encoded.
+std::vector<unsigned char> encodeDetectionPicture(const Cloud& scene,
+                                                  const std::optional<Intrinsics>& intrinsics,
+                                                  const Model& model, const LocalizeResult& result,
+                                                  const PictureOptions& options = {});
 
 }  // namespace binpick

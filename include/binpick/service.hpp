@@ -12,8 +12,10 @@
 
 namespace binpick {
 
-/// GET /healthz (200 "ok" or 503 with the reason), /status (JSON), /metrics (Prometheus text).
-/// Serves on its own threads, so it answers while the graph is busy.
+/// GET /healthz (200 "ok" or 503 with the reason), /status (JSON), /metrics (Prometheus text),
+/// / (the status page: HTML, CSS and JS embedded in the binary, no external asset),
+/// /history.json (recent cycle and stage times, plotted by the page) and /frame.png (the last
+/// frame with its detections). Serves on its own threads, so it answers while the graph is busy.
 class StatusServer {
  public:
   struct Handlers {
@@ -21,6 +23,10 @@ class StatusServer {
     std::function<std::string()> metrics_text;
     /// "" when healthy, else the reason (503).
     std::function<std::string()> health;
+    /// JSON for the page's plots; absent: "{}".
+    std::function<std::string()> history_json;
+    /// PNG bytes of the last frame's picture; empty (or absent): 404, no frame yet.
+    std::function<std::string()> frame_png;
   };
   explicit StatusServer(Handlers handlers);
   ~StatusServer();
@@ -36,6 +42,10 @@ class StatusServer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The status page served at `/`: one self-contained HTML document (inline CSS and JS that
+/// polls /status and /history.json every second and reloads /frame.png).
+const char* statusPageHtml();
 
 /// systemd's notify protocol (sd_notify(3)).
 namespace systemd {
