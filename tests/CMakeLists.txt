@@ -24,3 +24,6 @@ add_test(NAME Docs.ConfigurationReferenceIsCurrent
   COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick>
     -D HEAD=${PROJECT_SOURCE_DIR}/docs/configuration.head.md
     -D DOC=${PROJECT_SOURCE_DIR}/docs/configuration.md -P ${CMAKE_CURRENT_SOURCE_DIR}/check_config_doc.cmake)
+add_test(NAME Cli.EverySubcommandHasHelpWithAnExampleAndVersion
+  COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick> -D VERSION=${PROJECT_VERSION}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_help.cmake)
