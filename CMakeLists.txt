@@ -46,7 +46,8 @@ add_library(binpick_core
   src/mesh.cpp
   src/cloud_io.cpp)
 target_include_directories(binpick_core PUBLIC
-  ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR} ${PCL_INCLUDE_DIRS})
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:include> ${PCL_INCLUDE_DIRS})
 target_compile_definitions(binpick_core PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(binpick_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES} yaml-cpp)
 binpick_warnings(binpick_core)
@@ -84,6 +85,7 @@ binpick_warnings(binpick)
 add_subdirectory(motoplus)
 add_subdirectory(robot_link)
 include(cmake/cell.cmake)
+include(cmake/install.cmake)
 if(BINPICK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
