@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Runs binpick's test suite: the whole GoogleTest suite (ctest) on the Release build in build/,
-# then the pose, config, bad-input, mesh, synthesis, controller-application and robot-link tests
-# again under AddressSanitizer + UndefinedBehaviorSanitizer in build-asan/, then the fuzzers.
+# then the packaging phase (scripts/package_test.sh: build the .deb from build/, install it,
+# run the installed demo, purge, check for leftovers), then the pose, config, bad-input, mesh,
+# synthesis, controller-application and robot-link tests again under AddressSanitizer +
+# UndefinedBehaviorSanitizer in build-asan/, then the fuzzers.
 # Sets up dependencies and builds first when needed.
 #   scripts/test.sh            everything
+#   BINPICK_NO_PACKAGE=1 scripts/test.sh   skip the packaging phase
 #   BINPICK_NO_ASAN=1 scripts/test.sh   skip the sanitizer pass (quicker while developing)
 #   BINPICK_FUZZ_SECONDS=N              run each libFuzzer target N s (default 60; 0 skips them)
 set -euo pipefail
@@ -17,6 +20,10 @@ else
   cmake --build build -j "$jobs"
 fi
 (cd build && ctest --output-on-failure -j "$jobs")
+
+if [ "${BINPICK_NO_PACKAGE:-0}" != "1" ]; then
+  BINPICK_JOBS="$jobs" scripts/package_test.sh
+fi
 
 if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" \

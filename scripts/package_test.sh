@@ -1,0 +1,193 @@
+#!/usr/bin/env bash
+# The packaging phase of the test command (issue 7), as root (or via sudo):
+#   1. builds binpick_<version>_amd64.deb and binpick-dev_<version>_amd64.deb from the Release
+#      tree in build/ (cpack reuses its objects) and checks their control data: Depends with
+#      runtime packages only, /etc/binpick/cell.yaml a conffile, the maintainer scripts;
+#   2. installs both with apt-get, checks the files, the service user, that the unit is not
+#      enabled, that /etc/binpick/cell.yaml is accepted, runs the installed cell service a few
+#      seconds as the binpick user (status page, /healthz), runs a short `binpick demo` from an
+#      empty temporary directory against the installed data, and builds a small program
+#      against the installed CMake package (find_package(binpick));
+#   3. purges both and checks that nothing is left: no file of the packages, no new file under
+#      /usr /etc /lib /opt /var (apt's and dpkg's own bookkeeping aside), no binpick user/group.
+# Idempotent: an earlier install is purged first, and the packages are purged again on any
+# failure, so the machine is left as it was.
+#   scripts/package_test.sh                  uses build/ (BINPICK_BUILD_DIR overrides)
+#   BINPICK_DEMO_SECONDS=N                   the demo's cell time limit (default 20)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+src=$(pwd)
+build="${BINPICK_BUILD_DIR:-build}"
+jobs="${BINPICK_JOBS:-$(nproc)}"
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+t_start=$(date +%s)
+say() { echo "package_test: $*"; }
+fail() { echo "package_test: FAILED: $*" >&2; exit 1; }
+
+version=$(sed -n 's/^CMAKE_PROJECT_VERSION:STATIC=//p' "$build/CMakeCache.txt")
+[ -n "$version" ] || fail "no CMAKE_PROJECT_VERSION in $build/CMakeCache.txt (configure first)"
+deb="$build/binpick_${version}_amd64.deb"
+devdeb="$build/binpick-dev_${version}_amd64.deb"
+
+purge() {
+  local p=()
+  for n in binpick binpick-dev; do
+    if dpkg-query -W -f='${Status}' "$n" 2>/dev/null | grep -qv "not-installed"; then p+=("$n"); fi
+  done
+  if [ ${#p[@]} -gt 0 ]; then $SUDO apt-get purge -y -q "${p[@]}" >/dev/null; fi
+}
+work=$(mktemp -d /tmp/binpick_package_test.XXXXXX)
+run_pid=""
+cleanup() {
+  local rc=$?
+  if [ -n "$run_pid" ]; then kill "$run_pid" 2>/dev/null || true; fi
+  if [ $rc -ne 0 ]; then
+    say "cleaning up after the failure: purging the packages"
+    purge || true
+  fi
+  rm -rf "$work"
+  exit $rc
+}
+trap cleanup EXIT
+
+# --- 1. build the packages -------------------------------------------------------------------
+say "building the installed targets and the packages ($build)"
+cmake --build "$build" -j "$jobs" --target binpick binpick-controller-sim
+rm -f "$build"/binpick_*.deb "$build"/binpick-dev_*.deb
+(cd "$build" && cpack -G DEB >"$work/cpack.log" 2>&1) || { cat "$work/cpack.log"; fail "cpack"; }
+[ -f "$deb" ] || fail "no $deb"
+[ -f "$devdeb" ] || fail "no $devdeb"
+ls -l "$deb" "$devdeb"
+
+dpkg-deb -I "$deb" > "$work/info"
+depends=$(sed -n 's/^ Depends: //p' "$work/info")
+say "Depends: $depends"
+[ -n "$depends" ] || fail "the runtime package has no Depends"
+if echo "$depends" | tr ',' '\n' | grep -E -- '-dev( |$|\()'; then fail "the runtime package depends on -dev packages"; fi
+for need in adduser libpcl libopencv libtbb; do
+  echo "$depends" | grep -q "$need" || fail "Depends lacks $need"
+done
+dpkg-deb -e "$deb" "$work/control"
+[ "$(cat "$work/control/conffiles")" = "/etc/binpick/cell.yaml" ] ||
+  fail "conffiles is '$(cat "$work/control/conffiles")', expected /etc/binpick/cell.yaml"
+for s in postinst prerm postrm; do [ -x "$work/control/$s" ] || fail "no executable $s"; done
+dpkg-deb -c "$deb" > "$work/contents"
+for f in ./usr/bin/binpick ./usr/bin/binpick-controller-sim ./lib/systemd/system/binpick.service \
+         ./etc/binpick/cell.yaml ./usr/share/binpick/config/cell_sim.yaml \
+         ./usr/share/binpick/data/bin_bracket.pcd ./usr/share/binpick/motoplus/jobs/BINPICK.JBI \
+         ./usr/share/binpick/motoplus/src/mpMain.c; do
+  grep -q " $f\$" "$work/contents" || fail "$deb lacks $f"
+done
+if grep -E '\./usr/(include|lib/cmake)' "$work/contents"; then fail "headers or CMake files in the runtime package"; fi
+dpkg-deb -c "$devdeb" > "$work/devcontents"
+for f in ./usr/lib/cmake/binpick/binpickConfig.cmake ./usr/include/stages/localize.hpp \
+         ./usr/include/binpick/types.hpp ./usr/lib/libbinpick_stages.a; do
+  grep -q " $f\$" "$work/devcontents" || fail "$devdeb lacks $f"
+done
+
+# --- 2. install and use -------------------------------------------------------------------
+purge
+snapshot() {
+  find /usr /etc /lib /opt /var -xdev \( -path /var/lib/dpkg -o -path /var/lib/apt -o \
+    -path /var/cache -o -path /var/log -o -path /var/tmp -o -path /var/backups -o \
+    -path /var/lib/systemd/deb-systemd-helper-enabled -o -path /var/lib/systemd/deb-systemd-user-helper-enabled \) \
+    -prune -o -print 2>/dev/null | grep -v -E '^/etc/(passwd|group|shadow|gshadow)-$|^/etc/ld\.so\.cache$' | sort
+}
+snapshot > "$work/before"
+getent passwd binpick >/dev/null && fail "a binpick user exists before the install"
+
+say "installing $deb $devdeb"
+$SUDO apt-get install -y -q "./$deb" "./$devdeb" >"$work/apt.log" 2>&1 || { cat "$work/apt.log"; fail "apt-get install"; }
+dpkg -L binpick > "$work/files"
+[ "$(/usr/bin/binpick --version)" = "binpick $version" ] || fail "binpick --version: $(/usr/bin/binpick --version)"
+getent passwd binpick >/dev/null || fail "postinst made no binpick user"
+[ -z "$(find /etc/systemd/system -name binpick.service 2>/dev/null)" ] || fail "the unit was enabled on install"
+[ -f /lib/systemd/system/binpick.service ] || fail "no /lib/systemd/system/binpick.service"
+/usr/bin/binpick config --check /etc/binpick/cell.yaml >/dev/null || fail "/etc/binpick/cell.yaml is refused"
+
+# The installed service as its user, as systemd would start it (on any free port).
+say "binpick run --config /etc/binpick/cell.yaml as user binpick"
+cd "$work"
+# setpriv execs (no wrapper process that would answer SIGTERM itself)
+$SUDO setpriv --reuid=binpick --regid=binpick --init-groups \
+  /usr/bin/binpick run --config /etc/binpick/cell.yaml --port 0 2>"$work/run.log" &
+run_pid=$!
+port=""
+for _ in $(seq 100); do
+  port=$(sed -n 's|.*status page http://127.0.0.1:\([0-9]*\)/.*|\1|p' "$work/run.log")
+  [ -n "$port" ] && break
+  sleep 0.1
+done
+[ -n "$port" ] || { cat "$work/run.log"; fail "the installed service did not start"; }
+curl -fsS "http://127.0.0.1:$port/healthz" | grep -q ok || fail "/healthz"
+curl -fsS "http://127.0.0.1:$port/" | grep -q "binpick cell" || fail "the status page"
+curl -fsS "http://127.0.0.1:$port/status" | grep -q "\"version\":\"$version\"" || fail "/status version"
+kill -TERM "$run_pid"
+rc=0
+wait "$run_pid" || rc=$?
+run_pid=""
+[ $rc -eq 0 ] || { cat "$work/run.log"; fail "binpick run exited $rc on SIGTERM"; }
+
+# A short demo from an empty directory: the embedded scenes and a small cell, installed data only.
+say "binpick demo (installed data) in $work/demo"
+mkdir "$work/demo"
+cd "$work/demo"
+t_demo=$(date +%s)
+/usr/bin/binpick demo --out-dir out --parts 2 --downscale 6 --picks-per-scan 2 --fail-rate 0 \
+  --max-seconds "${BINPICK_DEMO_SECONDS:-20}" > "$work/demo.log" 2>&1 || { cat "$work/demo.log"; fail "binpick demo"; }
+say "demo took $(( $(date +%s) - t_demo )) s"
+grep -q "detections in 2 scenes" "$work/demo.log" || { cat "$work/demo.log"; fail "demo: no scene summary"; }
+grep -q "^summary: " "$work/demo.log" || { cat "$work/demo.log"; fail "demo: the cell did not run"; }
+for f in out/bin_bracket.png out/milk.png; do [ -s "$f" ] || fail "demo wrote no $f"; done
+grep -q '"scene": "/usr/share/binpick/data/bin_bracket.pcd"' out/bin_bracket.json ||
+  fail "the demo did not read the installed data: $(grep '"scene"' out/bin_bracket.json)"
+grep -E "^(summary|demo):" "$work/demo.log"
+
+# Embedding the stages: a program built against the installed CMake package.
+say "find_package(binpick) from the installed binpick-dev"
+mkdir -p "$work/consumer"
+cat > "$work/consumer/CMakeLists.txt" <<'EOF'
+cmake_minimum_required(VERSION 3.22)
+project(consumer C CXX)
+find_package(binpick 0.1 REQUIRED)
+add_executable(consumer main.cpp)
+target_compile_features(consumer PRIVATE cxx_std_17)
+target_link_libraries(consumer PRIVATE binpick::binpick_stages)
+EOF
+cat > "$work/consumer/main.cpp" <<'EOF'
+#include <binpick/pose.hpp>
+#include <cstdio>
+int main() {
+  binpick::PVar p;
+  p.x = 513422;
+  p.rx = -1799952;
+  const binpick::PVar q = binpick::poseToPVar(binpick::pvarToPose(p));
+  std::printf("P-variable round trip: %d %d\n", static_cast<int>(q.x), static_cast<int>(q.rx));
+  return q.x == p.x ? 0 : 1;
+}
+EOF
+(cmake -S "$work/consumer" -B "$work/consumer/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >"$work/consumer.log" 2>&1 &&
+ cmake --build "$work/consumer/build" >>"$work/consumer.log" 2>&1 && "$work/consumer/build/consumer" >>"$work/consumer.log") ||
+  { cat "$work/consumer.log"; fail "a program built against find_package(binpick)"; }
+cd "$src"
+
+# --- 3. purge and look for leftovers ----------------------------------------------------------
+say "purging"
+$SUDO apt-get purge -y -q binpick binpick-dev >"$work/apt.log" 2>&1 || { cat "$work/apt.log"; fail "apt-get purge"; }
+left=0
+while read -r f; do
+  if [ -e "$f" ] && [ ! -d "$f" ]; then echo "left behind: $f"; left=1; fi
+done < "$work/files"
+for d in /etc/binpick /usr/share/binpick /var/lib/binpick /usr/share/doc/binpick; do
+  if [ -e "$d" ]; then echo "left behind: $d"; left=1; fi
+done
+getent passwd binpick >/dev/null && { echo "left behind: user binpick"; left=1; }
+getent group binpick >/dev/null && { echo "left behind: group binpick"; left=1; }
+snapshot > "$work/after"
+if ! diff "$work/before" "$work/after" > "$work/diff"; then
+  echo "files that differ before the install and after the purge:"; cat "$work/diff"; left=1
+fi
+[ $left -eq 0 ] || fail "the purge left files behind"
+say "ok: packages built, installed, used and purged cleanly in $(( $(date +%s) - t_start )) s"
