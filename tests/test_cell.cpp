@@ -286,8 +286,11 @@ TEST(Cell, StatusEndpointAnswersWhileTheGraphIsBusy) {
   TruthLocalizerOptions o;
   o.search_ms = 800;  // the graph is busy in the search node
   Cell cell(s, rig.camera, rig.robot, truthLocalizer(o));
-  StatusServer server({[&] { return cell.statusJson(); }, [&] { return cell.metricsText(); },
-                       [] { return std::string(); }});
+  StatusServer::Handlers handlers;
+  handlers.status_json = [&] { return cell.statusJson(); };
+  handlers.metrics_text = [&] { return cell.metricsText(); };
+  handlers.health = [] { return std::string(); };
+  StatusServer server(handlers);
   const int port = server.start("127.0.0.1", 0);
   cell.start();
   std::this_thread::sleep_for(300ms);  // inside the first search
