@@ -34,7 +34,9 @@ devdeb="$build/binpick-dev_${version}_amd64.deb"
 purge() {
   local p=()
   for n in binpick binpick-dev; do
-    if dpkg-query -W -f='${Status}' "$n" 2>/dev/null | grep -qv "not-installed"; then p+=("$n"); fi
+    local st
+    st=$(dpkg-query -W -f='${Status}' "$n" 2>/dev/null || true)
+    if [ -n "$st" ] && [[ "$st" != *not-installed* ]]; then p+=("$n"); fi
   done
   if [ ${#p[@]} -gt 0 ]; then $SUDO apt-get purge -y -q "${p[@]}" >/dev/null; fi
 }
@@ -67,7 +69,7 @@ say "Depends: $depends"
 [ -n "$depends" ] || fail "the runtime package has no Depends"
 if echo "$depends" | tr ',' '\n' | grep -E -- '-dev( |$|\()'; then fail "the runtime package depends on -dev packages"; fi
 for need in adduser libpcl libopencv libtbb; do
-  echo "$depends" | grep -q "$need" || fail "Depends lacks $need"
+  [[ "$depends" == *"$need"* ]] || fail "Depends lacks $need"
 done
 dpkg-deb -e "$deb" "$work/control"
 [ "$(cat "$work/control/conffiles")" = "/etc/binpick/cell.yaml" ] ||
@@ -121,9 +123,14 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 [ -n "$port" ] || { cat "$work/run.log"; fail "the installed service did not start"; }
-curl -fsS "http://127.0.0.1:$port/healthz" | grep -q ok || fail "/healthz"
-curl -fsS "http://127.0.0.1:$port/" | grep -q "binpick cell" || fail "the status page"
-curl -fsS "http://127.0.0.1:$port/status" | grep -q "\"version\":\"$version\"" || fail "/status version"
+# (to files, not into grep -q: with pipefail an early-closing grep fails curl)
+get() { curl -fsS -o "$work/$2" "http://127.0.0.1:$port/$1" || fail "GET /$1"; }
+get healthz healthz.txt
+grep -q ok "$work/healthz.txt" || fail "/healthz: $(cat "$work/healthz.txt")"
+get "" page.html
+grep -q "binpick cell" "$work/page.html" || fail "the status page"
+get status status.json
+grep -q "\"version\":\"$version\"" "$work/status.json" || fail "/status has no version $version"
 kill -TERM "$run_pid"
 rc=0
 wait "$run_pid" || rc=$?
