@@ -186,15 +186,17 @@ void describe(V& v, CellConfig& c) {
 
 /// The service around the cell.
 struct ServiceConfig {
-  int port = 8090;               ///< status endpoint on 127.0.0.1; 0 = any free port; -1 = off
-  std::string bind = "127.0.0.1";
+  int port = 8090;               ///< status page and endpoints; 0 = any free port; -1 = off
+  std::string bind = "127.0.0.1";  ///< their address; loopback: this PC only
   double stop_timeout_ms = 1500; ///< on SIGTERM: wait this long for the current pick
   bool log_cycles = true;        ///< one line per cycle on stderr
 };
 template <class V>
 void describe(V& v, ServiceConfig& c) {
-  v("port", c.port, "", "HTTP status port (/healthz, /status, /metrics); 0 = any free; -1 = off");
-  v("bind", c.bind, "", "address of the status endpoint (keep it on loopback)");
+  v("port", c.port, "",
+    "HTTP port of the status page (/) and of /healthz, /status, /metrics; 0 = any free; -1 = off");
+  v("bind", c.bind, "",
+    "address of the status page and endpoints: 127.0.0.1 = this PC only, 0.0.0.0 = the network");
   v("stop_timeout_ms", c.stop_timeout_ms, "ms",
     "on SIGTERM/SIGINT wait this long for the current pick before aborting it");
   v("log_cycles", c.log_cycles, "", "log one line per cycle to stderr");
