@@ -29,9 +29,12 @@ set(BINPICK_INSTALL_SHAREDIR "${CMAKE_INSTALL_DATADIR}/binpick")
 set(BINPICK_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/binpick")
 
 # Only the libraries the binary really calls end up in NEEDED, hence in the package's Depends
-# (PCL's CMake config hands every VTK and Boost library to the link line).
-target_link_options(binpick PRIVATE -Wl,--as-needed)
-target_link_options(binpick-controller-sim PRIVATE -Wl,--as-needed)
+# (PCL's CMake config hands every VTK and Boost library to the link line). Not with the
+# sanitizers: that tree is never packaged.
+if(NOT BINPICK_SANITIZE)
+  target_link_options(binpick PRIVATE -Wl,--as-needed)
+  target_link_options(binpick-controller-sim PRIVATE -Wl,--as-needed)
+endif()
 
 # --- runtime -----------------------------------------------------------------------------------
 install(TARGETS binpick binpick-controller-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

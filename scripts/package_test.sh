@@ -26,6 +26,8 @@ t_start=$(date +%s)
 say() { echo "package_test: $*"; }
 fail() { echo "package_test: FAILED: $*" >&2; exit 1; }
 
+[ -f "$build/CMakeCache.txt" ] || { echo "package_test: no $build/CMakeCache.txt (run scripts/setup.sh)" >&2; exit 1; }
+build=$(cd "$build" && pwd)
 version=$(sed -n 's/^CMAKE_PROJECT_VERSION:STATIC=//p' "$build/CMakeCache.txt")
 [ -n "$version" ] || fail "no CMAKE_PROJECT_VERSION in $build/CMakeCache.txt (configure first)"
 deb="$build/binpick_${version}_amd64.deb"
@@ -101,7 +103,7 @@ snapshot > "$work/before"
 getent passwd binpick >/dev/null && fail "a binpick user exists before the install"
 
 say "installing $deb $devdeb"
-$SUDO apt-get install -y -q "./$deb" "./$devdeb" >"$work/apt.log" 2>&1 || { cat "$work/apt.log"; fail "apt-get install"; }
+$SUDO apt-get install -y -q "$deb" "$devdeb" >"$work/apt.log" 2>&1 || { cat "$work/apt.log"; fail "apt-get install"; }
 dpkg -L binpick > "$work/files"
 [ "$(/usr/bin/binpick --version)" = "binpick $version" ] || fail "binpick --version: $(/usr/bin/binpick --version)"
 getent passwd binpick >/dev/null || fail "postinst made no binpick user"
