@@ -1,7 +1,10 @@
 # Installation and the Debian packages (issue 7), included from the top-level CMakeLists.txt.
 #
-#   cmake --install build --prefix /opt/binpick        # a relocatable tree
 #   cmake --build build --target binpick binpick-controller-sim && (cd build && cpack -G DEB)
+#   DESTDIR=/tmp/stage cmake --install build --prefix /opt/binpick   # a relocatable tree: the
+#       binary finds <prefix>/share/binpick from its own path (/etc/binpick and the unit are
+#       absolute for the package; -DBINPICK_INSTALL_SYSCONFDIR=etc/binpick
+#       -DBINPICK_INSTALL_UNITDIR=lib/systemd/system keep them under the prefix)
 #
 # Two packages (CPack components):
 #   binpick      (runtime) /usr/bin/binpick, /usr/bin/binpick-controller-sim, the systemd unit,
