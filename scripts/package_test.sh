@@ -109,6 +109,9 @@ dpkg -L binpick > "$work/files"
 getent passwd binpick >/dev/null || fail "postinst made no binpick user"
 [ -z "$(find /etc/systemd/system -name binpick.service 2>/dev/null)" ] || fail "the unit was enabled on install"
 [ -f /lib/systemd/system/binpick.service ] || fail "no /lib/systemd/system/binpick.service"
+if command -v systemd-analyze >/dev/null; then
+  systemd-analyze verify /lib/systemd/system/binpick.service || fail "systemd-analyze verify binpick.service"
+fi
 /usr/bin/binpick config --check /etc/binpick/cell.yaml >/dev/null || fail "/etc/binpick/cell.yaml is refused"
 
 # The installed service as its user, as systemd would start it (on any free port).
