@@ -69,6 +69,7 @@ localize:
     polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
+    coarse_fit_fraction: 0.5         # after the coarse pass: no dense pass for a pose that half misses
     transformation_epsilon: 1.0e-6
   verify:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface

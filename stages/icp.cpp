@@ -12,8 +12,7 @@ ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normal
   ScenePatch p;
   p.cloud = cloud;
   if (normals && cloud && normals->size() == cloud->size()) p.normals = std::move(normals);
-  p.tree = std::make_shared<pcl::search::KdTree<Point>>();
-  if (cloud && !cloud->empty()) p.tree->setInputCloud(cloud);
+  p.index = PointIndex(cloud);
   return p;
 }
 
@@ -60,8 +59,6 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   Eigen::Isometry3d T = T_init;
   Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(source.size()));
   Eigen::Matrix3Xd dst(3, static_cast<Eigen::Index>(source.size()));
-  pcl::Indices nn(1);
-  std::vector<float> d2(1);
   bool moved = false;
   using Vector6 = Eigen::Matrix<double, 6, 1>;
   Vector6 prev_twist = Vector6::Zero();
@@ -74,17 +71,16 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
     const Eigen::Matrix3d R = T.linear();
     for (std::size_t i = 0; i < source.size(); ++i) {
       const Eigen::Vector3d p = T * source.p[i];
-      const Point pp(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                     static_cast<float>(p.z()));
-      if (scene.tree->nearestKSearch(pp, 1, nn, d2) != 1 || d2[0] > r2) continue;
-      const auto j = static_cast<std::size_t>(nn[0]);
+      std::size_t j = 0;
+      double d2 = 0;
+      if (!scene.index.nearest(p, j, d2) || d2 > r2) continue;
       if (check_normals) {
         const Eigen::Vector3d ns = (*scene.normals)[j].getNormalVector3fMap().cast<double>();
         if (ns.allFinite() && (R * source.n[i]).dot(ns) < cos_n) continue;
       }
       src.col(m) = p;
       dst.col(m) = (*scene.cloud)[j].getVector3fMap().cast<double>();
-      sum += d2[0];
+      sum += d2;
       ++m;
     }
     if (m < 10) {
@@ -122,13 +118,25 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
   return T;
 }
+/// The fraction of `source` (model frame) that lies within `distance` of the scene at T.
+double fitFraction(const Oriented& source, const ScenePatch& scene, const Eigen::Isometry3d& T,
+                   double distance) {
+  if (source.size() == 0) return 0;
+  const double r2 = distance * distance;
+  std::size_t near = 0;
+  for (const auto& q : source.p) {
+    std::size_t j = 0;
+    double d2 = 0;
+    near += scene.index.nearest(T * q, j, d2) && d2 <= r2;
+  }
+  return static_cast<double>(near) / static_cast<double>(source.size());
+}
+
 /// The scene points within `distance` of the model posed at T, brought into the model frame.
 std::vector<Eigen::Vector3d> scenePointsOnModel(const Model& model, const Cloud& scene,
                                                 const Eigen::Isometry3d& T, double distance) {
   std::vector<Eigen::Vector3d> out;
   const Eigen::Isometry3d T_obj_cam = T.inverse();
-  pcl::Indices nn(1);
-  std::vector<float> d2(1);
   const double r2 = distance * distance;
   const Eigen::Vector3d centre = T * model.centroid;
   const double radius = 0.5 * model.diameter + distance;
@@ -136,8 +144,9 @@ std::vector<Eigen::Vector3d> scenePointsOnModel(const Model& model, const Cloud&
     const Eigen::Vector3d q = p.getVector3fMap().cast<double>();
     if (!q.allFinite() || (q - centre).squaredNorm() > radius * radius) continue;
     const Eigen::Vector3d m = T_obj_cam * q;
-    const Point pm(static_cast<float>(m.x()), static_cast<float>(m.y()), static_cast<float>(m.z()));
-    if (model.tree->nearestKSearch(pm, 1, nn, d2) == 1 && d2[0] <= r2) out.push_back(m);
+    std::size_t j = 0;
+    double d2 = 0;
+    if (model.nearest.nearest(m, j, d2) && d2 <= r2) out.push_back(m);
   }
   return out;
 }
@@ -160,8 +169,6 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
   Vector6d scale;
   scale << Eigen::Vector3d::Constant(1.0 / length), Eigen::Vector3d::Ones();
   Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
-  pcl::Indices nn(1);
-  std::vector<float> d2(1);
   const double r2 = distance * distance;
   for (int it = 0; it < config.fine_iterations; ++it) {
     Matrix6d H = Matrix6d::Zero();
@@ -170,17 +177,16 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
     int used = 0;
     for (const auto& s : source) {
       const Eigen::Vector3d p = step * s;
-      const Point pp(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                     static_cast<float>(p.z()));
-      if (model.tree->nearestKSearch(pp, 1, nn, d2) != 1 || d2[0] > r2) continue;
-      const auto idx = static_cast<std::size_t>(nn[0]);
+      std::size_t idx = 0;
+      double d2 = 0;
+      if (!model.nearest.nearest(p, idx, d2) || d2 > r2) continue;
       const Eigen::Vector3d n = (*model.normals)[idx].getNormalVector3fMap().cast<double>();
       const double e = (p - (*model.points)[idx].getVector3fMap().cast<double>()).dot(n);
       Vector6d J;  // d(e)/d(omega, t) with omega scaled by the model radius
       J << p.cross(n) / length, n;
       H.noalias() += J * J.transpose();
       g.noalias() += J * e;
-      sum += d2[0];
+      sum += d2;
       ++used;
     }
     if (used < 6) return std::nullopt;
@@ -257,6 +263,16 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
                             config, &r.fitness, model);
   if (!coarse) return r;
   T = *coarse;
+  // Cheap rejection in the middle: a pose that the coarse pass could not bring onto the
+  // surface would not pass verification, so it gets no dense pass.
+  if (config.coarse_fit_fraction > 0) {
+    const double f = fitFraction(source, scene, T, config.fine_distance_mm);
+    if (f < config.coarse_fit_fraction) {
+      r.T = T;
+      r.reason = "after the coarse ICP pass only " + std::to_string(f) + " of the part fits";
+      return r;
+    }
+  }
   if (!fineAndFinal(model, scene, config, config.fine_iterations, config.dense_fine_pass, T, r))
     return r;
   r.converged = true;

@@ -50,7 +50,7 @@ void setRefined(Detection& d, const IcpResult& icp, const Verification& ver) {
   d.occluded = ver.occluded;
   d.judged = ver.judged;
   d.accepted = ver.accepted && icp.converged;
-  d.reason = icp.converged ? ver.reason : "ICP did not converge";
+  d.reason = icp.converged ? ver.reason : icp.reason.empty() ? "ICP did not converge" : icp.reason;
 }
 
 std::size_t finiteCount(const Cloud& c) {

@@ -54,6 +54,7 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
 
   m.tree = std::make_shared<pcl::search::KdTree<Point>>();
   m.tree->setInputCloud(m.points);
+  m.nearest = PointIndex(m.points);
 
   // Verification subsample: the point nearest to each voxel centroid, keeping its normal.
   {

@@ -4,6 +4,7 @@
 /// a kd-tree for ICP, a subsample for verification, keypoints, SHOT descriptors and their index.
 
 #include "stages/features.hpp"
+#include "stages/point_index.hpp"
 #include "stages/matching.hpp"
 #include "stages/ppf.hpp"
 
@@ -42,7 +43,8 @@ struct Model {
   NormalCloudPtr normals;            ///< outward (mesh) or towards the capturing camera (cloud)
   CloudPtr verify_points;            ///< subsample used by verification
   NormalCloudPtr verify_normals;
-  std::shared_ptr<pcl::search::KdTree<Point>> tree;  ///< over points, shared by all ICP runs
+  std::shared_ptr<pcl::search::KdTree<Point>> tree;  ///< over points (PCL searches)
+  PointIndex nearest;                ///< over points: the ICP's nearest neighbours
   Features features;                 ///< keypoints, SHOT, frames
   std::shared_ptr<DescriptorIndex> index;
   std::shared_ptr<const PpfModel> ppf;  ///< point pair feature table (matcher "ppf")

@@ -3,8 +3,10 @@
 /// Step 12: ICP refinement of a hypothesis (Besl & McKay 1992), coarse to fine.
 
 #include <optional>
+#include <string>
 
 #include "stages/model.hpp"
+#include "stages/point_index.hpp"
 
 namespace binpick {
 
@@ -23,6 +25,7 @@ struct IcpConfig {
   double observed_fraction =
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
+  double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
@@ -51,12 +54,17 @@ void describe(V& v, IcpConfig& c) {
   v("normal_compat_deg", c.normal_compat_deg, "deg",
     "point-to-point passes: a model point and its nearest scene point whose normals differ more "
     "than this are no pair (a side face seen in one view only pulls an edge); 180 disables");
+  v("coarse_fit_fraction", c.coarse_fit_fraction, "",
+    "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
+    "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
+    "refines every one");
 }
 
 struct IcpResult {
   Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();  ///< eq. 18: T = T_icp * T_init
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();      ///< refined model -> scene
   bool converged = false;
+  std::string reason;    ///< why not, when not
   double fitness = 0;    ///< mean squared correspondence distance, mm^2
   int scene_points = 0;  ///< scene points used
 };
@@ -64,7 +72,7 @@ struct IcpResult {
 struct ScenePatch {
   CloudConstPtr cloud;
   NormalCloudConstPtr normals;  ///< per point of `cloud`, towards the camera; may be null
-  std::shared_ptr<pcl::search::KdTree<Point>> tree;
+  PointIndex index;             ///< nearest neighbours in `cloud`
 };
 /// `normals` (same size as `cloud`, or null: no normal compatibility test).
 ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals = nullptr);

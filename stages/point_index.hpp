@@ -1,0 +1,37 @@
+#pragma once
+/// \file point_index.hpp
+/// Nearest-neighbour index over a cloud for the ICP inner loops: a k-d tree from nanoflann
+/// (Blanco & Rai 2014), single nearest neighbour in a few hundred nanoseconds without the
+/// per-query vector traffic of pcl::search::KdTree. Built once per scene patch and per model,
+/// shared read-only by every hypothesis and thread.
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <memory>
+
+#include "binpick/types.hpp"
+
+namespace binpick {
+
+class PointIndex {
+ public:
+  /// An empty index: nearest() finds nothing.
+  PointIndex() = default;
+  /// Indexes the finite points of `cloud`; nearest() answers with indices into `cloud`.
+  explicit PointIndex(const CloudConstPtr& cloud);
+
+  /// The point of the cloud nearest to q: its index and squared distance (mm^2). False when
+  /// the index is empty.
+  bool nearest(const Eigen::Vector3d& q, std::size_t& index, double& squared_distance) const;
+  /// The k nearest points of the cloud to q, nearest first: their squared distances (mm^2)
+  /// into `squared_distances` (room for k). Returns how many were found (fewer than k when the
+  /// cloud is smaller).
+  std::size_t nearestK(const Eigen::Vector3f& q, std::size_t k, float* squared_distances) const;
+  bool empty() const;
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
+};
+
+}  // namespace binpick
