@@ -1,15 +1,18 @@
 // Google Benchmark suite: the whole localization, with every stage's time as a counter, on the
 // milk pair and on a full-resolution 1920x1200 synthetic bin of 12 parts, in the tuned profile
 // and in a reference mode with the thesis' parameters. Figures go to bench/RESULTS.md.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <memory>
+
 #include "binpick/app_config.hpp"
 #include "binpick/mesh.hpp"
 #include "binpick/model_io.hpp"
+#include "binpick/pose.hpp"
 #include "stages/synth.hpp"
-
-#include <benchmark/benchmark.h>
-
-#include <map>
-#include <memory>
 
 using namespace binpick;
 
@@ -32,7 +35,8 @@ Case makeMilk(bool reference) {
     c.config.clusters.enabled = false;
   }
   c.model = std::make_shared<Model>(loadModel(data("pcl/milk.pcd"), Units::Metres, c.config));
-  c.scene = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
+  c.scene =
+      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
   return c;
 }
 
@@ -63,10 +67,85 @@ void localizeCase(benchmark::State& state, const Case& c) {
     r = localize(c.scene, *c.model, c.config);
     benchmark::DoNotOptimize(r);
   }
-  state.counters["points_per_s"] = benchmark::Counter(static_cast<double>(c.scene->size()),
-                                                      benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["points_per_s"] = benchmark::Counter(
+      static_cast<double>(c.scene->size()), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["detections"] = static_cast<double>(r.detections.size());
   for (const auto& t : r.timings) state.counters[t.stage + "_ms"] = t.ms;  // last iteration
+}
+/// The synthetic suite (issue 6): 20 bins of 5-12 brackets at 960x600 (drop seeds 101-120),
+/// localized one after another. Counters: recall over the parts at least half visible (an
+/// accepted detection within 1 mm and 1 deg), accepted detections more than 1 mm or 1 deg from
+/// every part (wrong picks), the median error of the correct ones, and time per scene.
+void suiteCase(benchmark::State& state, bool reference) {
+  const Case proto = makeBin(reference, 2);  // the model and config
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  std::vector<SynthScene> scenes;
+  for (int i = 0; i < 20; ++i) {
+    SynthConfig sc;
+    sc.count = 5 + i % 8;
+    sc.seed = static_cast<std::uint32_t>(101 + i);
+    sc.downscale = 2;
+    scenes.push_back(synthesizeScene(mesh, sc));
+  }
+  int visible = 0, found = 0, wrong = 0, accepted = 0, far_off = 0;
+  std::vector<double> mm, deg;
+  double wall_ms = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    visible = found = wrong = accepted = far_off = 0;
+    mm.clear();
+    deg.clear();
+    for (const auto& scene : scenes) {
+      const LocalizeResult r = localize(scene.cloud, *proto.model, proto.config);
+      std::vector<bool> hit(scene.instances.size(), false);
+      for (const auto& d : r.detections) {
+        ++accepted;
+        bool right = false;
+        for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+          const auto [t, rot] =
+              poseError(proto.model->symmetry, d.T_cam_obj, scene.instances[k].T_cam_obj);
+          if (t <= 1.0 && rot <= deg2rad(1.0)) {
+            right = true;
+            if (!hit[k]) {
+              mm.push_back(t);
+              deg.push_back(rad2deg(rot));
+            }
+            hit[k] = true;
+          }
+        }
+        wrong += !right;
+        // Far off: more than 5 mm or 5 deg from every part (a wrong pick, not an imprecise one).
+        bool near_any = false;
+        for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+          const auto [t, rot] =
+              poseError(proto.model->symmetry, d.T_cam_obj, scene.instances[k].T_cam_obj);
+          near_any = near_any || (t <= 5.0 && rot <= deg2rad(5.0));
+        }
+        far_off += !near_any;
+      }
+      for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+        if (scene.instances[k].visible_fraction < 0.5) continue;
+        ++visible;
+        found += hit[k];
+      }
+    }
+    wall_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  const auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["parts_half_visible"] = visible;
+  state.counters["found"] = found;
+  state.counters["recall"] = visible > 0 ? static_cast<double>(found) / visible : 0.0;
+  state.counters["accepted"] = accepted;
+  state.counters["off_1mm_1deg"] = wrong;
+  state.counters["off_5mm_5deg"] = far_off;
+  state.counters["median_mm"] = median(mm);
+  state.counters["median_deg"] = median(deg);
+  state.counters["ms_per_scene"] = wall_ms / static_cast<double>(scenes.size());
 }
 }  // namespace
 
@@ -84,16 +163,33 @@ int main(int argc, char** argv) {
                                  [pc](benchmark::State& s) { localizeCase(s, *pc); })
         ->Unit(benchmark::kMillisecond)
         ->Iterations(name.find("1920") != std::string::npos ? 1 : 3);
-    benchmark::RegisterBenchmark(("prepare_model/" + name).c_str(), [pc](benchmark::State& s) {
-      for (auto _ : s) benchmark::DoNotOptimize(prepareModel(pc->model->points, pc->model->normals, pc->config, "m"));
-    })->Unit(benchmark::kMillisecond)->Iterations(1);
+    benchmark::RegisterBenchmark(("prepare_model/" + name).c_str(),
+                                 [pc](benchmark::State& s) {
+                                   for (auto _ : s)
+                                     benchmark::DoNotOptimize(prepareModel(
+                                         pc->model->points, pc->model->normals, pc->config, "m"));
+                                 })
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(1);
   }
   const Mesh mesh = loadMesh(data("bracket.stl"));
-  benchmark::RegisterBenchmark("synth/bin12_1920x1200", [&mesh](benchmark::State& s) {
-    SynthConfig sc;
-    sc.count = 12;
-    for (auto _ : s) benchmark::DoNotOptimize(synthesizeScene(mesh, sc));
-  })->Unit(benchmark::kMillisecond)->Iterations(3);
+  benchmark::RegisterBenchmark("synth/bin12_1920x1200",
+                               [&mesh](benchmark::State& s) {
+                                 SynthConfig sc;
+                                 sc.count = 12;
+                                 for (auto _ : s)
+                                   benchmark::DoNotOptimize(synthesizeScene(mesh, sc));
+                               })
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3);
+  benchmark::RegisterBenchmark("suite/bin_960x600_20_scenes",
+                               [](benchmark::State& s) { suiteCase(s, false); })
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(1);
+  benchmark::RegisterBenchmark("suite/bin_960x600_20_scenes_reference",
+                               [](benchmark::State& s) { suiteCase(s, true); })
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(1);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

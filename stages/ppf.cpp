@@ -1,5 +1,7 @@
 #include "stages/ppf.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -21,9 +23,10 @@ std::vector<int> voxelSample(const Cloud& cloud, const NormalCloud& normals, dou
       continue;
     const Eigen::Vector3d q = p.getVector3fMap().cast<double>() / step;
     const Eigen::Vector3d f = q.array().floor();
-    const auto key = (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.x()) & 0x1fffff) << 42) |
-                     (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.y()) & 0x1fffff) << 21) |
-                     (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.z()) & 0x1fffff));
+    const auto key =
+        (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.x()) & 0x1fffff) << 42) |
+        (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.y()) & 0x1fffff) << 21) |
+        (static_cast<std::uint64_t>(static_cast<std::int64_t>(f.z()) & 0x1fffff));
     const double d = (q - f - Eigen::Vector3d::Constant(0.5)).squaredNorm();
     auto [it, inserted] = best.try_emplace(key, static_cast<int>(i), d);
     if (!inserted && d < it->second.second) it->second = {static_cast<int>(i), d};
@@ -76,8 +79,10 @@ int neighbourKeys(const Eigen::Vector4d& f, double dstep, double astep, std::uin
     const double frac = v[k] - fl;
     idx[k][0] = static_cast<int>(fl);
     count[k] = 1;
-    if (frac < 1.0 / 3.0 && idx[k][0] > 0) idx[k][count[k]++] = idx[k][0] - 1;
-    else if (frac > 2.0 / 3.0) idx[k][count[k]++] = idx[k][0] + 1;
+    if (frac < 1.0 / 3.0 && idx[k][0] > 0)
+      idx[k][count[k]++] = idx[k][0] - 1;
+    else if (frac > 2.0 / 3.0)
+      idx[k][count[k]++] = idx[k][0] + 1;
   }
   int n = 0;
   for (int a = 0; a < count[0]; ++a)
@@ -108,15 +113,23 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
     m->to_local.push_back(toLocal(P[i], N[i]));
   }
   const double astep = kTwoPi / config.angle_bins;
+  std::unordered_map<std::uint64_t, std::vector<PpfModel::Entry>> table;
   for (std::size_t r = 0; r < n; ++r)
     for (std::size_t i = 0; i < n; ++i) {
       if (i == r) continue;
       const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
-      const std::uint64_t key = packKey(static_cast<int>(f[0] / m->distance_step),
-                                        static_cast<int>(f[1] / astep), static_cast<int>(f[2] / astep),
-                                        static_cast<int>(f[3] / astep));
-      m->table[key].push_back({static_cast<std::int32_t>(r), static_cast<float>(alphaOf(m->to_local[r], P[i]))});
+      const std::uint64_t key =
+          packKey(static_cast<int>(f[0] / m->distance_step), static_cast<int>(f[1] / astep),
+                  static_cast<int>(f[2] / astep), static_cast<int>(f[3] / astep));
+      table[key].push_back(
+          {static_cast<std::int32_t>(r), static_cast<float>(alphaOf(m->to_local[r], P[i]))});
     }
+  m->table.reserve(table.size());
+  for (const auto& [key, cell] : table) {
+    m->table.emplace(key, std::make_pair(static_cast<std::uint32_t>(m->entries.size()),
+                                         static_cast<std::uint32_t>(cell.size())));
+    m->entries.insert(m->entries.end(), cell.begin(), cell.end());
+  }
   return m;
 }
 
@@ -130,75 +143,109 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   std::vector<Eigen::Vector3d> P(n), N(n);
   for (std::size_t i = 0; i < n; ++i) {
     P[i] = scene[static_cast<std::size_t>(idx[i])].getVector3fMap().cast<double>();
-    N[i] = normals[static_cast<std::size_t>(idx[i])].getNormalVector3fMap().cast<double>().normalized();
+    N[i] = normals[static_cast<std::size_t>(idx[i])]
+               .getNormalVector3fMap()
+               .cast<double>()
+               .normalized();
   }
   const int bins = config.angle_bins;
   const double astep = kTwoPi / bins;
   const std::size_t m = model.points->size();
-  std::vector<float> acc(m * static_cast<std::size_t>(bins));
-  std::vector<std::uint32_t> stamp(acc.size(), 0);  // one vote per scene pair and cell
-  std::uint32_t pair_id = 0;
+  const std::size_t cells = m * static_cast<std::size_t>(bins);
   const double d2max = model.diameter * model.diameter;
 
   struct Vote {
     Eigen::Isometry3d pose;
     int votes;
   };
-  std::vector<Vote> votes;
+  // Reference points vote independently (each has its own accumulator), so they run in
+  // parallel; their peaks are kept per reference and joined in reference order, which makes the
+  // result independent of the schedule.
   const std::size_t stride = static_cast<std::size_t>(std::max(1, config.reference_stride));
-  for (std::size_t r = 0; r < n; r += stride) {
-    std::fill(acc.begin(), acc.end(), 0);
-    const Eigen::Isometry3d Ts = toLocal(P[r], N[r]);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
-      const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
-      std::uint64_t keys[16];
-      const int nk = neighbourKeys(f, model.distance_step, astep, keys);
-      const double alpha_s = alphaOf(Ts, P[i]);
-      ++pair_id;
-      for (int k = 0; k < nk; ++k) {
-        const auto it = model.table.find(keys[k]);
-        if (it == model.table.end()) continue;
-        // Cells crowded by flat-face pairs say little: their votes are weighted down in
-        // inverse proportion to their size instead of being dropped.
-        const float weight = it->second.size() > static_cast<std::size_t>(config.max_bucket)
-                                 ? static_cast<float>(config.max_bucket) / static_cast<float>(it->second.size())
+  const std::size_t references = (n + stride - 1) / stride;
+  std::vector<std::vector<Vote>> peaks_of(references);
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, references, 4),
+      [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<float> acc(cells);
+        std::vector<std::uint32_t> stamp(cells, 0);  // one vote per scene pair and cell
+        std::uint32_t pair_id = 0;
+        for (std::size_t ri = range.begin(); ri != range.end(); ++ri) {
+          const std::size_t r = ri * stride;
+          std::fill(acc.begin(), acc.end(), 0.0f);
+          const Eigen::Isometry3d Ts = toLocal(P[r], N[r]);
+          for (std::size_t i = 0; i < n; ++i) {
+            if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
+            const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
+            std::uint64_t keys[16];
+            const int nk = neighbourKeys(f, model.distance_step, astep, keys);
+            const double alpha_s = alphaOf(Ts, P[i]);
+            ++pair_id;
+            for (int k = 0; k < nk; ++k) {
+              const auto it = model.table.find(keys[k]);
+              if (it == model.table.end()) continue;
+              // Cells crowded by flat-face pairs say little: their votes are weighted down in
+              // inverse proportion to their size instead of being dropped.
+              const auto [first, count] = it->second;
+              const bool crowded = count > static_cast<std::uint32_t>(config.max_bucket);
+              float weight = crowded
+                                 ? static_cast<float>(config.max_bucket) / static_cast<float>(count)
                                  : 1.0f;
-        for (const auto& e : it->second) {
-          double alpha = alpha_s - e.alpha;
-          alpha -= kTwoPi * std::floor((alpha + kTwoPi / 2) / kTwoPi);  // into [-pi, pi)
-          int bin = static_cast<int>((alpha + kTwoPi / 2) / astep);
-          bin = std::clamp(bin, 0, bins - 1);
-          const std::size_t cell = static_cast<std::size_t>(e.reference) * static_cast<std::size_t>(bins) +
-                                   static_cast<std::size_t>(bin);
-          if (stamp[cell] == pair_id) continue;
-          stamp[cell] = pair_id;
-          acc[cell] += weight;
+              std::uint32_t begin = first, step = 1;
+              if (crowded && config.sample_crowded) {
+                // Every step-th pair, from an offset that depends on the scene pair only (not on
+                // the schedule), each with the weight the whole cell would have had per pair.
+                step = (count + static_cast<std::uint32_t>(config.max_bucket) - 1) /
+                       static_cast<std::uint32_t>(config.max_bucket);
+                begin = first + static_cast<std::uint32_t>((r * 31 + i) % step);
+                weight *= static_cast<float>(step);
+              }
+              for (std::uint32_t q = begin; q < first + count; q += step) {
+                const PpfModel::Entry& e = model.entries[q];
+                double alpha = alpha_s - e.alpha;  // in [-2 pi, 2 pi): into [-pi, pi)
+                if (alpha < -kTwoPi / 2)
+                  alpha += kTwoPi;
+                else if (alpha >= kTwoPi / 2)
+                  alpha -= kTwoPi;
+                int bin = static_cast<int>((alpha + kTwoPi / 2) / astep);
+                bin = std::clamp(bin, 0, bins - 1);
+                const std::size_t cell =
+                    static_cast<std::size_t>(e.reference) * static_cast<std::size_t>(bins) +
+                    static_cast<std::size_t>(bin);
+                if (stamp[cell] == pair_id) continue;
+                stamp[cell] = pair_id;
+                acc[cell] += weight;
+              }
+            }
+          }
+          // The strongest peaks of this reference point (Drost: one; more keep the right pose when
+          // a mirrored one wins the first place on a flat face).
+          float first = 0;
+          for (int peak = 0; peak < std::max(1, config.peaks_per_reference); ++peak) {
+            const auto best = std::max_element(acc.begin(), acc.end());
+            if (*best < 3 || (peak > 0 && *best < config.peak_ratio * first)) break;
+            if (peak == 0) first = *best;
+            const std::size_t cell = static_cast<std::size_t>(best - acc.begin());
+            const std::size_t mr = cell / static_cast<std::size_t>(bins);
+            const int ab = static_cast<int>(cell % static_cast<std::size_t>(bins));
+            const double alpha = -kTwoPi / 2 + (ab + 0.5) * astep;
+            // s_i = Ts^-1 Rx(alpha) Tm m_i  (Drost et al. eq. 2).
+            const Eigen::Isometry3d pose = Ts.inverse() *
+                                           Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) *
+                                           model.to_local[mr];
+            peaks_of[ri].push_back({pose, static_cast<int>(std::lround(*best))});
+            for (int d = -1; d <= 1; ++d)  // suppress the peak and its neighbouring angles
+              acc[mr * static_cast<std::size_t>(bins) +
+                  static_cast<std::size_t>((ab + d + bins) % bins)] = 0;
+          }
         }
-      }
-    }
-    // The strongest peaks of this reference point (Drost: one; more keep the right pose when a
-    // mirrored one wins the first place on a flat face).
-    float first = 0;
-    for (int peak = 0; peak < std::max(1, config.peaks_per_reference); ++peak) {
-      const auto best = std::max_element(acc.begin(), acc.end());
-      if (*best < 3 || (peak > 0 && *best < config.peak_ratio * first)) break;
-      if (peak == 0) first = *best;
-      const std::size_t cell = static_cast<std::size_t>(best - acc.begin());
-      const std::size_t mr = cell / static_cast<std::size_t>(bins);
-      const int ab = static_cast<int>(cell % static_cast<std::size_t>(bins));
-      const double alpha = -kTwoPi / 2 + (ab + 0.5) * astep;
-      // s_i = Ts^-1 Rx(alpha) Tm m_i  (Drost et al. eq. 2).
-      const Eigen::Isometry3d pose = Ts.inverse() * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) *
-                                     model.to_local[mr];
-      votes.push_back({pose, static_cast<int>(std::lround(*best))});
-      for (int d = -1; d <= 1; ++d)  // suppress the peak and its neighbouring angles
-        acc[mr * static_cast<std::size_t>(bins) + static_cast<std::size_t>((ab + d + bins) % bins)] = 0;
-    }
-  }
+      });
+  std::vector<Vote> votes;
+  for (auto& p : peaks_of) votes.insert(votes.end(), p.begin(), p.end());
 
   // Pose clustering: greedy, best first; a cluster's pose is its best member's.
-  std::stable_sort(votes.begin(), votes.end(), [](const Vote& a, const Vote& b) { return a.votes > b.votes; });
+  std::stable_sort(votes.begin(), votes.end(),
+                   [](const Vote& a, const Vote& b) { return a.votes > b.votes; });
   const double tmax = config.cluster_translation_fraction * model.diameter;
   const double rmax = config.cluster_rotation_deg * kTwoPi / 360.0;
   for (const auto& v : votes) {
@@ -213,7 +260,8 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
     }
     if (!merged) out.push_back({v.pose, v.votes});
   }
-  std::stable_sort(out.begin(), out.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.votes > b.votes; });
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Hypothesis& a, const Hypothesis& b) { return a.votes > b.votes; });
   if (out.size() > static_cast<std::size_t>(std::max(0, config.max_hypotheses)))
     out.resize(static_cast<std::size_t>(std::max(0, config.max_hypotheses)));
   return out;

@@ -7,13 +7,13 @@
 /// beside SHOT + Hough: it needs no local reference frames, which are not repeatable on the flat
 /// faces that dominate machined parts.
 
-#include "binpick/types.hpp"
-#include "stages/matching.hpp"
-
 #include <cstdint>
 #include <memory>
 #include <unordered_map>
 #include <vector>
+
+#include "binpick/types.hpp"
+#include "stages/matching.hpp"
 
 namespace binpick {
 
@@ -25,35 +25,46 @@ struct PpfConfig {
   double cluster_translation_fraction = 0.1;  ///< pose clustering: translation, x diameter
   double cluster_rotation_deg = 12.0;         ///< pose clustering: rotation
   int max_hypotheses = 20;
-  int peaks_per_reference = 1;      ///< accumulator peaks kept per scene reference point
-  double peak_ratio = 0.7;          ///< a further peak needs this fraction of the first's votes
+  int peaks_per_reference = 1;  ///< accumulator peaks kept per scene reference point
+  double peak_ratio = 0.7;      ///< a further peak needs this fraction of the first's votes
+  bool sample_crowded = false;  ///< crowded cells: every k-th pair votes with weight 1
 };
 template <class V>
 void describe(V& v, PpfConfig& c) {
-  v("sampling_fraction", c.sampling_fraction, "", "sampling distance / model diameter (Drost: 0.05)");
+  v("sampling_fraction", c.sampling_fraction, "",
+    "sampling distance / model diameter (Drost: 0.05)");
   v("angle_bins", c.angle_bins, "", "quantization steps of each angle (30: 12 deg)");
   v("reference_stride", c.reference_stride, "", "every n-th scene sample is a reference point");
   v("max_bucket", c.max_bucket, "",
     "feature cells with more model pairs than this vote with weight max_bucket / size");
   v("cluster_translation_fraction", c.cluster_translation_fraction, "",
     "pose clustering: same pose within this fraction of the diameter");
-  v("cluster_rotation_deg", c.cluster_rotation_deg, "deg", "pose clustering: same pose within this rotation");
-  v("max_hypotheses", c.max_hypotheses, "", "keep at most this many pose clusters per scene cluster");
+  v("cluster_rotation_deg", c.cluster_rotation_deg, "deg",
+    "pose clustering: same pose within this rotation");
+  v("max_hypotheses", c.max_hypotheses, "",
+    "keep at most this many pose clusters per scene cluster");
   v("peaks_per_reference", c.peaks_per_reference, "", "accumulator peaks kept per reference point");
   v("peak_ratio", c.peak_ratio, "", "a further peak needs this fraction of the first one's votes");
+  v("sample_crowded", c.sample_crowded, "",
+    "a cell with more than max_bucket model pairs: every k-th of them votes with weight 1 (the "
+    "same "
+    "vote mass as weighting all of them, k times less work); false: all vote, weighted");
 }
 
 /// The model's hash table of quantized point pair features, built once.
 struct PpfModel {
   struct Entry {
-    std::int32_t reference;   ///< model point index
-    float alpha;              ///< angle of the pair about the reference normal (radians)
+    std::int32_t reference;  ///< model point index
+    float alpha;             ///< angle of the pair about the reference normal (radians)
   };
-  CloudPtr points;            ///< sampled model points
+  CloudPtr points;  ///< sampled model points
   NormalCloudPtr normals;
   std::vector<Eigen::Isometry3d> to_local;  ///< per point: moves it to the origin, normal to +x
-  std::unordered_map<std::uint64_t, std::vector<Entry>> table;
-  double distance_step = 1;   ///< mm
+  /// Feature key -> (first, count) in `entries`: each cell's pairs lie together, in the order
+  /// they were made, so a lookup reads one contiguous run.
+  std::unordered_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> table;
+  std::vector<Entry> entries;
+  double distance_step = 1;  ///< mm
   double diameter = 0;
   int angle_bins = 30;
 };
