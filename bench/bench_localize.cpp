@@ -2,10 +2,13 @@
 // milk pair and on a full-resolution 1920x1200 synthetic bin of 12 parts, in the tuned profile
 // and in a reference mode with the thesis' parameters. Figures go to bench/RESULTS.md.
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
 
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <string>
 #include <memory>
 
 #include "binpick/app_config.hpp"
@@ -150,10 +153,25 @@ void suiteCase(benchmark::State& state, bool reference) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // --threads=N: the TBB pool's size for the whole run (default: one per core), for the
+  // scaling figures of bench/RESULTS.md.
+  std::size_t threads = tbb::info::default_concurrency();
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("--threads=", 0) == 0) {
+      threads = static_cast<std::size_t>(std::max(1, std::stoi(a.substr(10))));
+      for (int j = i; j + 1 < argc; ++j) argv[j] = argv[j + 1];
+      --argc;
+      break;
+    }
+  }
+  const tbb::global_control pool(tbb::global_control::max_allowed_parallelism, threads);
   benchmark::Initialize(&argc, argv);
+  benchmark::AddCustomContext("tbb_threads", std::to_string(threads));
   std::map<std::string, Case> cases;
   cases.emplace("milk", makeMilk(false));
   cases.emplace("milk_reference", makeMilk(true));
+  cases.emplace("bin12_480x300", makeBin(false, 4));
   cases.emplace("bin12_960x600", makeBin(false, 2));
   cases.emplace("bin12_1920x1200", makeBin(false, 1));
   cases.emplace("bin12_1920x1200_reference", makeBin(true, 1));

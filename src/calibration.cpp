@@ -396,8 +396,6 @@ std::vector<std::string> openCvMethods() {
 
 namespace {
 
-double angleDeg(const Eigen::Matrix3d& R) { return rad2deg(Eigen::AngleAxisd(R).angle()); }
-
 cv::Mat toCv(const Eigen::Matrix3d& R) {
   cv::Mat m(3, 3, CV_64F);  // a fresh Mat per pose (eigen2cv writes into an existing one)
   for (int r = 0; r < 3; ++r)
@@ -1118,7 +1116,7 @@ void writeSyntheticDataset(const fs::path& dir, const SyntheticCalibrationConfig
   dsv << "# organized PCD captures + Yaskawa P-variable values\ncloud_units: mm\n";
   for (auto* o : {&ds, &dsp, &dsv}) boardYaml(*o), *o << "samples:\n";
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    char n[16];
+    char n[24];  // room for any size_t
     std::snprintf(n, sizeof n, "%02zu", i + 1);
     const std::string pos = std::string("pos") + n, img = std::string("img") + n;
     const Eigen::Isometry3d T_rob_flange = c.T_rob_cam * poses[i] * c.T_flange_board.inverse();
