@@ -25,11 +25,12 @@ CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config) {
   std::vector<float> mean_distance(in.size(), -1.0f);          // -1: not a finite point
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, in.size(), 4096),
                     [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<std::size_t> nn(k);
                       std::vector<float> d2(k);
                       for (std::size_t i = range.begin(); i != range.end(); ++i) {
                         const auto q = in[i].getVector3fMap();
                         if (!q.allFinite()) continue;
-                        const std::size_t found = index.nearestK(q, k, d2.data());
+                        const std::size_t found = index.nearestK(q, k, nn.data(), d2.data());
                         if (found < 2) continue;
                         double sum = 0;
                         for (std::size_t j = 1; j < found; ++j)

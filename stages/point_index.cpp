@@ -57,11 +57,10 @@ bool PointIndex::nearest(const Eigen::Vector3d& q, std::size_t& index,
   return true;
 }
 
-std::size_t PointIndex::nearestK(const Eigen::Vector3f& q, std::size_t k,
+std::size_t PointIndex::nearestK(const Eigen::Vector3f& q, std::size_t k, std::size_t* indices,
                                  float* squared_distances) const {
   if (!impl_ || k == 0) return 0;
-  std::vector<std::size_t> idx(k);
-  return impl_->tree->knnSearch(q.data(), k, idx.data(), squared_distances);
+  return impl_->tree->knnSearch(q.data(), k, indices, squared_distances);
 }
 
 bool PointIndex::empty() const { return !impl_; }

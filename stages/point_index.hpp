@@ -23,10 +23,12 @@ class PointIndex {
   /// The point of the cloud nearest to q: its index and squared distance (mm^2). False when
   /// the index is empty.
   bool nearest(const Eigen::Vector3d& q, std::size_t& index, double& squared_distance) const;
-  /// The k nearest points of the cloud to q, nearest first: their squared distances (mm^2)
-  /// into `squared_distances` (room for k). Returns how many were found (fewer than k when the
-  /// cloud is smaller).
-  std::size_t nearestK(const Eigen::Vector3f& q, std::size_t k, float* squared_distances) const;
+  /// The k nearest points of the cloud to q, nearest first: their indices into the index's
+  /// own point order (not the cloud's; only distances are meant to be read) and squared
+  /// distances (mm^2), into caller buffers with room for k (no allocation per query). Returns
+  /// how many were found (fewer than k when the cloud is smaller).
+  std::size_t nearestK(const Eigen::Vector3f& q, std::size_t k, std::size_t* indices,
+                       float* squared_distances) const;
   bool empty() const;
 
  private:

@@ -215,9 +215,14 @@ TEST(Cell, RejectedPickSendsTheNextCandidateOfTheSameFrame) {
   EXPECT_GT(st.metrics.rejections, 0u);
   EXPECT_GT(st.metrics.picks, 0u);
   // parts out of reach stay: the cell says so instead of spinning
-  if (rig.camera.partsLeft() > 0) EXPECT_EQ(end_state, CellState::NothingPickable);
-  for (const auto& p : picks)
-    if (p.outcome == PickOutcome::Placed) EXPECT_GE(p.T_rob_pick.translation().y(), -1e-6);
+  if (rig.camera.partsLeft() > 0) {
+    EXPECT_EQ(end_state, CellState::NothingPickable);
+  }
+  for (const auto& p : picks) {
+    if (p.outcome == PickOutcome::Placed) {
+      EXPECT_GE(p.T_rob_pick.translation().y(), -1e-6);
+    }
+  }
 }
 
 /// Fails `failures` captures, then delegates.

@@ -9,6 +9,7 @@
 #include "binpick/pose.hpp"
 #include "robot_link/robot_link.hpp"
 #include "robot_link/testing/link_test_support.hpp"
+#include "run_process.hpp"
 
 #include <httplib.h>
 #include <spdlog/sinks/null_sink.h>
@@ -42,68 +43,7 @@ fs::path writeConfig(const std::string& name, const std::string& text) {
   return p;
 }
 
-/// `binpick run` as a child process with its stderr on a pipe.
-struct RunProcess {
-  pid_t pid = -1;
-  int err = -1;
-  std::string log;
-  explicit RunProcess(const fs::path& config) {
-    int fds[2];
-    if (pipe(fds) != 0) return;
-    pid = fork();
-    if (pid == 0) {
-      dup2(fds[1], 2);
-      close(fds[0]);
-      close(fds[1]);
-      execl(BINPICK_BINARY, BINPICK_BINARY, "run", "--config", config.c_str(), nullptr);
-      _exit(127);
-    }
-    close(fds[1]);
-    err = fds[0];
-    fcntl(err, F_SETFL, O_NONBLOCK);
-  }
-  ~RunProcess() {
-    if (pid > 0) {
-      kill(pid, SIGKILL);
-      waitpid(pid, nullptr, 0);
-    }
-    if (err >= 0) close(err);
-  }
-  void drain(int timeout_ms) {
-    pollfd p{err, POLLIN, 0};
-    char buf[4096];
-    while (poll(&p, 1, timeout_ms) == 1) {
-      const ssize_t n = read(err, buf, sizeof(buf));
-      if (n <= 0) break;
-      log.append(buf, static_cast<std::size_t>(n));
-      timeout_ms = 0;
-    }
-  }
-  /// Waits for a log line matching `re`; returns its first group.
-  std::string waitFor(const std::regex& re, std::chrono::milliseconds timeout) {
-    const auto until = Clock::now() + timeout;
-    std::smatch m;
-    while (Clock::now() < until) {
-      drain(50);
-      if (std::regex_search(log, m, re)) return m.size() > 1 ? m[1].str() : m[0].str();
-    }
-    return "";
-  }
-  /// Waits for the exit; returns the wait status or -1 on timeout.
-  int waitExit(std::chrono::milliseconds timeout) {
-    const auto until = Clock::now() + timeout;
-    while (Clock::now() < until) {
-      int st = 0;
-      if (waitpid(pid, &st, WNOHANG) == pid) {
-        pid = -1;
-        drain(0);
-        return st;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    return -1;
-  }
-};
+using binpick::testing::RunProcess;
 
 TEST(CellRun, SigtermInTheMiddleOfACycleExitsZeroWithinTwoSeconds) {
   const fs::path cfg = writeConfig("run.yaml", "base: " + configPath("cell_sim.yaml") + R"(

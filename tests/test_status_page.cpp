@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "binpick/app_config.hpp"
+#include "run_process.hpp"
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -53,56 +54,13 @@ service:
   return p;
 }
 
-/// `binpick run` as a child process; stderr collected to read the port.
-struct RunProcess {
-  pid_t pid = -1;
-  int err = -1;
-  std::string log;
-  explicit RunProcess(const fs::path& config) {
-    int fds[2];
-    if (pipe(fds) != 0) return;
-    pid = fork();
-    if (pid == 0) {
-      dup2(fds[1], 2);
-      close(fds[0]);
-      close(fds[1]);
-      execl(BINPICK_BINARY, BINPICK_BINARY, "run", "--config", config.c_str(), nullptr);
-      _exit(127);
-    }
-    close(fds[1]);
-    err = fds[0];
-    fcntl(err, F_SETFL, O_NONBLOCK);
-  }
-  ~RunProcess() {
-    if (pid > 0) {
-      kill(pid, SIGTERM);
-      for (int i = 0; i < 300 && waitpid(pid, nullptr, WNOHANG) == 0; ++i)
-        std::this_thread::sleep_for(10ms);
-      kill(pid, SIGKILL);
-      waitpid(pid, nullptr, 0);
-    }
-    if (err >= 0) close(err);
-  }
-  void drain() {
-    pollfd p{err, POLLIN, 0};
-    char buf[4096];
-    while (poll(&p, 1, 50) == 1) {
-      const ssize_t n = read(err, buf, sizeof(buf));
-      if (n <= 0) break;
-      log.append(buf, static_cast<std::size_t>(n));
-    }
-  }
-  int port(std::chrono::seconds timeout) {
-    const std::regex re("status page http://127.0.0.1:(\\d+)/");
-    const auto until = Clock::now() + timeout;
-    std::smatch m;
-    while (Clock::now() < until) {
-      drain();
-      if (std::regex_search(log, m, re)) return std::stoi(m[1].str());
-    }
-    return -1;
-  }
-};
+using binpick::testing::RunProcess;
+
+/// The status page's port from the service's log line (-1 on timeout).
+int pagePort(RunProcess& run, std::chrono::seconds timeout) {
+  const std::string port = run.waitFor(std::regex("status page http://127.0.0.1:(\\d+)/"), timeout);
+  return port.empty() ? -1 : std::stoi(port);
+}
 
 /// /status as JSON (null when it does not answer).
 nlohmann::json status(int port) {
@@ -191,7 +149,7 @@ PageView readPage(const std::string& dom) {
 TEST(StatusPage, ServesSelfContainedPageFramePictureHistoryAndVersion) {
   const fs::path cfg = quickCellConfig();
   RunProcess run(cfg);
-  const int port = run.port(30s);
+  const int port = pagePort(run, 30s);
   ASSERT_GT(port, 0) << run.log;
   httplib::Client http("127.0.0.1", port);
   auto page = http.Get("/");
@@ -230,7 +188,7 @@ TEST(StatusPage, HeadlessChromiumShowsPictureStateAndPlotsThatChange) {
     GTEST_SKIP() << kChromium << " is not installed (apt-get install chromium)";
   const fs::path cfg = quickCellConfig();
   RunProcess run(cfg);
-  const int port = run.port(30s);
+  const int port = pagePort(run, 30s);
   ASSERT_GT(port, 0) << run.log;
   const long f0 = waitForFrames(port, 0, 90s);
   ASSERT_GT(f0, 0) << "no frame within 90 s\n" << run.log;
@@ -250,7 +208,7 @@ TEST(StatusPage, HeadlessChromiumShowsPictureStateAndPlotsThatChange) {
   EXPECT_GE(a.polls, 1) << dom1;
 
   // More frames, then the page again: counters, plot and picture moved on.
-  run.drain();
+  run.drain(50);
   ASSERT_GT(waitForFrames(port, a.frames + 1, 90s), a.frames + 1) << run.log;
   const std::string dom2 = dumpDom(port);
   const PageView b = readPage(dom2);
