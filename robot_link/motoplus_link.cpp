@@ -184,6 +184,18 @@ struct MotoPlusLink::Impl {
         return -1;
       }
     }
+    // TCP simultaneous open: connecting over loopback to a free port in the ephemeral range can
+    // pick that very port as the source and connect the socket to itself; the link would then
+    // read its own HELLO back as the controller's. Nothing listens there: treat it as refused.
+    sockaddr_in self{}, peer{};
+    socklen_t sl = sizeof(self), pl = sizeof(peer);
+    if (getsockname(s, reinterpret_cast<sockaddr*>(&self), &sl) == 0 &&
+        getpeername(s, reinterpret_cast<sockaddr*>(&peer), &pl) == 0 &&
+        self.sin_port == peer.sin_port && self.sin_addr.s_addr == peer.sin_addr.s_addr) {
+      err = "connect: Connection refused (the socket connected to itself: nothing listens)";
+      ::close(s);
+      return -1;
+    }
     int one = 1;
     setsockopt(s, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
     return s;

@@ -348,8 +348,8 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
 
 TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
   int port = 0;
-  const int lfd = listenTcp(port);
-  close(lfd);  // a port nobody listens on
+  const int reserved = reserveTcpPort(port);  // nobody listens, and no other test gets it
+  ASSERT_GE(reserved, 0);
   RobotLinkConfig c = fastConfig(port);
   Linked l(c);
   ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 0, 1s));
@@ -359,6 +359,7 @@ TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
   EXPECT_NE(l.link.describeState().find("refused"), std::string::npos) << l.link.describeState();
   // a pick submitted meanwhile waits, then goes out once a controller appears on that port
   ASSERT_TRUE(l.link.submit(pick(1)));
+  close(reserved);
   SimProcess sim;
   ASSERT_TRUE(sim.start(port, 0));
   ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();

@@ -238,6 +238,23 @@ inline int listenTcp(int& port) {
   return fd;
 }
 
+/// A loopback port that stays reserved but refuses connections: bound, never listening (the
+/// kernel answers SYNs with RST). Holding it keeps parallel tests from being given the same port.
+inline int reserveTcpPort(int& port) {
+  int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+    close(fd);
+    return -1;
+  }
+  socklen_t len = sizeof(a);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  port = ntohs(a.sin_port);
+  return fd;
+}
+
 inline int connectTcp(int port) {
   int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
