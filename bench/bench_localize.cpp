@@ -75,18 +75,19 @@ void localizeCase(benchmark::State& state, const Case& c) {
   state.counters["detections"] = static_cast<double>(r.detections.size());
   for (const auto& t : r.timings) state.counters[t.stage + "_ms"] = t.ms;  // last iteration
 }
-/// The synthetic suite (issue 6): 20 bins of 5-12 brackets at 960x600 (drop seeds 101-120),
-/// localized one after another. Counters: recall over the parts at least half visible (an
+/// The synthetic suite (issue 6): 20 bins of 5-12 brackets at 960x600 (drop seeds 101-120;
+/// a held-out second suite, seeds 201-220, checks that thresholds tuned on the first one carry
+/// over), localized one after another. Counters: recall over the parts at least half visible (an
 /// accepted detection within 1 mm and 1 deg), accepted detections more than 1 mm or 1 deg from
 /// every part (wrong picks), the median error of the correct ones, and time per scene.
-void suiteCase(benchmark::State& state, bool reference) {
+void suiteCase(benchmark::State& state, bool reference, int first_seed) {
   const Case proto = makeBin(reference, 2);  // the model and config
   const Mesh mesh = loadMesh(data("bracket.stl"));
   std::vector<SynthScene> scenes;
   for (int i = 0; i < 20; ++i) {
     SynthConfig sc;
     sc.count = 5 + i % 8;
-    sc.seed = static_cast<std::uint32_t>(101 + i);
+    sc.seed = static_cast<std::uint32_t>(first_seed + i);
     sc.downscale = 2;
     scenes.push_back(synthesizeScene(mesh, sc));
   }
@@ -201,11 +202,15 @@ int main(int argc, char** argv) {
       ->Unit(benchmark::kMillisecond)
       ->Iterations(3);
   benchmark::RegisterBenchmark("suite/bin_960x600_20_scenes",
-                               [](benchmark::State& s) { suiteCase(s, false); })
+                               [](benchmark::State& s) { suiteCase(s, false, 101); })
       ->Unit(benchmark::kMillisecond)
       ->Iterations(1);
   benchmark::RegisterBenchmark("suite/bin_960x600_20_scenes_reference",
-                               [](benchmark::State& s) { suiteCase(s, true); })
+                               [](benchmark::State& s) { suiteCase(s, true, 101); })
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(1);
+  benchmark::RegisterBenchmark("suite/bin_960x600_20_heldout_scenes",
+                               [](benchmark::State& s) { suiteCase(s, false, 201); })
       ->Unit(benchmark::kMillisecond)
       ->Iterations(1);
   benchmark::RunSpecifiedBenchmarks();

@@ -63,17 +63,20 @@ double alphaOf(const Eigen::Isometry3d& T, const Eigen::Vector3d& q) {
   return std::atan2(l.z(), l.y());
 }
 
-std::uint64_t packKey(int d, int a1, int a2, int a3) {
-  return (static_cast<std::uint64_t>(d) << 24) | (static_cast<std::uint64_t>(a1) << 16) |
-         (static_cast<std::uint64_t>(a2) << 8) | static_cast<std::uint64_t>(a3);
+/// Fine step of an angle in [-pi, pi) (alpha_steps over 2 pi), in [0, steps).
+int alphaStep(double alpha, int steps) {
+  int a = static_cast<int>(std::floor((alpha + kTwoPi / 2) / kTwoPi * steps));
+  if (a >= steps) a -= steps;
+  if (a < 0) a += steps;
+  return a;
 }
 
 /// The feature's own cell, plus the nearer neighbour along each dimension whose value lies
-/// within a third of a step of the border (Vidal et al. 2018, sec. 3.2): up to 16 keys.
-int neighbourKeys(const Eigen::Vector4d& f, double dstep, double astep, std::uint64_t* keys) {
+/// within a third of a step of the border (Vidal et al. 2018, sec. 3.2): up to 16 cells.
+int neighbourCells(const PpfModel& m, const Eigen::Vector4d& f, double astep, long* cells) {
   int idx[4][2];
   int count[4];
-  const double v[4] = {f[0] / dstep, f[1] / astep, f[2] / astep, f[3] / astep};
+  const double v[4] = {f[0] / m.distance_step, f[1] / astep, f[2] / astep, f[3] / astep};
   for (int k = 0; k < 4; ++k) {
     const double fl = std::floor(v[k]);
     const double frac = v[k] - fl;
@@ -88,8 +91,10 @@ int neighbourKeys(const Eigen::Vector4d& f, double dstep, double astep, std::uin
   for (int a = 0; a < count[0]; ++a)
     for (int b = 0; b < count[1]; ++b)
       for (int c = 0; c < count[2]; ++c)
-        for (int d = 0; d < count[3]; ++d)
-          keys[n++] = packKey(idx[0][a], idx[1][b], idx[2][c], idx[3][d]);
+        for (int d = 0; d < count[3]; ++d) {
+          const long cell = m.cellOf(idx[0][a], idx[1][b], idx[2][c], idx[3][d]);
+          if (cell >= 0) cells[n++] = cell;
+        }
   return n;
 }
 }  // namespace
@@ -113,23 +118,34 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
     m->to_local.push_back(toLocal(P[i], N[i]));
   }
   const double astep = kTwoPi / config.angle_bins;
-  std::unordered_map<std::uint64_t, std::vector<PpfModel::Entry>> table;
+  m->distance_cells = static_cast<int>(diameter / m->distance_step) + 2;
+  m->angle_cells = config.angle_bins / 2 + 2;
+  m->alpha_steps = config.angle_bins * std::max(1, 60000 / config.angle_bins);  // ~0.006 deg
+  const std::size_t cells = static_cast<std::size_t>(m->distance_cells) *
+                            static_cast<std::size_t>(m->angle_cells * m->angle_cells * m->angle_cells);
+  // Two passes (count, then place) fill each cell's run in pair order.
+  std::vector<std::int32_t> cell_of(n * n, -1);  // pair -> cell
+  m->first.assign(cells + 1, 0);
   for (std::size_t r = 0; r < n; ++r)
     for (std::size_t i = 0; i < n; ++i) {
       if (i == r) continue;
       const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
-      const std::uint64_t key =
-          packKey(static_cast<int>(f[0] / m->distance_step), static_cast<int>(f[1] / astep),
-                  static_cast<int>(f[2] / astep), static_cast<int>(f[3] / astep));
-      table[key].push_back(
-          {static_cast<std::int32_t>(r), static_cast<float>(alphaOf(m->to_local[r], P[i]))});
+      const long c = m->cellOf(static_cast<int>(f[0] / m->distance_step), static_cast<int>(f[1] / astep),
+                               static_cast<int>(f[2] / astep), static_cast<int>(f[3] / astep));
+      cell_of[r * n + i] = static_cast<std::int32_t>(c);
+      if (c >= 0) ++m->first[static_cast<std::size_t>(c) + 1];
     }
-  m->table.reserve(table.size());
-  for (const auto& [key, cell] : table) {
-    m->table.emplace(key, std::make_pair(static_cast<std::uint32_t>(m->entries.size()),
-                                         static_cast<std::uint32_t>(cell.size())));
-    m->entries.insert(m->entries.end(), cell.begin(), cell.end());
-  }
+  for (std::size_t c = 0; c < cells; ++c) m->first[c + 1] += m->first[c];
+  m->entries.resize(m->first[cells]);
+  std::vector<std::uint32_t> fill(m->first.begin(), m->first.end() - 1);
+  for (std::size_t r = 0; r < n; ++r)
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::int32_t c = cell_of[r * n + i];
+      if (c < 0) continue;
+      m->entries[fill[static_cast<std::size_t>(c)]++] = {
+          static_cast<std::uint32_t>(r * static_cast<std::size_t>(config.angle_bins)),
+          static_cast<std::uint16_t>(alphaStep(alphaOf(m->to_local[r], P[i]), m->alpha_steps))};
+    }
   return m;
 }
 
@@ -153,6 +169,8 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   const std::size_t m = model.points->size();
   const std::size_t cells = m * static_cast<std::size_t>(bins);
   const double d2max = model.diameter * model.diameter;
+  const int steps = model.alpha_steps, half = steps / 2, per_bin = steps / bins;
+  if (bins != model.angle_bins || per_bin < 1) return out;  // table built for other bins
 
   struct Vote {
     Eigen::Isometry3d pose;
@@ -177,16 +195,16 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
           for (std::size_t i = 0; i < n; ++i) {
             if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
             const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
-            std::uint64_t keys[16];
-            const int nk = neighbourKeys(f, model.distance_step, astep, keys);
-            const double alpha_s = alphaOf(Ts, P[i]);
+            long keys[16];
+            const int nk = neighbourCells(model, f, astep, keys);
+            const int alpha_s = alphaStep(alphaOf(Ts, P[i]), steps);
             ++pair_id;
             for (int k = 0; k < nk; ++k) {
-              const auto it = model.table.find(keys[k]);
-              if (it == model.table.end()) continue;
+              const std::uint32_t first = model.first[static_cast<std::size_t>(keys[k])];
+              const std::uint32_t count = model.first[static_cast<std::size_t>(keys[k]) + 1] - first;
+              if (count == 0) continue;
               // Cells crowded by flat-face pairs say little: their votes are weighted down in
               // inverse proportion to their size instead of being dropped.
-              const auto [first, count] = it->second;
               const bool crowded = count > static_cast<std::uint32_t>(config.max_bucket);
               float weight = crowded
                                  ? static_cast<float>(config.max_bucket) / static_cast<float>(count)
@@ -200,18 +218,15 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
                 begin = first + static_cast<std::uint32_t>((r * 31 + i) % step);
                 weight *= static_cast<float>(step);
               }
+              // alpha = alpha_s - alpha_m, in fine steps; shifted by half a turn so that bin 0
+              // starts at -pi as the peak's angle below expects.
+              const int shift = alpha_s + steps + half;
               for (std::uint32_t q = begin; q < first + count; q += step) {
-                const PpfModel::Entry& e = model.entries[q];
-                double alpha = alpha_s - e.alpha;  // in [-2 pi, 2 pi): into [-pi, pi)
-                if (alpha < -kTwoPi / 2)
-                  alpha += kTwoPi;
-                else if (alpha >= kTwoPi / 2)
-                  alpha -= kTwoPi;
-                int bin = static_cast<int>((alpha + kTwoPi / 2) / astep);
-                bin = std::clamp(bin, 0, bins - 1);
-                const std::size_t cell =
-                    static_cast<std::size_t>(e.reference) * static_cast<std::size_t>(bins) +
-                    static_cast<std::size_t>(bin);
+                const PpfModel::Entry e = model.entries[q];
+                int a = shift - e.alpha;
+                if (a >= steps) a -= steps;
+                if (a >= steps) a -= steps;
+                const std::size_t cell = e.cell + static_cast<std::uint32_t>(a / per_bin);
                 if (stamp[cell] == pair_id) continue;
                 stamp[cell] = pair_id;
                 acc[cell] += weight;

@@ -51,22 +51,33 @@ void describe(V& v, PpfConfig& c) {
     "vote mass as weighting all of them, k times less work); false: all vote, weighted");
 }
 
-/// The model's hash table of quantized point pair features, built once.
+/// The model's table of quantized point pair features, built once: a dense array over the
+/// quantized feature space (distance x three angles, about 90 k cells for 30 angle steps), each
+/// cell's model pairs stored together (compressed rows), so a lookup is an index, not a hash.
 struct PpfModel {
   struct Entry {
-    std::int32_t reference;  ///< model point index
-    float alpha;             ///< angle of the pair about the reference normal (radians)
+    std::uint32_t cell;   ///< accumulator row of the model reference point: reference * angle_bins
+    std::uint16_t alpha;  ///< pair angle about the reference normal, in alpha_steps of 2 pi
   };
   CloudPtr points;  ///< sampled model points
   NormalCloudPtr normals;
   std::vector<Eigen::Isometry3d> to_local;  ///< per point: moves it to the origin, normal to +x
-  /// Feature key -> (first, count) in `entries`: each cell's pairs lie together, in the order
-  /// they were made, so a lookup reads one contiguous run.
-  std::unordered_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> table;
+  /// Cell c's pairs are entries[first[c]] .. entries[first[c + 1]] (in the order they were made).
+  std::vector<std::uint32_t> first;
   std::vector<Entry> entries;
   double distance_step = 1;  ///< mm
   double diameter = 0;
   int angle_bins = 30;
+  int distance_cells = 0;  ///< quantization cells along the distance (the diameter, plus 2)
+  int angle_cells = 0;     ///< along each angle in [0, pi] (angle_bins / 2, plus 2)
+  int alpha_steps = 0;     ///< fine steps of alpha over 2 pi: a multiple of angle_bins
+  /// Cell of a quantized feature, or -1 outside the table.
+  long cellOf(int d, int a1, int a2, int a3) const {
+    if (d < 0 || a1 < 0 || a2 < 0 || a3 < 0 || d >= distance_cells || a1 >= angle_cells ||
+        a2 >= angle_cells || a3 >= angle_cells)
+      return -1;
+    return ((static_cast<long>(d) * angle_cells + a1) * angle_cells + a2) * angle_cells + a3;
+  }
 };
 
 /// Samples the model surface and fills the table. Throws std::invalid_argument on empty input.
