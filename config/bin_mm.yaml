@@ -74,7 +74,7 @@ localize:
   verify:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface
     depth_tolerance_mm: 3.0
-    min_inlier_fraction: 0.94        # wrong poses of the L reach 0.92 (suite), right ones 0.95-1
+    min_inlier_fraction: 0.95        # 0.90 let 10 wrong poses (>5 mm or 5 deg) through on 40 suite bins, 0.95 one
     min_coverage: 0.05               # a part seen from one side shows 10-40 % of its surface
     max_rmse_mm: 0.8
     max_incidence_deg: 80.0
