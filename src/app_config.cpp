@@ -107,6 +107,12 @@ void validate(const AppConfig& c) {
                       l.shot.frames + "'");
   if ((l.crop_box.min.array() >= l.crop_box.max.array()).any())
     throw ConfigError("config key 'localize.crop_box.min' must be below 'max' on every axis");
+  if (l.ppf.angle_bins < 4 || l.ppf.angle_bins > 360)
+    throw ConfigError("config key 'localize.ppf.angle_bins': expected 4 to 360, got " +
+                      std::to_string(l.ppf.angle_bins));
+  if (!(l.ppf.sampling_fraction >= 0.01 && l.ppf.sampling_fraction <= 0.5))
+    throw ConfigError("config key 'localize.ppf.sampling_fraction': expected 0.01 to 0.5, got " +
+                      std::to_string(l.ppf.sampling_fraction));
   positive(l.plane.distance_mm, "localize.plane.distance_mm");
   positive(l.clusters.tolerance_mm, "localize.clusters.tolerance_mm");
   if (l.normals.k_neighbors <= 0) positive(l.normals.radius_mm, "localize.normals.radius_mm");

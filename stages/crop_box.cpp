@@ -1,27 +1,21 @@
 #include "stages/preprocess.hpp"
 
-#include <pcl/filters/crop_box.h>
-#include <pcl/filters/filter.h>
-
 namespace binpick {
 
 CloudPtr cropBox(const Cloud& in, const CropBoxConfig& config) {
+  // One pass over the grid: finite and (when enabled) inside the closed box, as pcl::CropBox
+  // without a transform keeps them; the is_dense flag of the input is never trusted.
   auto out = std::make_shared<Cloud>();
-  if (in.empty()) return out;
-  auto input = std::make_shared<Cloud>(in);
-  input->is_dense = false;  // never trust the flag: PCL skips its finiteness checks on dense clouds
-  if (!config.enabled) {
-    pcl::Indices kept;
-    pcl::removeNaNFromPointCloud(*input, *out, kept);
-    return out;
+  out->reserve(in.size() / 2);
+  const Eigen::Array3f lo = config.min.cast<float>().array(), hi = config.max.cast<float>().array();
+  for (const Point& p : in) {
+    if (!pcl::isFinite(p)) continue;
+    if (config.enabled) {
+      const Eigen::Array3f q = p.getArray3fMap();
+      if ((q < lo).any() || (q > hi).any()) continue;
+    }
+    out->push_back(p);
   }
-  pcl::CropBox<Point> crop;
-  crop.setInputCloud(input);
-  crop.setMin(Eigen::Vector4f(config.min.cast<float>().x(), config.min.cast<float>().y(),
-                              config.min.cast<float>().z(), 1.0f));
-  crop.setMax(Eigen::Vector4f(config.max.cast<float>().x(), config.max.cast<float>().y(),
-                              config.max.cast<float>().z(), 1.0f));
-  crop.filter(*out);  // CropBox skips non-finite points when not keeping the organization
   out->is_dense = true;
   return out;
 }

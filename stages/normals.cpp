@@ -1,24 +1,78 @@
-#include "stages/features.hpp"
+#include <pcl/common/centroid.h>
+#include <pcl/features/normal_3d.h>
+#include <tbb/parallel_for.h>
 
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/search/kdtree.h>
+#include <limits>
+#include <mutex>
+
+#include "stages/features.hpp"
+#include "stages/point_index.hpp"
 
 namespace binpick {
 
+// PCL's NormalEstimation (the plane of the neighbourhood's covariance, Rusu 2009 sec. 4.3, and
+// the normal turned towards the viewpoint), with the neighbours from a nanoflann k-d tree and
+// the points spread over TBB instead of OpenMP: the same neighbourhoods and the same formula,
+// without a second thread pool inside the graph's parallel nodes.
 NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config) {
   auto normals = std::make_shared<NormalCloud>();
   if (cloud.empty()) return normals;
+  normals->resize(cloud.size());
+  normals->width = cloud.width;
+  normals->height = cloud.height;
+  normals->is_dense = true;
   auto input = std::make_shared<Cloud>(cloud);
-  pcl::NormalEstimationOMP<Point, pcl::Normal> ne(static_cast<unsigned>(std::max(1, config.threads)));
-  ne.setInputCloud(input);
-  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<Point>>());
-  if (config.k_neighbors > 0)
-    ne.setKSearch(config.k_neighbors);
-  else
-    ne.setRadiusSearch(config.radius_mm);
-  ne.setViewPoint(static_cast<float>(config.viewpoint.x()), static_cast<float>(config.viewpoint.y()),
-                  static_cast<float>(config.viewpoint.z()));
-  ne.compute(*normals);
+  const PointIndex index(input);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float r2 = static_cast<float>(config.radius_mm * config.radius_mm);
+  const auto k = static_cast<std::size_t>(std::max(0, config.k_neighbors));
+  const Eigen::Vector3f vp = config.viewpoint.cast<float>();
+  bool dense = true;
+  std::mutex dense_mu;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, cloud.size(), 512),
+      [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<std::pair<std::size_t, float>> found;
+        std::vector<std::size_t> knn(k);
+        std::vector<float> d2(k);
+        pcl::Indices nn;
+        bool all = true;
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          auto& out = (*normals)[i];
+          const Point& p = cloud[i];
+          nn.clear();
+          if (pcl::isFinite(p)) {
+            if (k > 0) {
+              const std::size_t n = index.nearestK(p.getVector3fMap(), k, knn.data(), d2.data());
+              for (std::size_t j = 0; j < n; ++j) nn.push_back(static_cast<int>(knn[j]));
+            } else {
+              index.within(p.getVector3fMap(), r2, found);
+              for (const auto& f : found) nn.push_back(static_cast<int>(f.first));
+            }
+          }
+          float nx, ny, nz, curvature;
+          // As pcl::NormalEstimation::computePointNormal: mean and covariance of the
+          // neighbourhood, its smallest eigenvector and the curvature.
+          Eigen::Matrix3f cov;
+          Eigen::Vector4f centroid;
+          if (nn.size() < 3 || pcl::computeMeanAndCovarianceMatrix(cloud, nn, cov, centroid) == 0) {
+            out.normal_x = out.normal_y = out.normal_z = out.curvature = nan;
+            all = false;
+            continue;
+          }
+          pcl::solvePlaneParameters(cov, nx, ny, nz, curvature);
+          pcl::flipNormalTowardsViewpoint(p, vp.x(), vp.y(), vp.z(), nx, ny, nz);
+          out.normal_x = nx;
+          out.normal_y = ny;
+          out.normal_z = nz;
+          out.curvature = curvature;
+        }
+        if (!all) {
+          std::lock_guard<std::mutex> lock(dense_mu);
+          dense = false;
+        }
+      });
+  normals->is_dense = dense;
   return normals;
 }
 

@@ -60,7 +60,19 @@ bool PointIndex::nearest(const Eigen::Vector3d& q, std::size_t& index,
 std::size_t PointIndex::nearestK(const Eigen::Vector3f& q, std::size_t k, std::size_t* indices,
                                  float* squared_distances) const {
   if (!impl_ || k == 0) return 0;
-  return impl_->tree->knnSearch(q.data(), k, indices, squared_distances);
+  const std::size_t n = impl_->tree->knnSearch(q.data(), k, indices, squared_distances);
+  for (std::size_t i = 0; i < n; ++i) indices[i] = impl_->original[indices[i]];
+  return n;
+}
+
+std::size_t PointIndex::within(const Eigen::Vector3f& q, float squared_radius,
+                               std::vector<std::pair<std::size_t, float>>& found) const {
+  found.clear();
+  if (!impl_) return 0;
+  // L2_Simple works on squared distances: the radius it takes is squared too.
+  impl_->tree->radiusSearch(q.data(), squared_radius, found, nanoflann::SearchParams(32, 0, false));
+  for (auto& f : found) f.first = impl_->original[f.first];
+  return found.size();
 }
 
 bool PointIndex::empty() const { return !impl_; }

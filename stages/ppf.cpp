@@ -103,6 +103,8 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
                                               double diameter, const PpfConfig& config) {
   if (points.empty() || normals.size() != points.size() || !(diameter > 0))
     throw std::invalid_argument("PPF model needs points with normals");
+  if (config.angle_bins < 4 || config.angle_bins > 360 || !(config.sampling_fraction >= 0.01))
+    throw std::invalid_argument("PPF: angle_bins must be 4-360 and sampling_fraction >= 0.01");
   auto m = std::make_shared<PpfModel>();
   m->diameter = diameter;
   m->distance_step = config.sampling_fraction * diameter;
@@ -120,7 +122,10 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
   const double astep = kTwoPi / config.angle_bins;
   m->distance_cells = static_cast<int>(diameter / m->distance_step) + 2;
   m->angle_cells = config.angle_bins / 2 + 2;
-  m->alpha_steps = config.angle_bins * std::max(1, 60000 / config.angle_bins);  // ~0.006 deg
+  // A power of two per bin (2^11 for 30 bins: 0.006 deg), so a vote's bin is a shift.
+  m->alpha_shift = 0;
+  while ((config.angle_bins << (m->alpha_shift + 1)) <= 65535) ++m->alpha_shift;
+  m->alpha_steps = config.angle_bins << m->alpha_shift;
   const std::size_t cells = static_cast<std::size_t>(m->distance_cells) *
                             static_cast<std::size_t>(m->angle_cells * m->angle_cells * m->angle_cells);
   // Two passes (count, then place) fill each cell's run in pair order.
@@ -169,8 +174,8 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   const std::size_t m = model.points->size();
   const std::size_t cells = m * static_cast<std::size_t>(bins);
   const double d2max = model.diameter * model.diameter;
-  const int steps = model.alpha_steps, half = steps / 2, per_bin = steps / bins;
-  if (bins != model.angle_bins || per_bin < 1) return out;  // table built for other bins
+  const int steps = model.alpha_steps, half = steps / 2, bin_shift = model.alpha_shift;
+  if (bins != model.angle_bins || steps != bins << bin_shift) return out;  // built for other bins
 
   struct Vote {
     Eigen::Isometry3d pose;
@@ -226,7 +231,7 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
                 int a = shift - e.alpha;
                 if (a >= steps) a -= steps;
                 if (a >= steps) a -= steps;
-                const std::size_t cell = e.cell + static_cast<std::uint32_t>(a / per_bin);
+                const std::size_t cell = e.cell + (static_cast<std::uint32_t>(a) >> bin_shift);
                 if (stamp[cell] == pair_id) continue;
                 stamp[cell] = pair_id;
                 acc[cell] += weight;

@@ -70,7 +70,8 @@ struct PpfModel {
   int angle_bins = 30;
   int distance_cells = 0;  ///< quantization cells along the distance (the diameter, plus 2)
   int angle_cells = 0;     ///< along each angle in [0, pi] (angle_bins / 2, plus 2)
-  int alpha_steps = 0;     ///< fine steps of alpha over 2 pi: a multiple of angle_bins
+  int alpha_steps = 0;     ///< fine steps of alpha over 2 pi: angle_bins << alpha_shift
+  int alpha_shift = 0;
   /// Cell of a quantized feature, or -1 outside the table.
   long cellOf(int d, int a1, int a2, int a3) const {
     if (d < 0 || a1 < 0 || a2 < 0 || a3 < 0 || d >= distance_cells || a1 >= angle_cells ||

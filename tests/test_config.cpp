@@ -50,6 +50,16 @@ TEST(Config, ValidateNamesBadValues) {
   }
   c = loadConfigString<AppConfig>("scene: {units: cm}");
   EXPECT_THROW(validate(c), ConfigError);
+  // a PPF table with no angle steps, or one too fine to build, is refused before it is built
+  for (const char* bad : {"localize: {ppf: {angle_bins: 0}}", "localize: {ppf: {sampling_fraction: 0}}"}) {
+    c = loadConfigString<AppConfig>(bad);
+    try {
+      validate(c);
+      ADD_FAILURE() << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("localize.ppf."), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Config, DumpedDefaultsLoadBackIdentically) {
