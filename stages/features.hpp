@@ -19,14 +19,14 @@ using FrameCloud = pcl::PointCloud<pcl::ReferenceFrame>;
 struct NormalConfig {
   int k_neighbors = 0;          ///< > 0: k nearest neighbours; else radius
   double radius_mm = 3.0;
-  int threads = 1;              ///< OpenMP threads (1 inside parallel graph nodes)
+  int threads = 1;              ///< unused: normals run on the TBB arena (the key stays for old files)
   Eigen::Vector3d viewpoint{0, 0, 0};
 };
 template <class V>
 void describe(V& v, NormalConfig& c) {
   v("k_neighbors", c.k_neighbors, "", "k nearest neighbours for PCA; 0 uses radius_mm");
   v("radius_mm", c.radius_mm, "mm", "neighbourhood radius for PCA when k_neighbors is 0");
-  v("threads", c.threads, "", "OpenMP threads for normal estimation (1 inside parallel nodes)");
+  v("threads", c.threads, "", "unused since normals run on the application's TBB arena; kept so older cell files load");
   v("viewpoint", c.viewpoint, "mm", "normals are flipped to face this point (camera centre)");
 }
 NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config);
