@@ -220,15 +220,19 @@ class SimProcess {
   int port_ = 0, hses_port_ = 0;
 };
 
-inline int listenTcp(int& port) {
+/// A TCP socket bound to loopback `port` (0: any free one, written back): listening, or (when
+/// `listening` is false) bound only, so that the port stays reserved but refuses connections
+/// (the kernel answers SYNs with RST) and no parallel test is given it.
+inline int bindTcp(int& port, bool listening) {
   int fd = socket(AF_INET, SOCK_STREAM, 0);
   int one = 1;
-  setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  if (listening) setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(static_cast<std::uint16_t>(port));
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 || listen(fd, 8) != 0) {
+  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 ||
+      (listening && listen(fd, 8) != 0)) {
     close(fd);
     return -1;
   }
@@ -237,22 +241,11 @@ inline int listenTcp(int& port) {
   port = ntohs(a.sin_port);
   return fd;
 }
-
-/// A loopback port that stays reserved but refuses connections: bound, never listening (the
-/// kernel answers SYNs with RST). Holding it keeps parallel tests from being given the same port.
+inline int listenTcp(int& port) { return bindTcp(port, true); }
+/// A free loopback port, held bound but not listening (see bindTcp).
 inline int reserveTcpPort(int& port) {
-  int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
-    close(fd);
-    return -1;
-  }
-  socklen_t len = sizeof(a);
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  port = ntohs(a.sin_port);
-  return fd;
+  port = 0;
+  return bindTcp(port, false);
 }
 
 inline int connectTcp(int port) {
