@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "robot_link/event_outlet.hpp"
 #include "robot_link/pose_check.hpp"
 
 namespace binpick {
@@ -238,7 +239,7 @@ struct HsesLink::Impl {
 
   mutable std::mutex mu;
   std::condition_variable cv;
-  Listener listener;
+  EventOutlet events;  ///< to the listener; holds what comes before it is set
   std::deque<Item> outbox;
   std::vector<RobotEvent> local;
   std::uint64_t last_id = 0;
@@ -270,17 +271,7 @@ struct HsesLink::Impl {
     thread = std::thread([this] { run(); });
   }
 
-  void emitAll(std::vector<RobotEvent>& out) {
-    if (out.empty()) return;
-    Listener l;
-    {
-      std::lock_guard<std::mutex> lk(mu);
-      l = listener;
-    }
-    if (l)
-      for (const auto& e : out) l(e);
-    out.clear();
-  }
+  void emitAll(std::vector<RobotEvent>& out) { events.emit(out); }
 
   std::uint64_t oldestOpen() {
     if (!taken.empty()) return taken.front().id;
@@ -510,10 +501,7 @@ HsesLink::HsesLink(const RobotLinkConfig& config) : impl_(std::make_unique<Impl>
 
 HsesLink::~HsesLink() { stop(); }
 
-void HsesLink::setListener(Listener listener) {
-  std::lock_guard<std::mutex> lk(impl_->mu);
-  impl_->listener = std::move(listener);
-}
+void HsesLink::setListener(Listener listener) { impl_->events.setListener(std::move(listener)); }
 
 bool HsesLink::submit(const PickRequest& r) {
   Impl& d = *impl_;

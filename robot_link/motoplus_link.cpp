@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "robot_link/event_outlet.hpp"
 #include "robot_link/line_protocol.hpp"
 #include "robot_link/pose_check.hpp"
 
@@ -68,7 +69,7 @@ struct MotoPlusLink::Impl {
   std::string session_token;
 
   mutable std::mutex mu;
-  Listener listener;
+  EventOutlet events;                   ///< to the listener; holds what comes before it is set
   std::map<std::uint64_t, Item> items;  // by id: ids increase, so this is submit order
   std::vector<RobotEvent> local;        // produced by submit, emitted by the I/O thread
   std::uint64_t last_id = 0;
@@ -111,17 +112,7 @@ struct MotoPlusLink::Impl {
 
   std::uint64_t oldestOpen() const { return items.empty() ? 0 : items.begin()->first; }
 
-  void emitAll(std::vector<RobotEvent>& out) {
-    if (out.empty()) return;
-    Listener l;
-    {
-      std::lock_guard<std::mutex> lk(mu);
-      l = listener;
-    }
-    if (l)
-      for (const auto& e : out) l(e);
-    out.clear();
-  }
+  void emitAll(std::vector<RobotEvent>& out) { events.emit(out); }
 
   // ------------------------------------------------------------------ connection
   int openSocket(std::string& err) {
@@ -538,8 +529,7 @@ MotoPlusLink::MotoPlusLink(const RobotLinkConfig& config) : impl_(std::make_uniq
 MotoPlusLink::~MotoPlusLink() { stop(); }
 
 void MotoPlusLink::setListener(Listener listener) {
-  std::lock_guard<std::mutex> lk(impl_->mu);
-  impl_->listener = std::move(listener);
+  impl_->events.setListener(std::move(listener));
 }
 
 bool MotoPlusLink::submit(const PickRequest& r) {

@@ -346,6 +346,23 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
   close(lfd);
 }
 
+// The link's thread starts connecting in its constructor; what it reports before the owner
+// sets the listener (here: the refused connection) is delivered when it does, not lost.
+TEST(MotoPlusLink, EventsBeforeTheListenerIsSetAreDeliveredToIt) {
+  int port = 0;
+  const int reserved = reserveTcpPort(port);
+  ASSERT_GE(reserved, 0);
+  MotoPlusLink link(fastConfig(port));
+  ASSERT_TRUE(
+      waitUntil([&] { return link.describeState().find("refused") != std::string::npos; }, 2s))
+      << link.describeState();
+  Recorder rec;
+  link.setListener(rec.listener());
+  EXPECT_EQ(rec.count(K::Disconnected), 1) << rec.dump();
+  link.stop();
+  close(reserved);
+}
+
 TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
   int port = 0;
   const int reserved = reserveTcpPort(port);  // nobody listens, and no other test gets it
