@@ -8,8 +8,8 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
-#include <string>
 #include <memory>
+#include <string>
 
 #include "binpick/app_config.hpp"
 #include "binpick/mesh.hpp"
@@ -201,18 +201,19 @@ int main(int argc, char** argv) {
                                })
       ->Unit(benchmark::kMillisecond)
       ->Iterations(3);
-  benchmark::RegisterBenchmark("suite/bin_960x600_20_scenes",
-                               [](benchmark::State& s) { suiteCase(s, false, 101); })
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(1);
-  benchmark::RegisterBenchmark("suite/bin_960x600_20_scenes_reference",
-                               [](benchmark::State& s) { suiteCase(s, true, 101); })
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(1);
-  benchmark::RegisterBenchmark("suite/bin_960x600_20_heldout_scenes",
-                               [](benchmark::State& s) { suiteCase(s, false, 201); })
-      ->Unit(benchmark::kMillisecond)
-      ->Iterations(1);
+  struct Suite {
+    const char* name;
+    bool reference;
+    int first_seed;
+  };
+  for (const Suite& suite : {Suite{"suite/bin_960x600_20_scenes", false, 101},
+                             Suite{"suite/bin_960x600_20_scenes_reference", true, 101},
+                             Suite{"suite/bin_960x600_20_heldout_scenes", false, 201}})
+    benchmark::RegisterBenchmark(
+        suite.name,
+        [suite](benchmark::State& s) { suiteCase(s, suite.reference, suite.first_seed); })
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(1);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -2,8 +2,9 @@
 #include <pcl/features/normal_3d.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
-#include <mutex>
 
 #include "stages/features.hpp"
 #include "stages/point_index.hpp"
@@ -20,15 +21,12 @@ NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config) {
   normals->resize(cloud.size());
   normals->width = cloud.width;
   normals->height = cloud.height;
-  normals->is_dense = true;
   auto input = std::make_shared<Cloud>(cloud);
   const PointIndex index(input);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float r2 = static_cast<float>(config.radius_mm * config.radius_mm);
   const auto k = static_cast<std::size_t>(std::max(0, config.k_neighbors));
   const Eigen::Vector3f vp = config.viewpoint.cast<float>();
-  bool dense = true;
-  std::mutex dense_mu;
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, cloud.size(), 512),
       [&](const tbb::blocked_range<std::size_t>& range) {
@@ -36,7 +34,6 @@ NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config) {
         std::vector<std::size_t> knn(k);
         std::vector<float> d2(k);
         pcl::Indices nn;
-        bool all = true;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
           auto& out = (*normals)[i];
           const Point& p = cloud[i];
@@ -57,7 +54,6 @@ NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config) {
           Eigen::Vector4f centroid;
           if (nn.size() < 3 || pcl::computeMeanAndCovarianceMatrix(cloud, nn, cov, centroid) == 0) {
             out.normal_x = out.normal_y = out.normal_z = out.curvature = nan;
-            all = false;
             continue;
           }
           pcl::solvePlaneParameters(cov, nx, ny, nz, curvature);
@@ -67,12 +63,9 @@ NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config) {
           out.normal_z = nz;
           out.curvature = curvature;
         }
-        if (!all) {
-          std::lock_guard<std::mutex> lock(dense_mu);
-          dense = false;
-        }
       });
-  normals->is_dense = dense;
+  normals->is_dense = std::all_of(normals->begin(), normals->end(),
+                                  [](const pcl::Normal& n) { return std::isfinite(n.normal_x); });
   return normals;
 }
 

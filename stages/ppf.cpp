@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <unordered_map>
 
 namespace binpick {
 
@@ -126,8 +127,9 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
   m->alpha_shift = 0;
   while ((config.angle_bins << (m->alpha_shift + 1)) <= 65535) ++m->alpha_shift;
   m->alpha_steps = config.angle_bins << m->alpha_shift;
-  const std::size_t cells = static_cast<std::size_t>(m->distance_cells) *
-                            static_cast<std::size_t>(m->angle_cells * m->angle_cells * m->angle_cells);
+  const std::size_t cells =
+      static_cast<std::size_t>(m->distance_cells) *
+      static_cast<std::size_t>(m->angle_cells * m->angle_cells * m->angle_cells);
   // Two passes (count, then place) fill each cell's run in pair order.
   std::vector<std::int32_t> cell_of(n * n, -1);  // pair -> cell
   m->first.assign(cells + 1, 0);
@@ -135,8 +137,9 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
     for (std::size_t i = 0; i < n; ++i) {
       if (i == r) continue;
       const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
-      const long c = m->cellOf(static_cast<int>(f[0] / m->distance_step), static_cast<int>(f[1] / astep),
-                               static_cast<int>(f[2] / astep), static_cast<int>(f[3] / astep));
+      const long c =
+          m->cellOf(static_cast<int>(f[0] / m->distance_step), static_cast<int>(f[1] / astep),
+                    static_cast<int>(f[2] / astep), static_cast<int>(f[3] / astep));
       cell_of[r * n + i] = static_cast<std::int32_t>(c);
       if (c >= 0) ++m->first[static_cast<std::size_t>(c) + 1];
     }
@@ -206,7 +209,8 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
             ++pair_id;
             for (int k = 0; k < nk; ++k) {
               const std::uint32_t first = model.first[static_cast<std::size_t>(keys[k])];
-              const std::uint32_t count = model.first[static_cast<std::size_t>(keys[k]) + 1] - first;
+              const std::uint32_t count =
+                  model.first[static_cast<std::size_t>(keys[k]) + 1] - first;
               if (count == 0) continue;
               // Cells crowded by flat-face pairs say little: their votes are weighted down in
               // inverse proportion to their size instead of being dropped.
