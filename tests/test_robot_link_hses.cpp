@@ -60,6 +60,8 @@ class HsesSim : public ::testing::Test {
     if (small_reach) jc.reach.max[0] = 550.0;  // x > 550 mm is out of reach
     runner_ = std::make_unique<sim::JobRunner>(jc);
     runner_->start();
+    // The job's thread marks it running; the tests read that state through HSES.
+    ASSERT_TRUE(waitUntil([&] { return runner_->running(); }, 2s));
   }
   void TearDown() override {
     if (runner_) runner_->stop();

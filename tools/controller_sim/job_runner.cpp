@@ -59,8 +59,8 @@ void JobRunner::run() {
   std::mt19937_64 rng(config_.seed);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   const JobTimings& t = config_.timings;
+  mpHostSetRunning(1);  // first: running() then implies the controller reports the job running
   running_ = true;
-  mpHostSetRunning(1);
   mpHostSetIO(BP_OUT_VACUUM, 0);  // DOUT OT#(1) OFF
   while (!stop_requested()) {
     if (mpHostGetIO(BP_IN_STOP) == 1) break;  // JUMP *STOP IF IN#(2)=ON
