@@ -113,6 +113,9 @@ void validate(const AppConfig& c) {
   if (!(l.ppf.sampling_fraction >= 0.01 && l.ppf.sampling_fraction <= 0.5))
     throw ConfigError("config key 'localize.ppf.sampling_fraction': expected 0.01 to 0.5, got " +
                       std::to_string(l.ppf.sampling_fraction));
+  if (l.ppf.max_cell_pairs < 0)
+    throw ConfigError("config key 'localize.ppf.max_cell_pairs': expected 0 (no limit) or more, got " +
+                      std::to_string(l.ppf.max_cell_pairs));
   positive(l.plane.distance_mm, "localize.plane.distance_mm");
   positive(l.clusters.tolerance_mm, "localize.clusters.tolerance_mm");
   if (l.normals.k_neighbors <= 0) positive(l.normals.radius_mm, "localize.normals.radius_mm");

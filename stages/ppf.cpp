@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -190,6 +191,13 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   const std::size_t stride = static_cast<std::size_t>(std::max(1, config.reference_stride));
   const std::size_t references = (n + stride - 1) / stride;
   std::vector<std::vector<Vote>> peaks_of(references);
+  // The most crowded cells hold the pairs of two points on one flat face: each one fits every
+  // point of every face at every angle. On the suites, leaving them out made the voting 2.4x
+  // faster and found more parts (bench/RESULTS.md): their mass buried the peaks of the pairs
+  // that span two faces.
+  const std::uint32_t max_cell = config.max_cell_pairs > 0
+                                     ? static_cast<std::uint32_t>(config.max_cell_pairs)
+                                     : std::numeric_limits<std::uint32_t>::max();
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, references, 4),
       [&](const tbb::blocked_range<std::size_t>& range) {
@@ -211,7 +219,7 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
               const std::uint32_t first = model.first[static_cast<std::size_t>(keys[k])];
               const std::uint32_t count =
                   model.first[static_cast<std::size_t>(keys[k]) + 1] - first;
-              if (count == 0) continue;
+              if (count == 0 || count > max_cell) continue;
               // Cells crowded by flat-face pairs say little: their votes are weighted down in
               // inverse proportion to their size instead of being dropped.
               const bool crowded = count > static_cast<std::uint32_t>(config.max_bucket);

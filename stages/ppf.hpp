@@ -21,6 +21,7 @@ struct PpfConfig {
   int angle_bins = 30;              ///< quantization of the three angles (12 deg)
   int reference_stride = 2;         ///< every n-th sampled scene point is a reference point
   int max_bucket = 400;             ///< hash cells with more model pairs vote with weight max/size
+  int max_cell_pairs = 1500;        ///< cells with more model pairs do not vote at all (0: all vote)
   double cluster_translation_fraction = 0.1;  ///< pose clustering: translation, x diameter
   double cluster_rotation_deg = 12.0;         ///< pose clustering: rotation
   int max_hypotheses = 20;
@@ -36,6 +37,9 @@ void describe(V& v, PpfConfig& c) {
   v("reference_stride", c.reference_stride, "", "every n-th scene sample is a reference point");
   v("max_bucket", c.max_bucket, "",
     "feature cells with more model pairs than this vote with weight max_bucket / size");
+  v("max_cell_pairs", c.max_cell_pairs, "",
+    "feature cells with more model pairs than this do not vote (0: every cell votes); they hold "
+    "the face-to-face pairs of flat faces, which fit every face point at every angle");
   v("cluster_translation_fraction", c.cluster_translation_fraction, "",
     "pose clustering: same pose within this fraction of the diameter");
   v("cluster_rotation_deg", c.cluster_rotation_deg, "deg",

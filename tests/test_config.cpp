@@ -51,7 +51,8 @@ TEST(Config, ValidateNamesBadValues) {
   c = loadConfigString<AppConfig>("scene: {units: cm}");
   EXPECT_THROW(validate(c), ConfigError);
   // a PPF table with no angle steps, or one too fine to build, is refused before it is built
-  for (const char* bad : {"localize: {ppf: {angle_bins: 0}}", "localize: {ppf: {sampling_fraction: 0}}"}) {
+  for (const char* bad : {"localize: {ppf: {angle_bins: 0}}", "localize: {ppf: {sampling_fraction: 0}}",
+                          "localize: {ppf: {max_cell_pairs: -1}}"}) {
     c = loadConfigString<AppConfig>(bad);
     try {
       validate(c);
