@@ -53,6 +53,7 @@ Case makeBin(bool reference, int downscale) {
     c.config.match.neighbors = 1;
     c.config.hough.threshold = 5;
     c.config.icp.polish_iterations = 0;
+    c.config.binning.target_spacing_mm = 0;  // every pixel, as the thesis
   }
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 using namespace binpick;
@@ -31,6 +32,60 @@ Eigen::Isometry3d knownMotion() {
 }
 std::string data(const char* f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
 }  // namespace
+
+namespace {
+/// An organized w x h grid of a plane at depth z, `pitch` mm between neighbouring pixels.
+CloudPtr planeGrid(int w, int h, float pitch, float z) {
+  auto c = std::make_shared<Cloud>(static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) c->at(u, v) = Point(pitch * static_cast<float>(u), pitch * static_cast<float>(v), z);
+  return c;
+}
+}  // namespace
+
+TEST(Binning, HalvesAFineGridAndAveragesEachBlock) {
+  auto grid = planeGrid(64, 40, 0.35f, 1000.0f);
+  EXPECT_NEAR(gridSpacing(*grid), 0.35, 1e-4);
+  BinningConfig config;
+  config.target_spacing_mm = 0.7;
+  EXPECT_EQ(binningFactor(*grid, config), 2);
+  const auto out = binGrid(grid, config);
+  ASSERT_EQ(out->width, 32u);
+  ASSERT_EQ(out->height, 20u);
+  // block (3, 5) holds pixels u 6..7, v 10..11: their mean
+  EXPECT_NEAR(out->at(3, 5).x, 0.35f * 6.5f, 1e-4);
+  EXPECT_NEAR(out->at(3, 5).y, 0.35f * 10.5f, 1e-4);
+  EXPECT_NEAR(gridSpacing(*out), 0.7, 1e-4);
+  config.target_spacing_mm = 1.4;
+  EXPECT_EQ(binningFactor(*grid, config), 4);
+}
+
+TEST(Binning, DepthJumpsNaNBlocksAndCoarseGridsAreKeptApart) {
+  auto grid = planeGrid(8, 8, 0.35f, 1000.0f);
+  grid->at(1, 0).z = grid->at(1, 1).z = 1050.0f;  // block (0, 0) spans an edge: near half only
+  for (int v = 2; v < 4; ++v)
+    for (int u = 2; u < 4; ++u) grid->at(u, v).x = std::numeric_limits<float>::quiet_NaN();
+  grid->at(4, 4).z = std::numeric_limits<float>::quiet_NaN();  // one missing pixel of four
+  BinningConfig config;
+  config.target_spacing_mm = 0.7;
+  const auto out = binGrid(grid, config);
+  ASSERT_EQ(out->width, 4u);
+  EXPECT_FLOAT_EQ(out->at(0, 0).z, 1000.0f);
+  EXPECT_NEAR(out->at(0, 0).x, 0.0f, 1e-6);  // only the u = 0 column is near
+  EXPECT_FALSE(pcl::isFinite(out->at(1, 1)));  // no finite pixel in the block
+  EXPECT_NEAR(out->at(2, 2).x, 0.35f * (5 + 4 + 5) / 3.0f, 1e-4);  // the three finite ones
+  // no binning: the same cloud, not a copy
+  config.target_spacing_mm = 0.4;
+  EXPECT_EQ(binGrid(grid, config), grid);
+  config.target_spacing_mm = 0;
+  EXPECT_EQ(binGrid(grid, config), grid);
+  auto flat = std::make_shared<Cloud>(*grid);
+  flat->width = static_cast<std::uint32_t>(flat->size());
+  flat->height = 1;
+  config.target_spacing_mm = 0.7;
+  EXPECT_EQ(binGrid(flat, config), flat);
+  EXPECT_EQ(binGrid(std::make_shared<Cloud>(), config)->size(), 0u);
+}
 
 TEST(CropBox, KeepsInsideDropsOutsideAndNaN) {
   Cloud c;
