@@ -1,13 +1,60 @@
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <atomic>
 
 #include "stages/point_index.hpp"
 #include "stages/preprocess.hpp"
 
 namespace binpick {
 
-// Euclidean cluster extraction as PCL does it (Rusu 2009, sec. 6.2: grow each cluster from its
-// lowest unvisited index through every point within the tolerance, keep those of min..max
-// points, indices sorted, largest cluster first), on a nanoflann k-d tree.
+namespace {
+/// Disjoint sets that threads join concurrently (lock-free linking by compare-and-swap, as in
+/// Anderson & Woll 1991, "Wait-free parallel algorithms for the union-find problem"). A root is
+/// always linked under the lower of the two roots, so every parent index is at most its child's
+/// and each set's root ends up its lowest index, whatever the schedule.
+class ConcurrentSets {
+ public:
+  explicit ConcurrentSets(std::size_t n) : parent_(n) {
+    for (std::size_t i = 0; i < n; ++i) parent_[i].store(static_cast<int>(i), std::memory_order_relaxed);
+  }
+  int find(int i) {
+    for (;;) {
+      int p = parent_[static_cast<std::size_t>(i)].load(std::memory_order_relaxed);
+      if (p == i) return i;
+      const int g = parent_[static_cast<std::size_t>(p)].load(std::memory_order_relaxed);
+      // Path halving: g is in the same set and not above p, so any thread may store it (a
+      // failed exchange means another thread moved i up already).
+      if (g != p)
+        parent_[static_cast<std::size_t>(i)].compare_exchange_weak(p, g, std::memory_order_relaxed);
+      i = g;
+    }
+  }
+  void join(int a, int b) {
+    for (;;) {
+      a = find(a);
+      b = find(b);
+      if (a == b) return;
+      if (a < b) std::swap(a, b);  // link the higher root under the lower one
+      int expected = a;
+      if (parent_[static_cast<std::size_t>(a)].compare_exchange_strong(expected, b,
+                                                                          std::memory_order_relaxed))
+        return;
+    }
+  }
+
+ private:
+  std::vector<std::atomic<int>> parent_;
+};
+}  // namespace
+
+// Euclidean cluster extraction with PCL's result (Rusu 2009, sec. 6.2: the connected components
+// of "closer than the tolerance", each grown by PCL from its lowest unvisited index; kept when of
+// min..max points, indices sorted, largest cluster first, equal sizes by lowest index), on a
+// nanoflann k-d tree. The radius searches, the whole cost, are independent, so they run in
+// parallel and join their points' sets as they go (no list of neighbour pairs: at full frame
+// that would be gigabytes); the components do not depend on the schedule, and they are listed
+// by lowest index, as PCL finds them.
 std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config) {
   std::vector<CloudPtr> clusters;
   if (in.empty()) return clusters;
@@ -18,28 +65,34 @@ std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& con
   }
   const PointIndex index(input);
   const float r2 = static_cast<float>(config.tolerance_mm * config.tolerance_mm);
-  std::vector<bool> done(in.size(), false);
-  std::vector<std::pair<std::size_t, float>> found;
-  std::vector<std::vector<int>> kept;
-  std::vector<int> queue;
-  for (std::size_t seed = 0; seed < in.size(); ++seed) {
-    if (done[seed] || !pcl::isFinite(in[seed])) continue;
-    queue.assign(1, static_cast<int>(seed));
-    done[seed] = true;
-    for (std::size_t q = 0; q < queue.size(); ++q) {
-      index.within(in[static_cast<std::size_t>(queue[q])].getVector3fMap(), r2, found);
-      for (const auto& f : found) {
-        if (done[f.first]) continue;
-        done[f.first] = true;
-        queue.push_back(static_cast<int>(f.first));
-      }
+  ConcurrentSets sets(in.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, in.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<std::pair<std::size_t, float>> found;
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        if (!pcl::isFinite(in[i])) continue;
+                        index.within(in[i].getVector3fMap(), r2, found);
+                        for (const auto& f : found)  // the relation is symmetric
+                          if (f.first > i) sets.join(static_cast<int>(i), static_cast<int>(f.first));
+                      }
+                    });
+  // Members of each root, in index order (so each list is sorted and roots come lowest first).
+  std::vector<int> slot(in.size(), -1);
+  std::vector<std::vector<int>> components;
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    if (!pcl::isFinite(in[i])) continue;
+    const auto root = static_cast<std::size_t>(sets.find(static_cast<int>(i)));
+    if (slot[root] < 0) {
+      slot[root] = static_cast<int>(components.size());
+      components.emplace_back();
     }
-    if (queue.size() < static_cast<std::size_t>(config.min_points) ||
-        queue.size() > static_cast<std::size_t>(config.max_points))
-      continue;
-    std::sort(queue.begin(), queue.end());
-    kept.push_back(queue);
+    components[static_cast<std::size_t>(slot[root])].push_back(static_cast<int>(i));
   }
+  std::vector<std::vector<int>> kept;
+  for (auto& c : components)
+    if (c.size() >= static_cast<std::size_t>(config.min_points) &&
+        c.size() <= static_cast<std::size_t>(config.max_points))
+      kept.push_back(std::move(c));
   // Largest first; equal sizes in the order they were found (by lowest index).
   std::stable_sort(kept.begin(), kept.end(),
                    [](const auto& a, const auto& b) { return a.size() > b.size(); });

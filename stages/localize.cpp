@@ -254,15 +254,20 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
   rankDetections(accepted, rejected, model, config.rank);
   timings.add("rank", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   if (config.icp.polish_iterations > 0) {
-    for (auto& d : accepted) {
+    // Each accepted detection is polished on its own: in parallel (the stage's time is its
+    // wall time, not a sum).
+    const auto p0 = Clock::now();
+    tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t k) {
+      Detection& d = accepted[k];
       const ScenePatch* patch = patch_of[static_cast<std::size_t>(d.cluster)];
-      if (!patch) continue;
-      auto icp = timings.run("polish", [&] { return polishIcp(model, *patch, d.T_cam_obj, config.icp); });
-      auto ver = timings.run("polish", [&] { return verifyHypothesis(model, icp.T, scene.view, config.verify); });
-      if (!icp.converged || !ver.accepted) continue;  // keep the pose that passed
-      icp.T_icp = icp.T * d.T_init.inverse();         // eq. 18 from the hypothesis
+      if (!patch) return;
+      auto icp = polishIcp(model, *patch, d.T_cam_obj, config.icp);
+      const auto ver = verifyHypothesis(model, icp.T, scene.view, config.verify);
+      if (!icp.converged || !ver.accepted) return;  // keep the pose that passed
+      icp.T_icp = icp.T * d.T_init.inverse();       // eq. 18 from the hypothesis
       setRefined(d, icp, ver);
-    }
+    });
+    timings.add("polish", std::chrono::duration<double, std::milli>(Clock::now() - p0).count());
     std::stable_sort(accepted.begin(), accepted.end(),
                      [](const Detection& a, const Detection& b) { return a.score > b.score; });
   }

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <random>
 
@@ -155,6 +156,56 @@ TEST(Clustering, SeparatedBlobsGiveThatManyClusters) {
   EXPECT_EQ(clusters[3]->size(), 8u * 8u * 8u);
   cfg.min_points = 1000;
   EXPECT_EQ(clusterEuclidean(scene, cfg).size(), 2u);
+}
+
+TEST(Clustering, ParallelComponentsEqualASerialGrowthPointForPoint) {
+  // Random chains of points: many components that join only through long, thin paths, the case
+  // where a concurrent union of sets could go wrong; compared with PCL's serial growth, written
+  // out here by brute force (lowest unvisited seed, everything within the tolerance).
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> box(0.0f, 300.0f), step(-2.0f, 2.0f);
+  Cloud scene;
+  for (int chain = 0; chain < 60; ++chain) {
+    Eigen::Vector3f p(box(rng), box(rng), box(rng) + 500.0f);
+    for (int k = 0; k < 80; ++k) {
+      scene.push_back(Point(p.x(), p.y(), p.z()));
+      p += Eigen::Vector3f(step(rng), step(rng), step(rng));
+    }
+  }
+  std::shuffle(scene.points.begin(), scene.points.end(), rng);
+  scene.width = static_cast<std::uint32_t>(scene.size());
+  scene.height = 1;
+  ClusterConfig cfg;
+  cfg.tolerance_mm = 2.5;
+  cfg.min_points = 20;
+  std::vector<std::vector<int>> expected;
+  std::vector<bool> done(scene.size(), false);
+  for (std::size_t seed = 0; seed < scene.size(); ++seed) {
+    if (done[seed]) continue;
+    std::vector<int> queue{static_cast<int>(seed)};
+    done[seed] = true;
+    for (std::size_t q = 0; q < queue.size(); ++q)
+      for (std::size_t j = 0; j < scene.size(); ++j)
+        if (!done[j] && (scene[j].getVector3fMap() -
+                         scene[static_cast<std::size_t>(queue[q])].getVector3fMap())
+                                .squaredNorm() <= 2.5f * 2.5f) {
+          done[j] = true;
+          queue.push_back(static_cast<int>(j));
+        }
+    std::sort(queue.begin(), queue.end());
+    if (queue.size() >= 20) expected.push_back(queue);
+  }
+  std::stable_sort(expected.begin(), expected.end(),
+                   [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  ASSERT_GT(expected.size(), 10u);
+  const auto clusters = clusterEuclidean(scene, cfg);
+  ASSERT_EQ(clusters.size(), expected.size());
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    ASSERT_EQ(clusters[c]->size(), expected[c].size()) << c;
+    for (std::size_t k = 0; k < expected[c].size(); ++k)
+      EXPECT_EQ((*clusters[c])[k].getVector3fMap(),
+                scene[static_cast<std::size_t>(expected[c][k])].getVector3fMap());
+  }
 }
 
 TEST(Normals, PlaneNormalsFaceTheCamera) {
