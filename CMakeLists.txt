@@ -54,7 +54,7 @@ binpick_warnings(binpick_core)
 
 # Stages: pure localization functions and scene synthesis.
 add_library(binpick_stages
-  stages/binning.cpp stages/crop_box.cpp stages/voxel.cpp stages/outlier_removal.cpp stages/plane_removal.cpp
+  stages/subsample.cpp stages/crop_box.cpp stages/voxel.cpp stages/outlier_removal.cpp stages/plane_removal.cpp
   stages/clustering.cpp stages/normals.cpp stages/keypoints.cpp stages/shot.cpp
   stages/matching.cpp stages/hough.cpp stages/icp.cpp stages/verify.cpp stages/model.cpp
   stages/localize.cpp stages/ppf.cpp stages/synth.cpp stages/point_index.cpp)

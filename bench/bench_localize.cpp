@@ -53,7 +53,7 @@ Case makeBin(bool reference, int downscale) {
     c.config.match.neighbors = 1;
     c.config.hough.threshold = 5;
     c.config.icp.polish_iterations = 0;
-    c.config.binning.target_spacing_mm = 0;  // every pixel, as the thesis
+    c.config.subsample.target_spacing_mm = 0;  // every pixel, as the thesis
   }
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;
@@ -76,32 +76,34 @@ void localizeCase(benchmark::State& state, const Case& c) {
   state.counters["detections"] = static_cast<double>(r.detections.size());
   for (const auto& t : r.timings) state.counters[t.stage + "_ms"] = t.ms;  // last iteration
 }
-/// The synthetic suite (issue 6): 20 bins of 5-12 brackets at 960x600 (drop seeds 101-120;
-/// a held-out second suite, seeds 201-220, checks that thresholds tuned on the first one carry
-/// over), localized one after another. Counters: recall over the parts at least half visible (an
+constexpr int kSuiteScenes = 20;
+
+/// The synthetic suites (issue 6): 20 bins of 5-12 brackets (drop seeds first_seed ..
+/// first_seed + 19) at 1920x1200 / downscale, localized one after another. Counters: recall over the parts at least half visible (an
 /// accepted detection within 1 mm and 1 deg), accepted detections more than 1 mm or 1 deg from
 /// every part (wrong picks), the median error of the correct ones, and time per scene.
-void suiteCase(benchmark::State& state, bool reference, int first_seed) {
-  const Case proto = makeBin(reference, 2);  // the model and config
+void suiteCase(benchmark::State& state, bool reference, int first_seed, int downscale) {
+  const Case proto = makeBin(reference, downscale);  // the model and config
   const Mesh mesh = loadMesh(data("bracket.stl"));
-  std::vector<SynthScene> scenes;
-  for (int i = 0; i < 20; ++i) {
-    SynthConfig sc;
-    sc.count = 5 + i % 8;
-    sc.seed = static_cast<std::uint32_t>(first_seed + i);
-    sc.downscale = 2;
-    scenes.push_back(synthesizeScene(mesh, sc));
-  }
   int visible = 0, found = 0, wrong = 0, accepted = 0, far_off = 0;
   std::vector<double> mm, deg;
   double wall_ms = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
     visible = found = wrong = accepted = far_off = 0;
+    wall_ms = 0;
     mm.clear();
     deg.clear();
-    for (const auto& scene : scenes) {
+    for (int i = 0; i < kSuiteScenes; ++i) {
+      // One scene in memory at a time (20 full frames would be 0.7 GB); only localize() is timed.
+      SynthConfig sc;
+      sc.count = 5 + i % 8;
+      sc.seed = static_cast<std::uint32_t>(first_seed + i);
+      sc.downscale = downscale;
+      const SynthScene scene = synthesizeScene(mesh, sc);
+      const auto t0 = std::chrono::steady_clock::now();
       const LocalizeResult r = localize(scene.cloud, *proto.model, proto.config);
+      wall_ms +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       std::vector<bool> hit(scene.instances.size(), false);
       for (const auto& d : r.detections) {
         ++accepted;
@@ -134,8 +136,6 @@ void suiteCase(benchmark::State& state, bool reference, int first_seed) {
         found += hit[k];
       }
     }
-    wall_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   const auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;
@@ -150,7 +150,7 @@ void suiteCase(benchmark::State& state, bool reference, int first_seed) {
   state.counters["off_5mm_5deg"] = far_off;
   state.counters["median_mm"] = median(mm);
   state.counters["median_deg"] = median(deg);
-  state.counters["ms_per_scene"] = wall_ms / static_cast<double>(scenes.size());
+  state.counters["ms_per_scene"] = wall_ms / kSuiteScenes;
 }
 }  // namespace
 
@@ -206,13 +206,19 @@ int main(int argc, char** argv) {
     const char* name;
     bool reference;
     int first_seed;
+    int downscale;
   };
-  for (const Suite& suite : {Suite{"suite/bin_960x600_20_scenes", false, 101},
-                             Suite{"suite/bin_960x600_20_scenes_reference", true, 101},
-                             Suite{"suite/bin_960x600_20_heldout_scenes", false, 201}})
-    benchmark::RegisterBenchmark(
-        suite.name,
-        [suite](benchmark::State& s) { suiteCase(s, suite.reference, suite.first_seed); })
+  // 101-120: the suite the profile was tuned on; 201-220: held out until commit 6b69651, then
+  // looked at; 301-320: held out from every tuning (the third), also at full resolution.
+  for (const Suite& suite : {Suite{"suite/bin_960x600_20_scenes", false, 101, 2},
+                             Suite{"suite/bin_960x600_20_scenes_reference", true, 101, 2},
+                             Suite{"suite/bin_960x600_20_heldout_scenes", false, 201, 2},
+                             Suite{"suite/bin_960x600_20_third_scenes", false, 301, 2},
+                             Suite{"suite/bin_1920x1200_20_third_scenes", false, 301, 1}})
+    benchmark::RegisterBenchmark(suite.name,
+                                 [suite](benchmark::State& s) {
+                                   suiteCase(s, suite.reference, suite.first_seed, suite.downscale);
+                                 })
         ->Unit(benchmark::kMillisecond)
         ->Iterations(1);
   benchmark::RunSpecifiedBenchmarks();

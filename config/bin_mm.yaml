@@ -7,8 +7,8 @@ part:
 scene:
   units: mm                          # Zivid point clouds are in millimetres
 localize:
-  binning:
-    target_spacing_mm: 0.7           # full frame (0.35 mm) -> 2x2 blocks; 960x600 and coarser: off
+  subsample:
+    target_spacing_mm: 0.7           # full frame (0.35 mm): every 2nd pixel; 960x600 and coarser: all
   crop_box:                          # the bin's inside in the camera frame, walls excluded
     enabled: true
     min: [-268, -168, 600]           # mm

@@ -119,8 +119,8 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
     p.reason = "scene has no finite points";
     return p;
   }
-  const CloudConstPtr binned = timings.run("binning", [&] { return binGrid(scene, config.binning); });
-  auto cropped = timings.run("crop_box", [&] { return cropBox(*binned, config.crop_box); });
+  const CloudConstPtr sampled = timings.run("subsample", [&] { return subsampleGrid(scene, config.subsample); });
+  auto cropped = timings.run("crop_box", [&] { return cropBox(*sampled, config.crop_box); });
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
   auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });

@@ -60,7 +60,7 @@ void describe(V& v, MatcherConfig& c) {
 
 /// Every parameter of the localization, one section per stage.
 struct LocalizeConfig {
-  BinningConfig binning;
+  SubsampleConfig subsample;
   CropBoxConfig crop_box;
   VoxelConfig voxel;
   OutlierConfig outliers;
@@ -81,7 +81,7 @@ struct LocalizeConfig {
 };
 template <class V>
 void describe(V& v, LocalizeConfig& c) {
-  v.section("binning", c.binning, "before step 3: pixel binning of a fine organized grid");
+  v.section("subsample", c.subsample, "before step 3: one pixel per block of a fine organized grid");
   v.section("crop_box", c.crop_box, "step 3: region of interest in the camera frame");
   v.section("voxel", c.voxel, "optional downsampling after the crop");
   v.section("outliers", c.outliers, "step 4: statistical outlier removal");

@@ -10,30 +10,27 @@
 
 namespace binpick {
 
-/// Before step 3 (not in the thesis): average f x f pixel blocks of an organized cloud, as a
-/// camera's 2x2 / 4x4 subsampling does, so that a full-resolution frame is searched at the point
-/// spacing the parts need. Only the points of a block within depth_band_mm of its nearest one
-/// are averaged, so a block across a depth jump does not make a point between the surfaces.
-struct BinningConfig {
+/// Before step 3 (not in the thesis): keep every f-th pixel of every f-th row of an organized
+/// cloud, as a camera's subsampling mode does, so that a full-resolution frame is searched at the
+/// point spacing the parts need (measured: averaging the block instead found fewer parts on the
+/// full-frame suite, bench/RESULTS.md). f = round(target / the grid's spacing).
+struct SubsampleConfig {
   double target_spacing_mm = 0.0;  ///< 0: off
-  double depth_band_mm = 2.0;
 };
 template <class V>
-void describe(V& v, BinningConfig& c) {
+void describe(V& v, SubsampleConfig& c) {
   v("target_spacing_mm", c.target_spacing_mm, "mm",
-    "average f x f pixel blocks, f = round(target / the grid's point spacing), when that is 2 or "
-    "more; 0 keeps every pixel (thesis); unorganized clouds are never binned");
-  v("depth_band_mm", c.depth_band_mm, "mm",
-    "a block averages only its points within this depth of its nearest point");
+    "keep every f-th pixel of every f-th row, f = round(target / the grid's point spacing), when that "
+    "is 2 or more; 0 keeps every pixel (thesis); unorganized clouds are never subsampled");
 }
 /// Median distance between horizontally adjacent finite pixels (a sample of the rows), or 0
 /// for an unorganized cloud or one without such pairs.
 double gridSpacing(const Cloud& in);
-/// The binning factor f for this cloud (1: no binning).
-int binningFactor(const Cloud& in, const BinningConfig& config);
-/// The binned organized cloud (width / f x height / f, NaN where a block has no finite point),
-/// or `in` itself when f is 1.
-CloudConstPtr binGrid(const CloudConstPtr& in, const BinningConfig& config);
+/// The subsampling factor f for this cloud (1: none).
+int subsampleFactor(const Cloud& in, const SubsampleConfig& config);
+/// The subsampled organized cloud (width / f x height / f: pixel (f u, f v), NaN where that one
+/// is), or `in` itself when f is 1.
+CloudConstPtr subsampleGrid(const CloudConstPtr& in, const SubsampleConfig& config);
 
 /// Step 3: keep the points inside one axis-aligned box of the camera frame (one box instead of
 /// the thesis' three pass-through passes). Non-finite points are always dropped.

@@ -44,48 +44,48 @@ CloudPtr planeGrid(int w, int h, float pitch, float z) {
 }
 }  // namespace
 
-TEST(Binning, HalvesAFineGridAndAveragesEachBlock) {
+TEST(Subsample, HalvesAFineGridKeepingMeasuredPixels) {
   auto grid = planeGrid(64, 40, 0.35f, 1000.0f);
   EXPECT_NEAR(gridSpacing(*grid), 0.35, 1e-4);
-  BinningConfig config;
+  SubsampleConfig config;
   config.target_spacing_mm = 0.7;
-  EXPECT_EQ(binningFactor(*grid, config), 2);
-  const auto out = binGrid(grid, config);
+  EXPECT_EQ(subsampleFactor(*grid, config), 2);
+  const auto out = subsampleGrid(grid, config);
   ASSERT_EQ(out->width, 32u);
   ASSERT_EQ(out->height, 20u);
-  // block (3, 5) holds pixels u 6..7, v 10..11: their mean
-  EXPECT_NEAR(out->at(3, 5).x, 0.35f * 6.5f, 1e-4);
-  EXPECT_NEAR(out->at(3, 5).y, 0.35f * 10.5f, 1e-4);
+  // block (3, 5) holds pixels u 6..7, v 10..11: (6, 10) is kept
+  EXPECT_EQ(out->at(3, 5).getVector3fMap(), grid->at(6, 10).getVector3fMap());
   EXPECT_NEAR(gridSpacing(*out), 0.7, 1e-4);
   config.target_spacing_mm = 1.4;
-  EXPECT_EQ(binningFactor(*grid, config), 4);
+  EXPECT_EQ(subsampleFactor(*grid, config), 4);
+  EXPECT_EQ(subsampleGrid(grid, config)->width, 16u);
 }
 
-TEST(Binning, DepthJumpsNaNBlocksAndCoarseGridsAreKeptApart) {
+TEST(Subsample, MissingPixelsStayMissingCoarseOrUnorganizedCloudsAreKept) {
   auto grid = planeGrid(8, 8, 0.35f, 1000.0f);
-  grid->at(1, 0).z = grid->at(1, 1).z = 1050.0f;  // block (0, 0) spans an edge: near half only
+  grid->at(1, 0).z = 1050.0f;  // a depth jump inside block (0, 0): no point between the two
   for (int v = 2; v < 4; ++v)
     for (int u = 2; u < 4; ++u) grid->at(u, v).x = std::numeric_limits<float>::quiet_NaN();
-  grid->at(4, 4).z = std::numeric_limits<float>::quiet_NaN();  // one missing pixel of four
-  BinningConfig config;
+  grid->at(4, 4).z = std::numeric_limits<float>::quiet_NaN();  // the kept pixel of block (2, 2)
+  SubsampleConfig config;
   config.target_spacing_mm = 0.7;
-  const auto out = binGrid(grid, config);
+  const auto out = subsampleGrid(grid, config);
   ASSERT_EQ(out->width, 4u);
   EXPECT_FLOAT_EQ(out->at(0, 0).z, 1000.0f);
-  EXPECT_NEAR(out->at(0, 0).x, 0.0f, 1e-6);  // only the u = 0 column is near
   EXPECT_FALSE(pcl::isFinite(out->at(1, 1)));  // no finite pixel in the block
-  EXPECT_NEAR(out->at(2, 2).x, 0.35f * (5 + 4 + 5) / 3.0f, 1e-4);  // the three finite ones
-  // no binning: the same cloud, not a copy
+  EXPECT_FALSE(pcl::isFinite(out->at(2, 2)));  // the kept pixel is missing: the grid stays regular
+  EXPECT_EQ(out->at(3, 2).getVector3fMap(), grid->at(6, 4).getVector3fMap());
+  // no subsampling: the same cloud, not a copy
   config.target_spacing_mm = 0.4;
-  EXPECT_EQ(binGrid(grid, config), grid);
+  EXPECT_EQ(subsampleGrid(grid, config), grid);
   config.target_spacing_mm = 0;
-  EXPECT_EQ(binGrid(grid, config), grid);
+  EXPECT_EQ(subsampleGrid(grid, config), grid);
   auto flat = std::make_shared<Cloud>(*grid);
   flat->width = static_cast<std::uint32_t>(flat->size());
   flat->height = 1;
   config.target_spacing_mm = 0.7;
-  EXPECT_EQ(binGrid(flat, config), flat);
-  EXPECT_EQ(binGrid(std::make_shared<Cloud>(), config)->size(), 0u);
+  EXPECT_EQ(subsampleGrid(flat, config), flat);
+  EXPECT_EQ(subsampleGrid(std::make_shared<Cloud>(), config)->size(), 0u);
 }
 
 TEST(CropBox, KeepsInsideDropsOutsideAndNaN) {

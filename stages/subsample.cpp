@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <vector>
 
 #include "stages/preprocess.hpp"
@@ -25,7 +24,7 @@ double gridSpacing(const Cloud& in) {
   return d[d.size() / 2];
 }
 
-int binningFactor(const Cloud& in, const BinningConfig& config) {
+int subsampleFactor(const Cloud& in, const SubsampleConfig& config) {
   if (!(config.target_spacing_mm > 0)) return 1;
   const double spacing = gridSpacing(in);
   if (!(spacing > 0)) return 1;
@@ -33,42 +32,21 @@ int binningFactor(const Cloud& in, const BinningConfig& config) {
   return std::clamp(f, 1, 16);
 }
 
-CloudConstPtr binGrid(const CloudConstPtr& in, const BinningConfig& config) {
+CloudConstPtr subsampleGrid(const CloudConstPtr& in, const SubsampleConfig& config) {
   if (!in) return in;
-  const int f = binningFactor(*in, config);
+  const int f = subsampleFactor(*in, config);
   if (f < 2) return in;
   const std::size_t w = in->width / static_cast<std::size_t>(f);
   const std::size_t h = in->height / static_cast<std::size_t>(f);
   auto out = std::make_shared<Cloud>(static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h));
   out->is_dense = false;
   out->header = in->header;
-  const float band = static_cast<float>(config.depth_band_mm);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  tbb::parallel_for(std::size_t{0}, h, [&](std::size_t bv) {
-    for (std::size_t bu = 0; bu < w; ++bu) {
-      float zmin = std::numeric_limits<float>::infinity();
-      for (int dv = 0; dv < f; ++dv)
-        for (int du = 0; du < f; ++du) {
-          const Point& p = in->at(static_cast<int>(bu) * f + du, static_cast<int>(bv) * f + dv);
-          if (pcl::isFinite(p)) zmin = std::min(zmin, p.z);
-        }
-      Point& q = out->at(static_cast<int>(bu), static_cast<int>(bv));
-      if (!std::isfinite(zmin)) {
-        q.x = q.y = q.z = nan;
-        continue;
-      }
-      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
-      int count = 0;
-      for (int dv = 0; dv < f; ++dv)
-        for (int du = 0; du < f; ++du) {
-          const Point& p = in->at(static_cast<int>(bu) * f + du, static_cast<int>(bv) * f + dv);
-          if (pcl::isFinite(p) && p.z <= zmin + band) {
-            sum += p.getVector3fMap();
-            ++count;
-          }
-        }
-      q.getVector3fMap() = sum / static_cast<float>(count);
-    }
+  // Pixel (f u, f v): a regular grid, as a camera's subsampling mode gives it, and each point as
+  // measured (an average would mix two surfaces at a depth jump).
+  tbb::parallel_for(std::size_t{0}, h, [&](std::size_t v) {
+    for (std::size_t u = 0; u < w; ++u)
+      out->at(static_cast<int>(u), static_cast<int>(v)) =
+          in->at(static_cast<int>(u) * f, static_cast<int>(v) * f);
   });
   return out;
 }
