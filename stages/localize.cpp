@@ -200,28 +200,70 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
                    [](const Candidate& a, const Candidate& b) { return a.supported > b.supported; });
   const double merge = config.rank.merge_fraction * model.diameter;
   std::vector<std::pair<Eigen::Vector3d, int>> parts;  // accepted centre, hypotheses refined there
-  for (const auto& c : candidates) {
-    Detection d;
-    d.T_cam_obj = d.T_init = c.h->T_init;
-    d.correspondences = c.h->votes;
-    d.cluster = static_cast<int>(ci);
+  const auto full_part = [&](const Candidate& c) {
     const Eigen::Vector3d centre = c.h->T_init * model.centroid;
     auto part = std::find_if(parts.begin(), parts.end(),
                              [&](const auto& p) { return (p.first - centre).norm() < merge; });
-    if (config.matcher.max_icp_per_part > 0 && part != parts.end() && part->second >= config.matcher.max_icp_per_part) {
-      d.reason = "not refined: " + std::to_string(part->second) + " hypotheses already refined on this part";
-      out.rejected.push_back(d);
-      continue;
+    return config.matcher.max_icp_per_part > 0 && part != parts.end() &&
+                   part->second >= config.matcher.max_icp_per_part
+               ? part->second
+               : 0;
+  };
+  // The candidates are refined in order, as if one after another, but a batch at a time in
+  // parallel: a batch takes the next candidates the cap does not skip now, and its results are
+  // then applied in order, where a candidate that an earlier one of the same batch has capped is
+  // skipped after all (its refinement wasted, the result the same as the serial one's).
+  struct Refined {
+    IcpResult icp;
+    Verification ver;
+    double icp_ms = 0, verify_ms = 0;
+  };
+  const std::size_t batch_size = 4;
+  std::size_t next = 0;
+  while (next < candidates.size()) {
+    std::vector<std::size_t> batch;
+    for (std::size_t k = next; k < candidates.size() && batch.size() < batch_size; ++k)
+      if (full_part(candidates[k]) == 0 || k == next) batch.push_back(k);
+    const std::size_t batch_end = batch.back() + 1;
+    std::vector<Refined> results(batch.size());
+    tbb::parallel_for(std::size_t{0}, batch.size(), [&](std::size_t b) {
+      const Candidate& c = candidates[batch[b]];
+      if (full_part(c) > 0) return;  // only the first of a batch can be capped already
+      Refined& r = results[b];
+      const auto t0 = Clock::now();
+      r.icp = refineIcp(model, out.patch, c.h->T_init, config.icp);
+      const auto t1 = Clock::now();
+      r.ver = verifyHypothesis(model, r.icp.T, scene.view, config.verify);
+      r.icp_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+      r.verify_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
+    });
+    std::size_t b = 0;
+    for (std::size_t k = next; k < batch_end; ++k) {
+      const Candidate& c = candidates[k];
+      Detection d;
+      d.T_cam_obj = d.T_init = c.h->T_init;
+      d.correspondences = c.h->votes;
+      d.cluster = static_cast<int>(ci);
+      const bool in_batch = b < batch.size() && batch[b] == k;
+      const int capped = full_part(c);
+      if (capped > 0) {
+        d.reason = "not refined: " + std::to_string(capped) + " hypotheses already refined on this part";
+        out.rejected.push_back(d);
+        b += in_batch;
+        continue;
+      }
+      const Refined& r = results[b++];  // not capped: it was in the batch and refined
+      timings.add("icp", r.icp_ms);
+      timings.add("verify", r.verify_ms);
+      setRefined(d, r.icp, r.ver);
+      const Eigen::Vector3d refined = d.T_cam_obj * model.centroid;
+      auto part = std::find_if(parts.begin(), parts.end(),
+                               [&](const auto& p) { return (p.first - refined).norm() < merge; });
+      if (part != parts.end()) ++part->second;
+      else if (d.accepted) parts.push_back({refined, 1});
+      (d.accepted ? out.accepted : out.rejected).push_back(d);
     }
-    auto icp = timings.run("icp", [&] { return refineIcp(model, out.patch, c.h->T_init, config.icp); });
-    auto ver = timings.run("verify", [&] { return verifyHypothesis(model, icp.T, scene.view, config.verify); });
-    setRefined(d, icp, ver);
-    const Eigen::Vector3d refined = d.T_cam_obj * model.centroid;
-    part = std::find_if(parts.begin(), parts.end(),
-                        [&](const auto& p) { return (p.first - refined).norm() < merge; });
-    if (part != parts.end()) ++part->second;
-    else if (d.accepted) parts.push_back({refined, 1});
-    (d.accepted ? out.accepted : out.rejected).push_back(d);
+    next = batch_end;
   }
   out.timings = timings.take();
   return out;
