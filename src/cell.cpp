@@ -847,6 +847,8 @@ struct Cell::Impl {
     }
     robot.setListener([this](const RobotEvent& e) { post(e); });
     build();
+    // Alive from now: /healthz must not call a supervisor stalled that has not run yet.
+    heartbeat = Clock::now().time_since_epoch().count();
     camera_thread = std::thread([this] { cameraLoop(); });
     supervisor = std::thread([this] { supervise(); });
     std::lock_guard<std::mutex> lk(mu);

@@ -146,6 +146,7 @@ int runService(const RunArgs& a) {
   Cell& cell = *rig->cell;
 
   std::unique_ptr<StatusServer> http;
+  int port = -1;
   if (cfg.service.port >= 0) {
     StatusServer::Handlers h;
     h.status_json = [&cell] { return cell.statusJson(); };
@@ -164,12 +165,15 @@ int runService(const RunArgs& a) {
       return "";
     };
     http = std::make_unique<StatusServer>(h);
-    const int port = http->start(cfg.service.bind, cfg.service.port);
-    // Scripts and tests read the port from this line.
+    port = http->start(cfg.service.bind, cfg.service.port);
+  }
+  cell.start();
+  if (http) {
+    // Scripts and tests read the port from this line, so it comes once the cell runs: the first
+    // /healthz they send must not see a cell that has not started yet.
     log->info("status endpoint http://{}:{}/status", cfg.service.bind, port);
     log->info("status page http://{}:{}/", cfg.service.bind, port);
   }
-  cell.start();
   systemd::ready("running");
   const auto watchdog = systemd::watchdogPeriod();
   if (watchdog) log->info("systemd watchdog every {} ms", watchdog->count() / 1000);
