@@ -43,7 +43,8 @@ Case makeMilk(bool reference) {
   return c;
 }
 
-Case makeBin(bool reference, int downscale) {
+/// The bracket's model and the bin profile (the thesis' parameters in reference mode).
+Case binModel(bool reference) {
   Case c;
   c.config = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   if (reference) {  // the thesis' matcher: SHOT + Hough, one neighbour, Hough threshold 5,
@@ -55,13 +56,18 @@ Case makeBin(bool reference, int downscale) {
     c.config.icp.polish_iterations = 0;
     c.config.subsample.target_spacing_mm = 0;  // every pixel, as the thesis
   }
-  const Mesh mesh = loadMesh(data("bracket.stl"));
+  c.model = std::make_shared<Model>(loadModel(data("bracket.stl"), Units::Millimetres, c.config));
+  return c;
+}
+
+/// binModel with the 12-bracket scene of seed 11 at 1920x1200 / downscale.
+Case makeBin(bool reference, int downscale) {
+  Case c = binModel(reference);
   SynthConfig sc;
   sc.count = 12;
   sc.seed = 11;
   sc.downscale = downscale;
-  c.scene = synthesizeScene(mesh, sc).cloud;
-  c.model = std::make_shared<Model>(loadModel(data("bracket.stl"), Units::Millimetres, c.config));
+  c.scene = synthesizeScene(loadMesh(data("bracket.stl")), sc).cloud;
   return c;
 }
 
@@ -79,11 +85,11 @@ void localizeCase(benchmark::State& state, const Case& c) {
 constexpr int kSuiteScenes = 20;
 
 /// The synthetic suites (issue 6): 20 bins of 5-12 brackets (drop seeds first_seed ..
-/// first_seed + 19) at 1920x1200 / downscale, localized one after another. Counters: recall over the parts at least half visible (an
-/// accepted detection within 1 mm and 1 deg), accepted detections more than 1 mm or 1 deg from
+/// first_seed + 19) at 1920x1200 / downscale, localized one after another. Counters: recall
+/// over the parts at least half visible (an accepted detection within 1 mm and 1 deg), accepted detections more than 1 mm or 1 deg from
 /// every part (wrong picks), the median error of the correct ones, and time per scene.
 void suiteCase(benchmark::State& state, bool reference, int first_seed, int downscale) {
-  const Case proto = makeBin(reference, downscale);  // the model and config
+  const Case proto = binModel(reference);
   const Mesh mesh = loadMesh(data("bracket.stl"));
   int visible = 0, found = 0, wrong = 0, accepted = 0, far_off = 0;
   std::vector<double> mm, deg;

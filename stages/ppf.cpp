@@ -220,8 +220,8 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
               const std::uint32_t count =
                   model.first[static_cast<std::size_t>(keys[k]) + 1] - first;
               if (count == 0 || count > max_cell) continue;
-              // Cells crowded by flat-face pairs say little: their votes are weighted down in
-              // inverse proportion to their size instead of being dropped.
+              // Cells crowded by flat-face pairs (but not beyond max_cell) say little: their
+              // votes are weighted down in inverse proportion to their size.
               const bool crowded = count > static_cast<std::uint32_t>(config.max_bucket);
               float weight = crowded
                                  ? static_cast<float>(config.max_bucket) / static_cast<float>(count)
