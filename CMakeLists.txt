@@ -44,7 +44,8 @@ set(BINPICK_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 add_library(binpick_core
   src/pose.cpp
   src/mesh.cpp
-  src/cloud_io.cpp)
+  src/cloud_io.cpp
+  src/memory.cpp)
 target_include_directories(binpick_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include> ${PCL_INCLUDE_DIRS})

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "binpick/app_config.hpp"
+#include "binpick/memory.hpp"
 #include "binpick/mesh.hpp"
 #include "binpick/model_io.hpp"
 #include "binpick/pose.hpp"
@@ -161,6 +162,7 @@ void suiteCase(benchmark::State& state, bool reference, int first_seed, int down
 }  // namespace
 
 int main(int argc, char** argv) {
+  keepFreedMemory();  // as binpick's own main: frames reuse memory (binpick/memory.hpp)
   // --threads=N: the TBB pool's size for the whole run (default: one per core), for the
   // scaling figures of bench/RESULTS.md.
   std::size_t threads = tbb::info::default_concurrency();

@@ -46,13 +46,14 @@ Oriented visibleModel(const Cloud& points, const NormalCloud& normals, const Mod
 /// from T: nearest scene point within `distance`, and, when the patch has normals, only pairs
 /// whose normals agree within `normal_compat_deg` (the orientation test of Zhang 1994; a side
 /// face that only one of the two views shows would otherwise drag the edge of the face next to
-/// it). Each step is the closed-form least-squares rigid motion (Umeyama 1991, no scale).
+/// it). Each step is the closed-form least-squares rigid motion (Umeyama 1991, no scale). The
+/// nearest points come from a MovingNearest: the same as a fresh search every iteration, but
+/// once the pose settles most points need none.
 /// Returns the refined pose, or nullopt when fewer than 10 pairs remain at the start.
 std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch& scene,
                                        const Eigen::Isometry3d& T_init, double distance,
                                        int iterations, const IcpConfig& config, double* fitness,
                                        const Model& model) {
-  const double r2 = distance * distance;
   const bool check_normals = scene.normals && config.normal_compat_deg < 180.0;
   const double cos_n = std::cos(deg2rad(std::min(config.normal_compat_deg, 180.0)));
   const double rot_eps = deg2rad(config.rotation_epsilon_deg);
@@ -65,6 +66,7 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   double prev_norm = 0;
   int boost = 1;
   const double length = std::max(0.5 * model.diameter, 1.0);
+  MovingNearest nearest(scene.index, source.size(), distance);
   for (int it = 0; it < iterations; ++it) {
     Eigen::Index m = 0;
     double sum = 0;
@@ -73,7 +75,7 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
       const Eigen::Vector3d p = T * source.p[i];
       std::size_t j = 0;
       double d2 = 0;
-      if (!scene.index.nearest(p, j, d2) || d2 > r2) continue;
+      if (!nearest.find(i, p, j, d2)) continue;
       if (check_normals) {
         const Eigen::Vector3d ns = (*scene.normals)[j].getNormalVector3fMap().cast<double>();
         if (ns.allFinite() && (R * source.n[i]).dot(ns) < cos_n) continue;
@@ -127,7 +129,7 @@ double fitFraction(const Oriented& source, const ScenePatch& scene, const Eigen:
   for (const auto& q : source.p) {
     std::size_t j = 0;
     double d2 = 0;
-    near += scene.index.nearest(T * q, j, d2) && d2 <= r2;
+    near += scene.index.nearestWithin(T * q, r2, j, d2);
   }
   return static_cast<double>(near) / static_cast<double>(source.size());
 }
@@ -146,7 +148,7 @@ std::vector<Eigen::Vector3d> scenePointsOnModel(const Model& model, const Cloud&
     const Eigen::Vector3d m = T_obj_cam * q;
     std::size_t j = 0;
     double d2 = 0;
-    if (model.nearest.nearest(m, j, d2) && d2 <= r2) out.push_back(m);
+    if (model.nearest.nearestWithin(m, r2, j, d2)) out.push_back(m);
   }
   return out;
 }
@@ -169,17 +171,17 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
   Vector6d scale;
   scale << Eigen::Vector3d::Constant(1.0 / length), Eigen::Vector3d::Ones();
   Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
-  const double r2 = distance * distance;
+  MovingNearest nearest(model.nearest, source.size(), distance);
   for (int it = 0; it < config.fine_iterations; ++it) {
     Matrix6d H = Matrix6d::Zero();
     Vector6d g = Vector6d::Zero();
     double sum = 0;
     int used = 0;
-    for (const auto& s : source) {
-      const Eigen::Vector3d p = step * s;
+    for (std::size_t i = 0; i < source.size(); ++i) {
+      const Eigen::Vector3d p = step * source[i];
       std::size_t idx = 0;
       double d2 = 0;
-      if (!model.nearest.nearest(p, idx, d2) || d2 > r2) continue;
+      if (!nearest.find(i, p, idx, d2)) continue;
       const Eigen::Vector3d n = (*model.normals)[idx].getNormalVector3fMap().cast<double>();
       const double e = (p - (*model.points)[idx].getVector3fMap().cast<double>()).dot(n);
       Vector6d J;  // d(e)/d(omega, t) with omega scaled by the model radius

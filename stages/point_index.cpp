@@ -1,6 +1,8 @@
 /// \file point_index.cpp
 #include "stages/point_index.hpp"
 
+#include <cmath>
+#include <limits>
 #include <nanoflann.hpp>
 #include <vector>
 
@@ -54,6 +56,135 @@ bool PointIndex::nearest(const Eigen::Vector3d& q, std::size_t& index,
   if (impl_->tree->knnSearch(query, 1, &i, &d2) != 1) return false;
   index = impl_->original[i];
   squared_distance = d2;
+  return true;
+}
+
+namespace {
+/// A nanoflann result set for the one nearest point within a bound: the bound is its worst
+/// distance from the start, so the search never enters a cell farther than it.
+struct NearestWithin {
+  float worst;
+  std::size_t index = 0;
+  bool found = false;
+  bool full() const { return found; }
+  float worstDist() const { return worst; }
+  bool addPoint(float d2, std::size_t i) {
+    if (d2 < worst) {  // strictly nearer, as nanoflann's KNNResultSet: the first of ties wins
+      worst = d2;
+      index = i;
+      found = true;
+    }
+    return true;
+  }
+};
+}  // namespace
+
+bool PointIndex::nearestWithin(const Eigen::Vector3d& q, double squared_radius,
+                               std::size_t& index, double& squared_distance) const {
+  if (!impl_ || !(squared_radius >= 0)) return false;
+  const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                          static_cast<float>(q.z())};
+  // Just above the bound in float, so a point at exactly the radius is seen; the caller's
+  // test in double then decides as it would after nearest().
+  NearestWithin result{std::nextafter(static_cast<float>(squared_radius),
+                                      std::numeric_limits<float>::infinity())};
+  impl_->tree->findNeighbors(result, query, nanoflann::SearchParams());
+  if (!result.found || static_cast<double>(result.worst) > squared_radius) return false;
+  index = impl_->original[result.index];
+  squared_distance = result.worst;
+  return true;
+}
+
+namespace {
+/// A nanoflann result set for the two nearest points within a bound.
+struct TwoWithin {
+  float bound;
+  float d[2] = {0, 0};
+  std::size_t i[2] = {0, 0};
+  int count = 0;
+  bool full() const { return count == 2; }
+  float worstDist() const { return count == 2 ? d[1] : bound; }
+  bool addPoint(float d2, std::size_t index) {
+    if (count == 2 && !(d2 < d[1])) return true;
+    if (count == 0 || d2 < d[0]) {  // strictly nearer than the nearest: as KNNResultSet
+      d[1] = d[0];
+      i[1] = i[0];
+      d[0] = d2;
+      i[0] = index;
+    } else {
+      d[1] = d2;
+      i[1] = index;
+    }
+    count = std::min(count + 1, 2);
+    return true;
+  }
+};
+}  // namespace
+
+int PointIndex::nearestTwoWithin(const Eigen::Vector3d& q, double squared_radius,
+                                 std::size_t index[2], double squared_distance[2],
+                                 Eigen::Vector3f* points) const {
+  if (!impl_ || !(squared_radius >= 0)) return 0;
+  const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                          static_cast<float>(q.z())};
+  TwoWithin result{std::nextafter(static_cast<float>(squared_radius),
+                                  std::numeric_limits<float>::infinity())};
+  impl_->tree->findNeighbors(result, query, nanoflann::SearchParams());
+  int n = 0;
+  for (int k = 0; k < result.count; ++k) {
+    if (static_cast<double>(result.d[k]) > squared_radius) break;
+    index[k] = impl_->original[result.i[k]];
+    squared_distance[k] = result.d[k];
+    if (points) points[k] = impl_->points.p[result.i[k]];
+    ++n;
+  }
+  return n;
+}
+
+MovingNearest::MovingNearest(const PointIndex& index, std::size_t n, double radius)
+    : index_(index), radius_(radius), state_(n) {}
+
+bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index,
+                         double& squared_distance) {
+  // Slack for float rounding: the tree's distances are in float, on coordinates up to 2 m.
+  constexpr double slack = 1e-3;
+  State& s = state_[i];
+  const double r2 = radius_ * radius_;
+  if (s.known) {
+    const double moved = (p - s.last).norm();
+    s.last = p;
+    s.others -= moved;
+    if (!s.has_nearest) {
+      if (s.others - slack > radius_) return false;  // still nothing within the radius
+    } else {
+      const double dq2 = (p.cast<float>() - s.q).squaredNorm();  // in float, as the tree
+      if (std::sqrt(dq2) + slack < s.others) {  // q is still the nearest
+        if (dq2 > r2) return false;
+        index = s.nearest;
+        squared_distance = dq2;
+        return true;
+      }
+    }
+  }
+  // Search: within twice the radius, or where the last nearest now is when that is farther.
+  double bound = 2.0 * radius_;
+  if (s.known && s.has_nearest)
+    bound = std::max(bound, std::sqrt((p.cast<float>() - s.q).squaredNorm()) + slack);
+  std::size_t found_index[2];
+  double found_d2[2];
+  Eigen::Vector3f found_point[2];
+  const int n = index_.nearestTwoWithin(p, bound * bound, found_index, found_d2, found_point);
+  ++searches_;
+  s.known = true;
+  s.last = p;
+  s.has_nearest = n > 0;
+  s.others = n == 2 ? std::sqrt(found_d2[1]) : bound;
+  if (n == 0) return false;
+  s.nearest = found_index[0];
+  s.q = found_point[0];
+  if (found_d2[0] > r2) return false;
+  index = found_index[0];
+  squared_distance = found_d2[0];
   return true;
 }
 

@@ -25,6 +25,12 @@ class PointIndex {
   /// The point of the cloud nearest to q: its index and squared distance (mm^2). False when
   /// the index is empty.
   bool nearest(const Eigen::Vector3d& q, std::size_t& index, double& squared_distance) const;
+  /// nearest(), restricted to points within sqrt(squared_radius) of q (the ICP passes'
+  /// correspondence distance): the same answer when there is one, false when there is none.
+  /// The bound prunes the tree from the start, so a query costs less, most of all one that
+  /// finds nothing.
+  bool nearestWithin(const Eigen::Vector3d& q, double squared_radius, std::size_t& index,
+                     double& squared_distance) const;
   /// The k nearest points of the cloud to q, nearest first: their indices into the cloud and
   /// squared distances (mm^2), into caller buffers with room for k (no allocation per query).
   /// Returns how many were found (fewer than k when the cloud is smaller).
@@ -35,11 +41,51 @@ class PointIndex {
   /// reuses across queries). Returns how many.
   std::size_t within(const Eigen::Vector3f& q, float squared_radius,
                      std::vector<std::pair<std::size_t, float>>& found) const;
+  /// The two nearest points to q within sqrt(squared_radius), nearest first (the nearest is
+  /// the one nearestWithin gives): indices, squared distances and, when `points` is given,
+  /// their coordinates. Returns how many (0, 1 or 2).
+  int nearestTwoWithin(const Eigen::Vector3d& q, double squared_radius, std::size_t index[2],
+                       double squared_distance[2], Eigen::Vector3f* points = nullptr) const;
   bool empty() const;
 
  private:
   struct Impl;
   std::shared_ptr<const Impl> impl_;
+};
+
+/// The nearest points of an index to a set of points that moves a little between rounds (the
+/// model points of an ICP pass, round after round): for point i at p, find(i, p) gives the
+/// same answer as index.nearestWithin(p, radius^2), and searches the tree only when the
+/// triangle inequality cannot vouch for the last answer. After a search, point i knows its
+/// nearest neighbour q and a lower bound D on the distance to every other point (its second
+/// nearest). Having moved by m since, it is at least D - m from every other point, so while
+/// |p - q| is below that, q is still its nearest and no search is needed. A point with nothing
+/// within L is at least L - m from everything, so it needs no search while that exceeds the
+/// radius (occluded and off-surface model points). As the pass converges the points barely
+/// move, and most of the rounds search nothing.
+class MovingNearest {
+ public:
+  /// n points, indices 0..n-1; `index` must outlive this.
+  MovingNearest(const PointIndex& index, std::size_t n, double radius);
+  /// The nearest point of the index to p (point i of the set) when it is within the radius:
+  /// its index and squared distance. False when there is none within the radius.
+  bool find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index, double& squared_distance);
+  /// Tree searches so far (for tests and profiling).
+  std::size_t searches() const { return searches_; }
+
+ private:
+  struct State {
+    Eigen::Vector3d last;     ///< where the point was at its last find()
+    Eigen::Vector3f q;        ///< its nearest neighbour (when `has_nearest`)
+    std::size_t nearest = 0;  ///< index of q
+    double others = 0;        ///< every other point at least this far (from `last`)
+    bool known = false;       ///< a search has been made
+    bool has_nearest = false; ///< false: nothing within `others`
+  };
+  const PointIndex& index_;
+  double radius_;
+  std::vector<State> state_;
+  std::size_t searches_ = 0;
 };
 
 }  // namespace binpick

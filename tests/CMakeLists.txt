@@ -12,7 +12,7 @@ endfunction()
 
 binpick_test(test_pose test_pose.cpp test_config.cpp)
 binpick_test(test_mesh test_mesh.cpp test_synth.cpp)
-binpick_test(test_stages test_stages.cpp)
+binpick_test(test_stages test_stages.cpp test_point_index.cpp)
 binpick_test(test_localize test_localize.cpp)
 binpick_test(test_bad_input test_bad_input.cpp)
 add_dependencies(test_bad_input binpick)

@@ -1,12 +1,15 @@
 // binpick: bin picking with a fixed 3D camera and a Yaskawa robot. See README.md.
 #include "commands.hpp"
 
+#include "binpick/memory.hpp"
+
 #include <pcl/console/print.h>
 
 #include <iostream>
 #include <map>
 
 int main(int argc, char** argv) {
+  binpick::keepFreedMemory();  // every frame reuses the last one's memory (binpick/memory.hpp)
   // PCL reports expected per-point failures (an invalid frame at a cloud's border) as errors;
   // binpick reports what matters itself.
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);

@@ -1,0 +1,139 @@
+// The ICP passes' nearest-neighbour searches: bounded, two nearest, and for a moving point set.
+#include "binpick/memory.hpp"
+#include "stages/point_index.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+using namespace binpick;
+
+namespace {
+/// A surface-like cloud: a wavy sheet on a 0.7 mm grid plus a sparse blob above it.
+CloudPtr sheet(std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> g(0.f, 3.f);
+  auto c = std::make_shared<Cloud>();
+  for (float x = -20; x <= 20; x += 0.7f)
+    for (float y = -20; y <= 20; y += 0.7f) c->push_back(Point(x, y, 600 + 2 * std::sin(x / 5) * std::cos(y / 7)));
+  for (int i = 0; i < 300; ++i) c->push_back(Point(g(rng), g(rng), 610 + g(rng)));
+  return c;
+}
+std::vector<Eigen::Vector3d> queries(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-22, 22), z(596, 606);
+  std::vector<Eigen::Vector3d> q;
+  for (std::size_t i = 0; i < n; ++i) q.emplace_back(u(rng), u(rng), z(rng));
+  return q;
+}
+}  // namespace
+
+TEST(PointIndex, NearestWithinIsTheNearestInsideTheRadiusAndNothingBeyond) {
+  const auto cloud = sheet(1);
+  const PointIndex index(cloud);
+  int inside = 0, outside = 0;
+  for (const auto& q : queries(3000, 2)) {
+    std::size_t j = 0, k = 0;
+    double d2 = 0, e2 = 0;
+    ASSERT_TRUE(index.nearest(q, j, d2));
+    const bool within = index.nearestWithin(q, 1.5 * 1.5, k, e2);
+    EXPECT_EQ(within, d2 <= 1.5 * 1.5);
+    if (within) {
+      EXPECT_EQ(k, j);
+      EXPECT_EQ(e2, d2);
+    }
+    (within ? inside : outside)++;
+  }
+  EXPECT_GT(inside, 500);  // both cases are exercised
+  EXPECT_GT(outside, 500);
+  std::size_t j = 0;
+  double d2 = 0;
+  EXPECT_FALSE(PointIndex().nearestWithin(Eigen::Vector3d::Zero(), 1.0, j, d2));
+}
+
+TEST(PointIndex, NearestTwoWithinAreTheTwoNearestInOrder) {
+  const auto cloud = sheet(3);
+  const PointIndex index(cloud);
+  for (const auto& q : queries(2000, 4)) {
+    std::size_t knn[2];
+    float kd2[2];
+    ASSERT_EQ(index.nearestK(q.cast<float>(), 2, knn, kd2), 2u);
+    std::size_t two[2];
+    double td2[2];
+    Eigen::Vector3f pts[2];
+    const int n = index.nearestTwoWithin(q, 1.0, two, td2, pts);
+    const int expected = (kd2[0] <= 1.0f) + (kd2[1] <= 1.0f);
+    ASSERT_EQ(n, expected);
+    for (int k = 0; k < n; ++k) {
+      EXPECT_NEAR(td2[k], kd2[k], 1e-6);
+      EXPECT_EQ(pts[k], (*cloud)[two[k]].getVector3fMap());
+    }
+    std::size_t j = 0;
+    double d2 = 0;
+    if (n > 0 && index.nearestWithin(q, 1.0, j, d2)) {
+      EXPECT_EQ(two[0], j);
+    }
+  }
+}
+
+TEST(MovingNearest, SameAnswersAsAFreshSearchEveryRoundWithFewerSearches) {
+  const auto cloud = sheet(5);
+  const PointIndex index(cloud);
+  const auto start = queries(800, 6);
+  const double radius = 1.5;
+  MovingNearest moving(index, start.size(), radius);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g(0, 1);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const int rounds = 40;
+  int found = 0;
+  for (int round = 0; round < rounds; ++round) {
+    // Steps that shrink as ICP's do, with a large jump now and then (a boosted step).
+    const double size = (round % 13 == 5 ? 3.0 : 0.5 * std::pow(0.8, round));
+    Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+    step.linear() = Eigen::AngleAxisd(0.01 * size, Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized())
+                        .toRotationMatrix();
+    step.translation() = size * Eigen::Vector3d(g(rng), g(rng), 0.3 * g(rng));
+    T = step * T;
+    for (std::size_t i = 0; i < start.size(); ++i) {
+      const Eigen::Vector3d p = T * start[i];
+      std::size_t a = 0, b = 0;
+      double da = 0, db = 0;
+      const bool fresh = index.nearestWithin(p, radius * radius, a, da);
+      const bool tracked = moving.find(i, p, b, db);
+      ASSERT_EQ(tracked, fresh) << "round " << round << " point " << i;
+      if (fresh) {
+        EXPECT_EQ(b, a);
+        EXPECT_NEAR(db, da, 1e-4);
+        ++found;
+      }
+    }
+  }
+  EXPECT_GT(found, 5000);
+  // The point of it: a third of the searches spared even with these jumps (13 % of the
+  // rounds searched in the full-frame benchmark's dense ICP passes).
+  EXPECT_LT(moving.searches(), start.size() * rounds * 2 / 3);  // 18,426 of 32,000 here
+}
+
+TEST(Memory, KeepFreedMemoryKeepsAFramesBlockForTheNextFrame) {
+#if defined(__GLIBC__)
+  keepFreedMemory();
+  const std::size_t size = 16u << 20;  // a 1920x1200 cloud's normals are about this big
+  {
+    std::vector<char> block(size, 1);
+    ASSERT_EQ(block[size / 2], 1);
+  }
+  // Freed into the heap, not unmapped: the next frame's allocation finds it there.
+  EXPECT_GE(mallinfo2().fordblks, size);
+#else
+  GTEST_SKIP() << "glibc only";
+#endif
+}
