@@ -62,6 +62,10 @@ void describe(V& v, OutlierConfig& c) {
   v("stddev_mult", c.stddev_mult, "sigma", "threshold above the mean distance (thesis: 1.0)");
 }
 CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config);
+/// The statistic behind removeOutliers: each point's mean distance to its k - 1 nearest other
+/// points (k counts the point itself; -1 for a point that is not finite). Above `split_above`
+/// finite points the search uses two k-d trees built in parallel, with the same distances.
+std::vector<float> meanNeighbourDistances(const Cloud& in, std::size_t k, std::size_t split_above);
 
 /// Step 5: RANSAC plane removal (Fischler & Bolles 1981). Removes up to max_planes dominant
 /// planes, each only while it holds at least min_fraction of the remaining points, so that a

@@ -112,6 +112,24 @@ TEST(OutlierRemoval, RemovesIsolatedPoints) {
   EXPECT_GT(out->size(), 1700u);  // the blob itself mostly stays
 }
 
+TEST(OutlierRemoval, TwoTreesGiveTheDistancesOfOneEvenAcrossTheSplit) {
+  // A rough sheet of ~14 k points with a seam of duplicates and a NaN: split at the median x,
+  // the points next to the cut find neighbours in the other half.
+  auto c = planeGrid(0.f, 30.f, 0.5f);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<float> g(0.f, 0.3f);
+  for (auto& p : *c) p.z = g(rng);
+  for (int i = 0; i < 50; ++i) c->push_back(Point(0.f, -25.f + i, 0.f));
+  for (int i = 0; i < 50; ++i) c->push_back(Point(0.f, -25.f + i, 0.f));
+  c->push_back(Point(std::numeric_limits<float>::quiet_NaN(), 0.f, 0.f));
+  const auto one = meanNeighbourDistances(*c, 16, c->size());
+  const auto two = meanNeighbourDistances(*c, 16, 0);
+  ASSERT_EQ(one.size(), c->size());
+  EXPECT_EQ(two, one);  // exactly: the same k smallest distances, summed in the same order
+  EXPECT_EQ(one.back(), -1.0f);
+  EXPECT_GT(one.front(), 0.0f);
+}
+
 TEST(PlaneRemoval, PlaneGoneObjectKept) {
   auto scene = planeGrid(800, 150, 2);
   const std::size_t plane_points = scene->size();
