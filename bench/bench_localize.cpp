@@ -87,8 +87,9 @@ constexpr int kSuiteScenes = 20;
 
 /// The synthetic suites (issue 6): 20 bins of 5-12 brackets (drop seeds first_seed ..
 /// first_seed + 19) at 1920x1200 / downscale, localized one after another. Counters: recall
-/// over the parts at least half visible (an accepted detection within 1 mm and 1 deg), accepted detections more than 1 mm or 1 deg from
-/// every part (wrong picks), the median error of the correct ones, and time per scene.
+/// over the parts at least half visible (an accepted detection within 1 mm and 1 deg),
+/// accepted detections more than 1 mm or 1 deg from every part, those more than 5 mm or 5 deg
+/// from every part (wrong picks), the median error of the correct ones, and time per scene.
 void suiteCase(benchmark::State& state, bool reference, int first_seed, int downscale) {
   const Case proto = binModel(reference);
   const Mesh mesh = loadMesh(data("bracket.stl"));

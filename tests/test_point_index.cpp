@@ -1,4 +1,5 @@
-// The ICP passes' nearest-neighbour searches: bounded, two nearest, and for a moving point set.
+// The ICP passes' nearest-neighbour searches (bounded, two nearest, and for a moving point
+// set), and the allocator setting that lets each frame reuse the last one's memory.
 #include "binpick/memory.hpp"
 #include "stages/point_index.hpp"
 
