@@ -47,6 +47,9 @@ localize:
   matcher:
     method: ppf                      # point pair features (Drost 2010): the better one for CAD parts
     max_icp_per_part: 3              # duplicates and rivals enough for the ambiguity test
+    residual_hypotheses: 100         # the points no detection explains, searched once more: a part
+                                     # standing on end shows two faces that do not touch
+    explained_mm: 3.0                # a point this close to an accepted part is explained
   ppf:
     sampling_fraction: 0.05          # 3.9 mm for the 78 mm bracket
     angle_bins: 30

@@ -1,6 +1,7 @@
 #include "stages/localize.hpp"
 
 #include "binpick/pose.hpp"
+#include "stages/point_index.hpp"
 
 #include <tbb/parallel_for.h>
 
@@ -125,6 +126,7 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });
   p.clusters = timings.run("clusters", [&] { return clusterEuclidean(*planes.cloud, config.clusters); });
+  if (config.matcher.residual_hypotheses > 0) p.searched = planes.cloud;
   p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {
     p.reason = "no points left after crop box and outlier removal";
@@ -138,17 +140,25 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   return p;
 }
 
-ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Model& model,
-                            const LocalizeConfig& config) {
+namespace {
+/// Steps 7-13 on one region of the scene (a cluster, or the residual), `ci` its number. With
+/// `subset`, the hypotheses come from those points of `cluster` only, and ICP still sees all of
+/// it (the residual: a part's points next to a found one are explained, but still its surface).
+ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view, std::size_t ci,
+                           const Model& model, const LocalizeConfig& config,
+                           const pcl::Indices* subset = nullptr) {
   ClusterSearch out;
   Timings timings;
   const bool ppf = config.matcher.method == "ppf";
-  if (ci >= scene.clusters.size() || (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
+  if (!cluster || cluster->empty() || (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
     return out;
-  const CloudPtr& cluster = scene.clusters[ci];
   auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
   std::vector<Hypothesis> hypotheses;
-  if (ppf) {
+  if (ppf && subset) {
+    hypotheses = timings.run("ppf", [&] {
+      return matchPpf(*model.ppf, Cloud(*cluster, *subset), NormalCloud(*normals, *subset), config.ppf);
+    });
+  } else if (ppf) {
     hypotheses = timings.run("ppf", [&] { return matchPpf(*model.ppf, *cluster, *normals, config.ppf); });
   } else {
     auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });
@@ -176,7 +186,7 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
       candidates.push_back({&h, 0});
       continue;
     }
-    const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, scene.view, coarse); });
+    const auto pre = timings.run("verify", [&] { return verifyHypothesis(model, h.T_init, view, coarse); });
     std::string why;
     if (pre.penetrating > max_penetrating)
       why = "coarse check before ICP: through the bin floor (" + std::to_string(pre.penetrating) + " points)";
@@ -233,7 +243,7 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
       const auto t0 = Clock::now();
       r.icp = refineIcp(model, out.patch, c.h->T_init, config.icp);
       const auto t1 = Clock::now();
-      r.ver = verifyHypothesis(model, r.icp.T, scene.view, config.verify);
+      r.ver = verifyHypothesis(model, r.icp.T, view, config.verify);
       r.icp_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
       r.verify_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
     });
@@ -268,6 +278,44 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
   out.timings = timings.take();
   return out;
 }
+}  // namespace
+
+ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Model& model,
+                            const LocalizeConfig& config) {
+  if (ci >= scene.clusters.size()) return {};
+  return searchRegion(scene.clusters[ci], scene.view, ci, model, config);
+}
+
+pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>& accepted,
+                               const Model& model, double radius_mm) {
+  CloudPtr posed(new Cloud);
+  const Cloud& surface = model.verify_points ? *model.verify_points : *model.points;
+  posed->reserve(accepted.size() * surface.size());
+  for (const auto& d : accepted) {
+    const Eigen::Affine3f T = d.T_cam_obj.cast<float>();
+    for (const auto& p : surface) {
+      const Eigen::Vector3f q = T * p.getVector3fMap();
+      posed->push_back(Point(q.x(), q.y(), q.z()));
+    }
+  }
+  const PointIndex index(posed);
+  const double r2 = radius_mm * radius_mm;
+  std::vector<char> keep(scene.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, scene.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::size_t idx;
+                      double d2;
+                      for (std::size_t i = range.begin(); i != range.end(); ++i)
+                        keep[i] = pcl::isFinite(scene[i]) &&
+                                  !index.nearestWithin(scene[i].getVector3fMap().cast<double>(),
+                                                       r2, idx, d2);
+                    });
+  pcl::Indices out;
+  out.reserve(static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1)));
+  for (std::size_t i = 0; i < scene.size(); ++i)
+    if (keep[i]) out.push_back(static_cast<pcl::index_t>(i));
+  return out;
+}
 
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config) {
@@ -291,6 +339,29 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       accepted.push_back(std::move(d));
     }
     for (auto& d : c.rejected) rejected.push_back(std::move(d));
+  }
+  // The residual: every point after plane removal that no accepted detection explains, the
+  // fragments too small for a cluster included, searched as one region. A part that the
+  // clusters split (standing on end: its top and its base do not touch) is whole again here,
+  // and the parts already found no longer crowd its point pairs.
+  ClusterSearch residual_search;
+  if (config.matcher.method == "ppf" && config.matcher.residual_hypotheses > 0 && scene.searched &&
+      !scene.clusters.empty()) {
+    const auto r0 = Clock::now();
+    const pcl::Indices residual =
+        unexplainedPoints(*scene.searched, accepted, model, config.matcher.explained_mm);
+    timings.add("residual", std::chrono::duration<double, std::milli>(Clock::now() - r0).count());
+    if (residual.size() >= static_cast<std::size_t>(std::max(1, config.clusters.min_points))) {
+      LocalizeConfig rc = config;
+      rc.ppf.max_hypotheses = config.matcher.residual_hypotheses;
+      residual_search =
+          searchRegion(scene.searched, scene.view, scene.clusters.size(), model, rc, &residual);
+      for (const auto& t : residual_search.timings) timings.add(t.stage, t.ms);
+      r.hypotheses += residual_search.hypotheses;
+      patch_of.push_back(&residual_search.patch);
+      for (auto& d : residual_search.accepted) accepted.push_back(std::move(d));
+      for (auto& d : residual_search.rejected) rejected.push_back(std::move(d));
+    }
   }
   const auto t0 = Clock::now();
   rankDetections(accepted, rejected, model, config.rank);

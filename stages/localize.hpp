@@ -50,12 +50,21 @@ void describe(V& v, RankConfig& c) {
 struct MatcherConfig {
   std::string method = "shot_hough";  ///< "shot_hough" (thesis) or "ppf" (Drost 2010)
   int max_icp_per_part = 0;           ///< refine at most this many hypotheses per found part (0: all)
+  int residual_hypotheses = 0;        ///< ppf: > 0 searches the unexplained points once more
+  double explained_mm = 3.0;          ///< a point this close to an accepted pose is explained
 };
 template <class V>
 void describe(V& v, MatcherConfig& c) {
   v("method", c.method, "", "hypotheses from \"shot_hough\" (keypoints, SHOT, Hough) or \"ppf\"");
   v("max_icp_per_part", c.max_icp_per_part, "",
     "ICP at most this many hypotheses near an accepted part, best supported first (0: every hypothesis, thesis)");
+  v("residual_hypotheses", c.residual_hypotheses, "",
+    "ppf: after the clusters, the points that no accepted detection explains (from every cluster, "
+    "and the fragments too small for one) are searched together once more, with at most this many "
+    "hypotheses: a part standing on end shows two faces that do not touch, which clusters split; "
+    "0: clusters only (thesis)");
+  v("explained_mm", c.explained_mm, "mm",
+    "a scene point closer than this to the model surface of an accepted detection is explained");
 }
 
 /// Every parameter of the localization, one section per stage.
@@ -134,6 +143,7 @@ struct LocalizeResult {
 struct PreparedScene {
   std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
   SceneView view;                   ///< for verification (whole filtered scene)
+  CloudPtr searched;                ///< after plane removal (the clusters' source), for the residual search
   std::vector<StageTiming> timings;
   std::string reason;               ///< non-empty when there is nothing to search
   std::size_t input_points = 0, preprocessed_points = 0;
@@ -154,8 +164,16 @@ struct ClusterSearch {
 ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, const Model& model,
                             const LocalizeConfig& config);
 
-/// Step 14 and the polish: ranks and merges the detections of all clusters, refines the
-/// accepted ones further (icp.polish_iterations) and re-verifies them.
+/// The indices of the points of `scene` farther than radius_mm from the model surface
+/// (model.verify_points) of every detection in `accepted`: what they leave unexplained, in
+/// order. Non-finite points are left out.
+pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>& accepted,
+                           const Model& model, double radius_mm);
+
+/// Step 14 and the polish: with matcher.residual_hypotheses, first searches the points the
+/// clusters' detections leave unexplained as one more region; then ranks and merges the
+/// detections of all regions, refines the accepted ones further (icp.polish_iterations) and
+/// re-verifies them.
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config);
 

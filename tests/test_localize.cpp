@@ -82,6 +82,85 @@ TEST_P(SyntheticBin, FourOfFivePartsWithinOneMillimetreAndDegree) {
 
 INSTANTIATE_TEST_SUITE_P(Seeds, SyntheticBin, ::testing::Values(1u, 2u, 3u));
 
+// A bracket standing on its short leg, the long one pointing up at the camera, shows two faces
+// that do not touch: the long leg's end, 55 mm above the rest, and the short leg on the floor.
+// Euclidean clusters split them, and neither alone fixes the pose; the residual search
+// (matcher.residual_hypotheses: the points no detection explains, together) spans both. Bin 104
+// of the tuned suite (8 parts at 960x600) has two such parts; with the clusters alone, neither
+// was found.
+TEST(SyntheticBin, StandingPartsWhoseFacesDoNotTouchAreFound) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 104;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  std::vector<std::size_t> standing;  // the model's +x (the long leg's end) faces the camera
+  for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+    const Eigen::Vector3d to_camera =
+        scene.instances[k].T_cam_obj.linear().transpose() * -Eigen::Vector3d::UnitZ();
+    if (to_camera.x() > 0.9 && scene.instances[k].visible_fraction >= 0.5) standing.push_back(k);
+  }
+  ASSERT_GE(standing.size(), 2u) << "the scene no longer has the standing parts";
+  const auto r = localize(scene.cloud, model, cfg.localize);
+  for (const std::size_t k : standing) {
+    bool found = false;
+    for (const auto& d : r.detections) {
+      const auto [t, rot] = poseError(model.symmetry, d.T_cam_obj, scene.instances[k].T_cam_obj);
+      found = found || (t <= 1.0 && rot <= deg2rad(1.0));
+    }
+    EXPECT_TRUE(found) << "standing part " << k << " not found";
+  }
+  EXPECT_LE(compare(r, scene, model.symmetry).worst_false, 5.0);
+}
+
+// The residual search's input: with every part's true pose accepted, next to nothing is left
+// unexplained; with none, every finite point; with all but the two standing parts, what is
+// left lies on those two.
+TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  ASSERT_GT(cfg.matcher.residual_hypotheses, 0);
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 104;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  const PreparedScene prepared = prepareScene(scene.cloud, cfg);
+  ASSERT_TRUE(prepared.searched);
+  const Cloud& searched = *prepared.searched;
+  const std::size_t finite = static_cast<std::size_t>(std::count_if(
+      searched.begin(), searched.end(), [](const Point& p) { return pcl::isFinite(p); }));
+  ASSERT_GT(finite, 1000u);
+  std::vector<Detection> all, lying, standing;
+  for (const auto& inst : scene.instances) {
+    Detection d;
+    d.T_cam_obj = inst.T_cam_obj;
+    all.push_back(d);
+    const Eigen::Vector3d to_camera = inst.T_cam_obj.linear().transpose() * -Eigen::Vector3d::UnitZ();
+    (to_camera.x() > 0.9 ? standing : lying).push_back(d);
+  }
+  ASSERT_EQ(standing.size(), 2u);
+  const pcl::Indices none = unexplainedPoints(searched, {}, model, 3.0);
+  EXPECT_EQ(none.size(), finite);
+  EXPECT_TRUE(std::is_sorted(none.begin(), none.end()));
+  const pcl::Indices rest = unexplainedPoints(searched, all, model, 3.0);
+  std::printf("unexplained: %zu of %zu with every part, ", rest.size(), finite);
+  EXPECT_LT(static_cast<double>(rest.size()), 0.01 * static_cast<double>(finite));
+  const pcl::Indices left = unexplainedPoints(searched, lying, model, 3.0);
+  const pcl::Indices on_standing = unexplainedPoints(searched, standing, model, 3.0);
+  std::size_t off_standing = 0;  // left, but not near a standing part
+  for (const auto i : left) off_standing += std::binary_search(on_standing.begin(), on_standing.end(), i);
+  std::printf("%zu without the standing parts (%zu of them elsewhere)\n", left.size(), off_standing);
+  EXPECT_GT(left.size(), 200u);
+  EXPECT_LT(static_cast<double>(off_standing), 0.05 * static_cast<double>(left.size()));
+  cfg.matcher.residual_hypotheses = 0;
+  EXPECT_FALSE(prepareScene(scene.cloud, cfg).searched) << "kept without a residual search";
+}
+
 // The demo's scene (seed 7) has two partly covered parts (74 % and 89 % visible).
 TEST(SyntheticBin, ShippedDemoSceneMatchesItsTruth) {
   const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
@@ -90,7 +169,9 @@ TEST(SyntheticBin, ShippedDemoSceneMatchesItsTruth) {
   const SynthScene truth = readTruthJson(data("bin_bracket_truth.json"));
   const auto r = localize(cloud, model, cfg.localize);
   const Match m = compare(r, truth, model.symmetry);
-  EXPECT_GE(m.found, 3);  // measured: 3 of 5 (two partly covered parts missed)
+  // Measured: 4 of 5 (the 74 % visible one missed); 3 of 5 before the residual search, which
+  // found the 89 % visible one.
+  EXPECT_GE(m.found, 4);
   EXPECT_LE(m.worst_false, 5.0);
 }
 
