@@ -49,6 +49,7 @@ localize:
     max_icp_per_part: 3              # duplicates and rivals enough for the ambiguity test
     residual_hypotheses: 100         # the points no detection explains, searched once more: a part
                                      # standing on end shows two faces that do not touch
+                                     # (recall 0.76 -> 0.88 / 0.71 -> 0.81, bench/RESULTS.md)
     explained_mm: 3.0                # a point this close to an accepted part is explained
   ppf:
     sampling_fraction: 0.05          # 3.9 mm for the 78 mm bracket
