@@ -150,13 +150,15 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view, std::
   ClusterSearch out;
   Timings timings;
   const bool ppf = config.matcher.method == "ppf";
-  if (!cluster || cluster->empty() || (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
+  if (!cluster || cluster->empty() ||
+      (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
     return out;
   auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
   std::vector<Hypothesis> hypotheses;
   if (ppf && subset) {
     hypotheses = timings.run("ppf", [&] {
-      return matchPpf(*model.ppf, Cloud(*cluster, *subset), NormalCloud(*normals, *subset), config.ppf);
+      return matchPpf(*model.ppf, Cloud(*cluster, *subset), NormalCloud(*normals, *subset),
+                      config.ppf);
     });
   } else if (ppf) {
     hypotheses = timings.run("ppf", [&] { return matchPpf(*model.ppf, *cluster, *normals, config.ppf); });

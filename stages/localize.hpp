@@ -143,7 +143,7 @@ struct LocalizeResult {
 struct PreparedScene {
   std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
   SceneView view;                   ///< for verification (whole filtered scene)
-  CloudPtr searched;                ///< after plane removal (the clusters' source), for the residual search
+  CloudPtr searched;                ///< after plane removal (clusters' source), for the residual
   std::vector<StageTiming> timings;
   std::string reason;               ///< non-empty when there is nothing to search
   std::size_t input_points = 0, preprocessed_points = 0;
@@ -168,7 +168,7 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, con
 /// (model.verify_points) of every detection in `accepted`: what they leave unexplained, in
 /// order. Non-finite points are left out.
 pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>& accepted,
-                           const Model& model, double radius_mm);
+                               const Model& model, double radius_mm);
 
 /// Step 14 and the polish: with matcher.residual_hypotheses, first searches the points the
 /// clusters' detections leave unexplained as one more region; then ranks and merges the

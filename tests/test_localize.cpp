@@ -140,7 +140,8 @@ TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
     Detection d;
     d.T_cam_obj = inst.T_cam_obj;
     all.push_back(d);
-    const Eigen::Vector3d to_camera = inst.T_cam_obj.linear().transpose() * -Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d to_camera =
+        inst.T_cam_obj.linear().transpose() * -Eigen::Vector3d::UnitZ();
     (to_camera.x() > 0.9 ? standing : lying).push_back(d);
   }
   ASSERT_EQ(standing.size(), 2u);
@@ -153,8 +154,10 @@ TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
   const pcl::Indices left = unexplainedPoints(searched, lying, model, 3.0);
   const pcl::Indices on_standing = unexplainedPoints(searched, standing, model, 3.0);
   std::size_t off_standing = 0;  // left, but not near a standing part
-  for (const auto i : left) off_standing += std::binary_search(on_standing.begin(), on_standing.end(), i);
-  std::printf("%zu without the standing parts (%zu of them elsewhere)\n", left.size(), off_standing);
+  for (const auto i : left)
+    off_standing += std::binary_search(on_standing.begin(), on_standing.end(), i);
+  std::printf("%zu without the standing parts (%zu of them elsewhere)\n", left.size(),
+              off_standing);
   EXPECT_GT(left.size(), 200u);
   EXPECT_LT(static_cast<double>(off_standing), 0.05 * static_cast<double>(left.size()));
   cfg.matcher.residual_hypotheses = 0;
