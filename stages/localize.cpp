@@ -155,13 +155,12 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view, std::
     return out;
   auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
   std::vector<Hypothesis> hypotheses;
-  if (ppf && subset) {
+  if (ppf) {
     hypotheses = timings.run("ppf", [&] {
+      if (!subset) return matchPpf(*model.ppf, *cluster, *normals, config.ppf);
       return matchPpf(*model.ppf, Cloud(*cluster, *subset), NormalCloud(*normals, *subset),
                       config.ppf);
     });
-  } else if (ppf) {
-    hypotheses = timings.run("ppf", [&] { return matchPpf(*model.ppf, *cluster, *normals, config.ppf); });
   } else {
     auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });
     auto features = timings.run("shot", [&] { return describeShot(keypoints, cluster, normals, config.shot); });
