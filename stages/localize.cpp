@@ -121,7 +121,11 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
     return p;
   }
   const CloudConstPtr sampled = timings.run("subsample", [&] { return subsampleGrid(scene, config.subsample); });
-  auto cropped = timings.run("crop_box", [&] { return cropBox(*sampled, config.crop_box); });
+  // A camera's grid stays a grid through the crop (NaN outside) unless the voxel filter follows:
+  // the outlier filter then searches pixel windows, not a k-d tree over every point.
+  const bool keep_grid = sampled->isOrganized() && !(config.voxel.leaf_mm > 0);
+  auto cropped =
+      timings.run("crop_box", [&] { return cropBox(*sampled, config.crop_box, keep_grid); });
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
   auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });

@@ -1,13 +1,18 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <mutex>
+#include <optional>
 #include <vector>
 
 #include "stages/point_index.hpp"
 #include "stages/preprocess.hpp"
+#include "stages/verify.hpp"
 
 namespace binpick {
 
@@ -52,7 +57,8 @@ std::vector<float> meanNeighbourDistances(const Cloud& in, std::size_t k, std::s
           const Eigen::Vector3f q = in[i].getVector3fMap();
           if (!q.allFinite()) continue;
           const bool is_left = q.x() < cut;
-          std::size_t found = (is_left ? left_index : right_index).nearestK(q, k, nn.data(), own.data());
+          std::size_t found =
+              (is_left ? left_index : right_index).nearestK(q, k, nn.data(), own.data());
           const float* d2 = own.data();
           const float gap = is_left ? cut - q.x() : q.x() - cut;
           if (split && (found < k || gap * gap <= own[found - 1])) {
@@ -72,11 +78,210 @@ std::vector<float> meanNeighbourDistances(const Cloud& in, std::size_t k, std::s
   return mean_distance;
 }
 
+namespace {
+/// The mean of the first `n` of the ascending squared distances `d2` (their square roots), as
+/// the k-d tree path sums them.
+float meanOfRoots(const float* d2, std::size_t n) {
+  double sum = 0;
+  for (std::size_t j = 0; j < n; ++j) sum += std::sqrt(static_cast<double>(d2[j]));
+  return static_cast<float>(sum / static_cast<double>(n));
+}
+/// The `size` smallest squared distances from p offered so far, ascending: insertion into a
+/// short sorted array, most offers rejected by one comparison.
+class Smallest {
+ public:
+  explicit Smallest(std::size_t size) : best_(size) {}
+  void reset() {
+    n_ = 0;
+    worst_ = std::numeric_limits<float>::infinity();
+  }
+  void offer(const Point& p, const Point& q) {
+    // As nanoflann's L2_Simple: ((0 + dx^2) + dy^2) + dz^2 in float. A NaN (no point there)
+    // compares false and is skipped.
+    const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
+    float d = dx * dx;
+    d += dy * dy;
+    d += dz * dz;
+    if (!(d < worst_)) return;
+    const std::size_t size = best_.size();
+    std::size_t j = n_ < size ? n_++ : size - 1;
+    for (; j > 0 && best_[j - 1] > d; --j) best_[j] = best_[j - 1];
+    best_[j] = d;
+    if (n_ == size) worst_ = best_[size - 1];
+  }
+  bool full() const { return n_ == best_.size(); }
+  float worst() const { return worst_; }
+  std::size_t count() const { return n_; }
+  const float* data() const { return best_.data(); }
+
+ private:
+  std::vector<float> best_;
+  std::size_t n_ = 0;
+  float worst_ = std::numeric_limits<float>::infinity();
+};
+}  // namespace
+
+std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, int max_half,
+                                                GridSearchStats* stats) {
+  GridSearchStats local;
+  GridSearchStats& st = stats ? *stats : local;
+  st = GridSearchStats{};
+  const auto fallback = [&] {
+    for (const Point& p : in) st.points += pcl::isFinite(p) ? 1 : 0;
+    st.beyond = st.points;
+    return meanNeighbourDistances(in, k, 100000);
+  };
+  const std::optional<Intrinsics> K = in.isOrganized() ? estimateIntrinsics(in) : std::nullopt;
+  if (k < 2 || !K) return fallback();
+  const int W = static_cast<int>(in.width), H = static_cast<int>(in.height);
+  // The worst residual of any point against the pinhole: a neighbour's pixel is within the
+  // projected bound plus twice this. Every depth must be positive for the bound to hold.
+  struct Residual {
+    double worst = 0;
+    bool positive = true;
+  };
+  const Residual res = tbb::parallel_reduce(
+      tbb::blocked_range<int>(0, H), Residual{},
+      [&](const tbb::blocked_range<int>& rows, Residual r) {
+        for (int v = rows.begin(); v != rows.end(); ++v)
+          for (int u = 0; u < W; ++u) {
+            const Point& p = in.at(u, v);
+            if (!pcl::isFinite(p)) continue;
+            if (!(p.z > 0)) {
+              r.positive = false;
+              continue;
+            }
+            r.worst = std::max({r.worst, std::abs(K->fx * p.x / p.z + K->cx - u),
+                                std::abs(K->fy * p.y / p.z + K->cy - v)});
+          }
+        return r;
+      },
+      [](Residual a, const Residual& b) {
+        a.worst = std::max(a.worst, b.worst);
+        a.positive = a.positive && b.positive;
+        return a;
+      });
+  if (!res.positive || !(res.worst <= 4.0)) return fallback();
+  st.on_grid = true;
+  st.residual_px = res.worst;
+  const double margin = 2.0 * res.worst + 1e-3;  // 1e-3 px for the rounding of the bound itself
+  const std::size_t others = k - 1;              // the tree's k counts the point itself
+  std::vector<float> mean_distance(in.size(), -1.0f);
+  std::vector<std::size_t> beyond;
+  std::mutex beyond_mutex;
+  std::atomic<std::size_t> finite{0}, grown{0};
+  // Each point visits the pixels around it ring by ring (ring h: those at Chebyshev distance h)
+  // and keeps the k - 1 smallest squared distances, ascending. After each ring, once it has
+  // k - 1, the bound of their largest tells whether a point beyond the ring could be nearer.
+  tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& rows) {
+    Smallest best(others);
+    std::vector<std::size_t> late;
+    std::size_t n_finite = 0, n_grown = 0;
+    for (int v = rows.begin(); v != rows.end(); ++v)
+      for (int u = 0; u < W; ++u) {
+        const Point& p = in.at(u, v);
+        if (!pcl::isFinite(p)) continue;
+        ++n_finite;
+        best.reset();
+        const auto visit = [&](const Point& q) { best.offer(p, q); };
+        // Bound on how far (in pixels) a point within r can lie, for this p.
+        const double z = p.z;
+        const double reach = std::max(K->fx * std::sqrt(static_cast<double>(p.x) * p.x + z * z),
+                                      K->fy * std::sqrt(static_cast<double>(p.y) * p.y + z * z)) /
+                             z;
+        bool done = false;
+        for (int h = 1; h <= max_half; ++h) {
+          const int u0 = u - h, u1 = u + h, v0 = v - h, v1 = v + h;
+          const int a0 = std::max(0, u0), a1 = std::min(W - 1, u1);
+          if (v0 >= 0) {
+            const Point* row = &in.at(0, v0);
+            for (int a = a0; a <= a1; ++a) visit(row[a]);
+          }
+          if (v1 < H) {
+            const Point* row = &in.at(0, v1);
+            for (int a = a0; a <= a1; ++a) visit(row[a]);
+          }
+          for (int b = std::max(0, v0 + 1); b <= std::min(H - 1, v1 - 1); ++b) {
+            if (u0 >= 0) visit(in.at(u0, b));
+            if (u1 < W) visit(in.at(u1, b));
+          }
+          if (u0 <= 0 && v0 <= 0 && u1 >= W - 1 && v1 >= H - 1) {  // the whole grid: exact
+            done = true;
+            break;
+          }
+          if (!best.full()) continue;
+          const double r = std::sqrt(static_cast<double>(best.worst()));
+          if (!(z - r > 0)) break;
+          if (reach * r / (z - r) + margin < static_cast<double>(h) + 1.0) {  // none beyond ring h
+            done = true;
+            n_grown += h > 2 ? 1 : 0;
+            break;
+          }
+        }
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        if (!done)
+          late.push_back(i);
+        else if (best.count() > 0)
+          mean_distance[i] = meanOfRoots(best.data(), best.count());
+      }
+    finite += n_finite;
+    grown += n_grown;
+    if (!late.empty()) {
+      const std::lock_guard<std::mutex> lock(beyond_mutex);
+      beyond.insert(beyond.end(), late.begin(), late.end());
+    }
+  });
+  st.points = finite;
+  st.grown = grown;
+  st.beyond = beyond.size();
+  if (!beyond.empty() && beyond.size() <= 100) {
+    // A few sparse points (flying pixels, a lone speck): each against every pixel, which costs
+    // less than building a k-d tree (about 190 ns per point, against 1-2 ns per pair here).
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, beyond.size(), 1),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        Smallest best(others);
+                        for (std::size_t j = range.begin(); j != range.end(); ++j) {
+                          const std::size_t i = beyond[j];
+                          best.reset();
+                          for (std::size_t o = 0; o < in.size(); ++o)
+                            if (o != i) best.offer(in[i], in[o]);
+                          if (best.count() > 0)
+                            mean_distance[i] = meanOfRoots(best.data(), best.count());
+                        }
+                      });
+  } else if (!beyond.empty()) {
+    // Many: one k-d tree over every finite point.
+    const PointIndex index(CloudConstPtr(std::shared_ptr<const Cloud>(), &in));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, beyond.size(), 64),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        std::vector<std::size_t> nn(k);
+                        std::vector<float> dist(k);
+                        for (std::size_t j = range.begin(); j != range.end(); ++j) {
+                          const std::size_t i = beyond[j];
+                          const std::size_t found =
+                              index.nearestK(in[i].getVector3fMap(), k, nn.data(), dist.data());
+                          if (found >= 2)
+                            mean_distance[i] = meanOfRoots(dist.data() + 1, found - 1);
+                        }
+                      });
+  }
+  return mean_distance;
+}
+
 CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config) {
-  if (!config.enabled || in.size() <= static_cast<std::size_t>(config.mean_k))
-    return std::make_shared<Cloud>(in);
+  std::size_t finite = 0;
+  for (const Point& p : in) finite += pcl::isFinite(p) ? 1 : 0;
+  const auto finite_points = [&] {
+    auto out = std::make_shared<Cloud>();
+    out->reserve(finite);
+    for (const Point& p : in)
+      if (pcl::isFinite(p)) out->push_back(p);
+    return out;
+  };
+  if (!config.enabled || finite <= static_cast<std::size_t>(config.mean_k)) return finite_points();
   const auto k = static_cast<std::size_t>(config.mean_k) + 1;  // the query point comes first
-  const std::vector<float> mean_distance = meanNeighbourDistances(in, k, 100000);
+  const std::vector<float> mean_distance = in.isOrganized() ? meanNeighbourDistancesOnGrid(in, k)
+                                                            : meanNeighbourDistances(in, k, 100000);
   double sum = 0, sq_sum = 0;
   std::size_t valid = 0;
   for (const float d : mean_distance) {

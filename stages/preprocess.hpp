@@ -45,8 +45,10 @@ void describe(V& v, CropBoxConfig& c) {
   v("min", c.min, "mm", "lower corner of the region of interest, camera frame");
   v("max", c.max, "mm", "upper corner of the region of interest, camera frame");
 }
-/// The finite points inside the box, unorganized.
-CloudPtr cropBox(const Cloud& in, const CropBoxConfig& config);
+/// The finite points inside the box, unorganized. With `keep_organized` and an organized input,
+/// the same grid instead, NaN wherever a point is dropped (pcl::CropBox::setKeepOrganized): the
+/// outlier filter then searches pixel windows instead of a k-d tree.
+CloudPtr cropBox(const Cloud& in, const CropBoxConfig& config, bool keep_organized = false);
 
 /// Step 4: statistical outlier removal (Rusu et al. 2008): a point whose mean distance to its
 /// k nearest neighbours exceeds mean + stddev_mult * sigma over the cloud is removed.
@@ -61,11 +63,39 @@ void describe(V& v, OutlierConfig& c) {
   v("mean_k", c.mean_k, "", "neighbours for each point's mean distance (thesis: 15)");
   v("stddev_mult", c.stddev_mult, "sigma", "threshold above the mean distance (thesis: 1.0)");
 }
+/// The finite points of `in` that pass the filter, unorganized, in the order of `in` (all of
+/// them when disabled). An organized `in` is searched on its grid (meanNeighbourDistancesOnGrid:
+/// the same statistic, exactly), anything else with k-d trees.
 CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config);
 /// The statistic behind removeOutliers: each point's mean distance to its k - 1 nearest other
 /// points (k counts the point itself; -1 for a point that is not finite). Above `split_above`
 /// finite points the search uses two k-d trees built in parallel, with the same distances.
 std::vector<float> meanNeighbourDistances(const Cloud& in, std::size_t k, std::size_t split_above);
+
+/// What meanNeighbourDistancesOnGrid did, for tests and profiling.
+struct GridSearchStats {
+  bool on_grid = false;    ///< false: not a pinhole grid, every point went to the k-d tree
+  double residual_px = 0;  ///< worst |fx x/z + cx - u| (and for v) over the finite points
+  std::size_t points = 0;  ///< finite points
+  std::size_t grown = 0;   ///< points whose window had to grow past 5x5
+  std::size_t beyond = 0;  ///< points no window up to max_half could vouch for: searched
+                           ///< over the whole cloud (all of them when not on a grid)
+};
+/// meanNeighbourDistances on an organized cloud (NaN where there is no point), with the same
+/// distances, but most points search a pixel window and no k-d tree is built. A 3D ball of
+/// radius r around p = (x, y, z) holds only points whose pixel column is within
+/// fx r sqrt(x^2 + z^2) / (z (z - r)) + 2e of p's (e: the grid's worst residual against the
+/// pinhole u = fx x/z + cx fitted to it; rows likewise with fy, y), since
+/// x_q/z_q - x/z = ((x_q - x) z - x (z_q - z)) / (z z_q), whose numerator is at most
+/// r sqrt(x^2 + z^2) (Cauchy-Schwarz), and z_q >= z - r. So once the k - 1 nearest of
+/// a window lie within r and that bound fits inside the window, no point outside it can be
+/// nearer: the window's k - 1 nearest are the cloud's. Windows grow ring by ring until the bound
+/// fits; a point still unsure at `max_half` pixels is compared with every point (up to 100 such
+/// points; more share one k-d tree). A grid that fits no pinhole within 4 px goes to
+/// meanNeighbourDistances whole.
+std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& organized, std::size_t k,
+                                                int max_half = 48,
+                                                GridSearchStats* stats = nullptr);
 
 /// Step 5: RANSAC plane removal (Fischler & Bolles 1981). Removes up to max_planes dominant
 /// planes, each only while it holds at least min_fraction of the remaining points, so that a

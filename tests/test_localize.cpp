@@ -7,6 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <random>
+
 using namespace binpick;
 
 namespace {
@@ -213,4 +216,70 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
       EXPECT_LT(rot, deg2rad(at_truth ? 0.2 : 1.0));
     }
   }
+}
+
+// The outlier filter's pixel windows must give the k-d tree's distances exactly: on a
+// synthetic bin cropped to a grid (with the bin walls' NaNs), on the same grid with flying
+// pixels that only the tree can serve, on PCL's Kinect scene, and on a grid that is no pinhole
+// (shuffled), which must go to the tree whole.
+TEST(OutlierRemoval, GridWindowsGiveTheTreeDistancesExactly) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 104;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  CloudPtr grid = cropBox(*scene.cloud, cfg.localize.crop_box, true);
+  ASSERT_TRUE(grid->isOrganized());
+  const std::size_t k = 16;
+  GridSearchStats st;
+  const auto on_grid = meanNeighbourDistancesOnGrid(*grid, k, 48, &st);
+  EXPECT_TRUE(st.on_grid);
+  EXPECT_LT(st.residual_px, 0.1);
+  EXPECT_GT(st.grown, 0u);  // slanted faces need more than 5x5
+  EXPECT_EQ(on_grid, meanNeighbourDistances(*grid, k, 100000));
+  const std::size_t cropped = cropBox(*scene.cloud, cfg.localize.crop_box)->size();
+  EXPECT_EQ(st.points, cropped);
+
+  // Flying pixels: points on their ray, far in front of the surface.
+  std::mt19937 rng(3);
+  std::size_t flying = 0;
+  for (std::size_t i = 0; i < grid->size(); i += 997) {
+    Point& p = (*grid)[i];
+    if (!pcl::isFinite(p)) continue;
+    const float s = std::uniform_real_distribution<float>(0.6f, 0.9f)(rng);
+    p.x *= s, p.y *= s, p.z *= s;
+    ++flying;
+  }
+  ASSERT_GT(flying, 100u);
+  const auto with_flying = meanNeighbourDistancesOnGrid(*grid, k, 48, &st);
+  EXPECT_GT(st.beyond, 100u);  // more than a few: one k-d tree for them
+  EXPECT_EQ(with_flying, meanNeighbourDistances(*grid, k, 100000));
+  // ... and the filter drops them, as it does for the unorganized points.
+  Cloud unorganized;
+  for (const Point& p : *grid)
+    if (pcl::isFinite(p)) unorganized.push_back(p);
+  const auto kept_grid = removeOutliers(*grid, cfg.localize.outliers);
+  const auto kept_tree = removeOutliers(unorganized, cfg.localize.outliers);
+  ASSERT_EQ(kept_grid->size(), kept_tree->size());
+  for (std::size_t i = 0; i < kept_grid->size(); ++i)
+    ASSERT_EQ((*kept_grid)[i].getVector3fMap(), (*kept_tree)[i].getVector3fMap()) << i;
+  EXPECT_LT(kept_grid->size(), unorganized.size());
+
+  const CloudPtr milk = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres,
+                                  CloudRole::Scene);
+  ASSERT_TRUE(milk->isOrganized());
+  const auto milk_grid = meanNeighbourDistancesOnGrid(*milk, k, 48, &st);
+  EXPECT_TRUE(st.on_grid);
+  EXPECT_GT(st.beyond, 0u);  // a few specks, each compared with every point
+  EXPECT_LE(st.beyond, 100u);
+  EXPECT_EQ(milk_grid, meanNeighbourDistances(*milk, k, 100000));
+
+  // Not a pinhole grid: the same points shuffled over the pixels.
+  Cloud shuffled = *milk;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  const auto from_shuffled = meanNeighbourDistancesOnGrid(shuffled, k, 48, &st);
+  EXPECT_FALSE(st.on_grid);
+  EXPECT_EQ(st.beyond, st.points);
+  EXPECT_EQ(from_shuffled, meanNeighbourDistances(shuffled, k, 100000));
 }
