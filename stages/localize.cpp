@@ -129,7 +129,12 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
   auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });
-  p.clusters = timings.run("clusters", [&] { return clusterEuclidean(*planes.cloud, config.clusters); });
+  p.clusters = timings.run("clusters", [&] {
+    // The grid's intrinsics (of the subsampled grid, not the camera's): clustering searches
+    // pixel windows.
+    const std::optional<Intrinsics> grid = keep_grid ? estimateIntrinsics(*sampled) : std::nullopt;
+    return clusterEuclidean(*planes.cloud, config.clusters, grid);
+  });
   if (config.matcher.residual_hypotheses > 0) p.searched = planes.cloud;
   p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {

@@ -6,6 +6,7 @@
 
 #include "binpick/types.hpp"
 
+#include <optional>
 #include <vector>
 
 namespace binpick {
@@ -135,7 +136,16 @@ void describe(V& v, ClusterConfig& c) {
   v("min_points", c.min_points, "", "smaller clusters are dropped");
   v("max_points", c.max_points, "", "larger clusters are dropped");
 }
-/// Clusters, largest first.
-std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config);
+/// Clusters, largest first. With `grid`, the intrinsics of the camera grid the points came from
+/// (any points, in any order: the grid only makes it faster), the neighbours are searched in
+/// pixel windows instead of a k-d tree, with the same clusters: each point is put at the pixel
+/// nearest its projection (so within e <= 0.5 px of it), and a point within tolerance t of
+/// p = (x, y, z) lies within fx t sqrt(x^2 + z^2) / (z (z - t)) + 2e columns of p's pixel (the
+/// bound of meanNeighbourDistancesOnGrid). Two points on one pixel, a depth not above t, or a
+/// window wider than 2 * 48 + 1 pixels: the k-d tree after all. `on_grid` (when given) says
+/// which ran.
+std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config,
+                                       const std::optional<Intrinsics>& grid = std::nullopt,
+                                       bool* on_grid = nullptr);
 
 }  // namespace binpick

@@ -283,3 +283,47 @@ TEST(OutlierRemoval, GridWindowsGiveTheTreeDistancesExactly) {
   EXPECT_EQ(st.beyond, st.points);
   EXPECT_EQ(from_shuffled, meanNeighbourDistances(shuffled, k, 100000));
 }
+
+// Clustering in pixel windows must give the k-d tree's clusters point for point: on the
+// plane-removed synthetic bin (its points unorganized, placed back on the grid through its
+// intrinsics) and on PCL's Kinect scene; and a grid whose pixels are too coarse for the points
+// (two on one pixel) must fall back to the tree.
+TEST(Clustering, PixelWindowsGiveTheTreeClustersExactly) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  SynthConfig sc;
+  sc.count = 12;
+  sc.seed = 11;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const auto milk_cfg = loadAppConfig(data("../../config/milk_m.yaml"));
+  const CloudPtr milk = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres,
+                                  CloudRole::Scene);
+  struct Case {
+    CloudPtr grid;
+    LocalizeConfig config;
+  };
+  for (const Case& c : {Case{scene.cloud, cfg.localize}, Case{milk, milk_cfg.localize}}) {
+    const auto K = estimateIntrinsics(*c.grid);
+    ASSERT_TRUE(K);
+    const auto cropped = cropBox(*c.grid, c.config.crop_box);
+    const auto planes = removePlanes(*removeOutliers(*cropped, c.config.outliers), c.config.plane);
+    bool on_grid = false;
+    const auto from_grid = clusterEuclidean(*planes.cloud, c.config.clusters, K, &on_grid);
+    EXPECT_TRUE(on_grid);
+    const auto from_tree = clusterEuclidean(*planes.cloud, c.config.clusters);
+    ASSERT_EQ(from_grid.size(), from_tree.size());
+    EXPECT_GE(from_grid.size(), 3u);
+    for (std::size_t i = 0; i < from_grid.size(); ++i) {
+      ASSERT_EQ(from_grid[i]->size(), from_tree[i]->size()) << i;
+      for (std::size_t j = 0; j < from_grid[i]->size(); ++j)
+        ASSERT_EQ((*from_grid[i])[j].getVector3fMap(), (*from_tree[i])[j].getVector3fMap());
+    }
+    // A grid of a quarter of the pixels: points share pixels, so the tree must do it.
+    Intrinsics coarse = *K;
+    coarse.fx /= 4, coarse.fy /= 4, coarse.cx /= 4, coarse.cy /= 4;
+    coarse.width /= 4, coarse.height /= 4;
+    const auto from_coarse = clusterEuclidean(*planes.cloud, c.config.clusters, coarse, &on_grid);
+    EXPECT_FALSE(on_grid);
+    EXPECT_EQ(from_coarse.size(), from_tree.size());
+  }
+}
