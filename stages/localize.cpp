@@ -115,6 +115,11 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
     p.reason = "scene is empty";
     return p;
   }
+  if (scene->isOrganized() && scene->size() != static_cast<std::size_t>(scene->width) * scene->height) {
+    p.reason = "scene is a " + std::to_string(scene->width) + "x" + std::to_string(scene->height) +
+               " grid but holds " + std::to_string(scene->size()) + " points (truncated?)";
+    return p;
+  }
   p.input_points = finiteCount(*scene);
   if (p.input_points == 0) {
     p.reason = "scene has no finite points";

@@ -131,7 +131,9 @@ std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, 
     st.beyond = st.points;
     return meanNeighbourDistances(in, k, 100000);
   };
-  const std::optional<Intrinsics> K = in.isOrganized() ? estimateIntrinsics(in) : std::nullopt;
+  const bool grid = in.isOrganized() &&
+                    in.size() == static_cast<std::size_t>(in.width) * in.height;  // not truncated
+  const std::optional<Intrinsics> K = grid ? estimateIntrinsics(in) : std::nullopt;
   if (k < 2 || !K) return fallback();
   const int W = static_cast<int>(in.width), H = static_cast<int>(in.height);
   // The worst residual of any point against the pinhole: a neighbour's pixel is within the

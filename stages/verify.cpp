@@ -5,7 +5,9 @@
 namespace binpick {
 
 std::optional<Intrinsics> estimateIntrinsics(const Cloud& organized) {
-  if (!organized.isOrganized() || organized.width < 8 || organized.height < 8) return std::nullopt;
+  if (!organized.isOrganized() || organized.width < 8 || organized.height < 8 ||
+      organized.size() != static_cast<std::size_t>(organized.width) * organized.height)
+    return std::nullopt;  // too small, or its point list does not fill the grid
   // Least squares for u = fx * (x/z) + cx and v = fy * (y/z) + cy over a grid of valid pixels.
   const int step = std::max(1, static_cast<int>(std::sqrt(organized.size() / 20000.0)));
   double su[5] = {0, 0, 0, 0, 0}, sv[5] = {0, 0, 0, 0, 0};  // n, sum a, sum a^2, sum b, sum ab

@@ -106,6 +106,25 @@ TEST(BadInput, PartlyNaNAndInfCloudDoesNotCrash) {
   EXPECT_TRUE(r.detections.empty());
 }
 
+TEST(BadInput, TruncatedGridAndSceneBehindTheCameraAreHandled) {
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, binConfig());
+  auto grid = std::make_shared<Cloud>(80, 60, Point(0, 0, 900));
+  grid->points.resize(1000);  // the header says 80 x 60, the list holds less
+  const auto truncated = localize(grid, model, binConfig());
+  EXPECT_TRUE(truncated.detections.empty());
+  EXPECT_NE(truncated.reason.find("truncated"), std::string::npos) << truncated.reason;
+  // A grid behind the camera (a sign error upstream): the pixel-window searches refuse it and
+  // the k-d trees run; nothing is found, nothing crashes.
+  auto behind = std::make_shared<Cloud>(80, 60);
+  for (int v = 0; v < 60; ++v)
+    for (int u = 0; u < 80; ++u) behind->at(u, v) = Point(0.5f * (u - 40), 0.5f * (v - 30), -900.f);
+  LocalizeConfig cfg = binConfig();
+  cfg.crop_box.enabled = false;
+  cfg.plane.enabled = false;
+  const auto r = localize(behind, model, cfg);
+  EXPECT_TRUE(r.detections.empty());
+}
+
 TEST(BadInput, ModelLargerThanTheSceneFindsNothing) {
   // The bracket's scene is a 20 x 20 mm patch: far smaller than the part.
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, binConfig());
