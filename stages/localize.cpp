@@ -115,7 +115,8 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
     p.reason = "scene is empty";
     return p;
   }
-  if (scene->isOrganized() && scene->size() != static_cast<std::size_t>(scene->width) * scene->height) {
+  if (scene->isOrganized() &&
+      scene->size() != static_cast<std::size_t>(scene->width) * scene->height) {
     p.reason = "scene is a " + std::to_string(scene->width) + "x" + std::to_string(scene->height) +
                " grid but holds " + std::to_string(scene->size()) + " points (truncated?)";
     return p;
