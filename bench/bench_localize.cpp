@@ -201,6 +201,36 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond)
         ->Iterations(1);
   }
+  // The two preprocessing stages that search the camera's grid, against their k-d tree path on
+  // the same points (the same results: tests OutlierRemoval.GridWindowsGiveTheTreeDistancesExactly
+  // and Clustering.PixelWindowsGiveTheTreeClustersExactly).
+  for (const char* name : {"milk", "bin12_1920x1200"}) {
+    const Case& c = cases.at(name);
+    const CloudConstPtr sampled = subsampleGrid(c.scene, c.config.subsample);
+    const CloudPtr grid = cropBox(*sampled, c.config.crop_box, true);
+    const CloudPtr points = cropBox(*sampled, c.config.crop_box);
+    const auto K = estimateIntrinsics(*sampled);
+    const CloudPtr rest =
+        removePlanes(*removeOutliers(*grid, c.config.outliers), c.config.plane).cloud;
+    const OutlierConfig outliers = c.config.outliers;
+    const ClusterConfig clusters = c.config.clusters;
+    const auto stage = [](const std::string& n, auto f) {
+      benchmark::RegisterBenchmark(n.c_str(),
+                                   [f](benchmark::State& s) {
+                                     for (auto _ : s) benchmark::DoNotOptimize(f());
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->Iterations(5);
+    };
+    const std::string n = name;
+    stage("stage/outliers_grid/" + n, [grid, outliers] { return removeOutliers(*grid, outliers); });
+    stage("stage/outliers_tree/" + n,
+          [points, outliers] { return removeOutliers(*points, outliers); });
+    stage("stage/clusters_grid/" + n,
+          [rest, clusters, K] { return clusterEuclidean(*rest, clusters, K); });
+    stage("stage/clusters_tree/" + n,
+          [rest, clusters] { return clusterEuclidean(*rest, clusters); });
+  }
   const Mesh mesh = loadMesh(data("bracket.stl"));
   benchmark::RegisterBenchmark("synth/bin12_1920x1200",
                                [&mesh](benchmark::State& s) {
