@@ -58,7 +58,8 @@ add_library(binpick_stages
   stages/subsample.cpp stages/crop_box.cpp stages/voxel.cpp stages/outlier_removal.cpp stages/plane_removal.cpp
   stages/clustering.cpp stages/normals.cpp stages/keypoints.cpp stages/shot.cpp
   stages/matching.cpp stages/hough.cpp stages/icp.cpp stages/verify.cpp stages/model.cpp
-  stages/localize.cpp stages/ppf.cpp stages/synth.cpp stages/point_index.cpp)
+  stages/localize.cpp stages/ppf.cpp stages/synth.cpp stages/point_index.cpp
+  stages/pixel_grid.cpp)
 target_link_libraries(binpick_stages PUBLIC binpick_core nlohmann_json::nlohmann_json TBB::tbb)
 binpick_warnings(binpick_stages)
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
 #include "stages/preprocess.hpp"
 
@@ -63,78 +64,25 @@ namespace {
 /// The radius-graph edges of `in` joined in `sets` by searching pixel windows (see
 /// clusterEuclidean). False, with nothing joined, when the grid cannot serve every point.
 bool joinOnGrid(const Cloud& in, const Intrinsics& K, double tolerance, ConcurrentSets& sets) {
-  const int W = K.width, H = K.height;
-  if (W <= 0 || H <= 0 || !(K.fx > 0) || !(K.fy > 0) ||
-      in.size() > static_cast<std::size_t>(INT32_MAX))
-    return false;
+  const PixelGrid grid(in, K);
+  if (!grid.ok()) return false;
   constexpr int max_half = 48;
-  std::vector<int> pixel_of(in.size(), -1);
-  std::vector<std::array<int, 2>> half(in.size(), {0, 0});
-  std::vector<std::atomic<int>> at(static_cast<std::size_t>(W) * static_cast<std::size_t>(H));
-  tbb::parallel_for(std::size_t{0}, at.size(),
-                    [&](std::size_t i) { at[i].store(-1, std::memory_order_relaxed); });
-  std::atomic<bool> ok{true};
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, in.size(), 4096),
-      [&](const tbb::blocked_range<std::size_t>& range) {
-        for (std::size_t i = range.begin(); i != range.end() && ok; ++i) {
-          const Point& p = in[i];
-          if (!pcl::isFinite(p)) continue;
-          const double z = p.z;
-          if (!(z > tolerance)) {
-            ok = false;
-            break;
-          }
-          const double pu = K.fx * p.x / z + K.cx, pv = K.fy * p.y / z + K.cy;
-          const double u = std::round(pu), v = std::round(pv);
-          if (!(u >= 0 && u < W && v >= 0 && v < H)) {
-            ok = false;
-            break;
-          }
-          // Each end of a pair is within 0.5 px of its projection: 1 px in all.
-          const double scale = tolerance / (z * (z - tolerance));
-          const double hu = K.fx * scale * std::sqrt(double(p.x) * p.x + z * z) + 1.001;
-          const double hv = K.fy * scale * std::sqrt(double(p.y) * p.y + z * z) + 1.001;
-          if (!(hu <= max_half && hv <= max_half)) {
-            ok = false;
-            break;
-          }
-          const int cell = static_cast<int>(v) * W + static_cast<int>(u);
-          int expected = -1;
-          if (!at[static_cast<std::size_t>(cell)].compare_exchange_strong(
-                  expected, static_cast<int>(i), std::memory_order_relaxed)) {
-            ok = false;  // two points on one pixel
-            break;
-          }
-          pixel_of[i] = cell;
-          half[i] = {static_cast<int>(hu), static_cast<int>(hv)};
-        }
-      });
-  if (!ok) return false;
+  std::vector<std::array<int, 2>> half(in.size(), {-1, -1});
+  for (std::size_t i = 0; i < in.size(); ++i)
+    if (pcl::isFinite(in[i]) && !grid.window(i, tolerance, max_half, half[i])) return false;
   const float r2 = static_cast<float>(tolerance * tolerance);
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, in.size(), 2048),
-      [&](const tbb::blocked_range<std::size_t>& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          if (pixel_of[i] < 0) continue;
-          const Point& p = in[i];
-          const int u = pixel_of[i] % W, v = pixel_of[i] / W;
-          const int u0 = std::max(0, u - half[i][0]), u1 = std::min(W - 1, u + half[i][0]);
-          const int v0 = std::max(0, v - half[i][1]), v1 = std::min(H - 1, v + half[i][1]);
-          for (int b = v0; b <= v1; ++b)
-            for (int a = u0; a <= u1; ++a) {
-              const int j = at[static_cast<std::size_t>(b) * W + a].load(std::memory_order_relaxed);
-              if (j <= static_cast<int>(i)) continue;  // the relation is symmetric: each pair once
-              const Point& q = in[static_cast<std::size_t>(j)];
-              // As nanoflann's L2_Simple and its radius test (strictly closer).
-              const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
-              float d = dx * dx;
-              d += dy * dy;
-              d += dz * dz;
-              if (d < r2) sets.join(static_cast<int>(i), j);
-            }
-        }
-      });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, in.size(), 2048),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        if (half[i][0] < 0) continue;
+                        grid.visit(i, half[i], [&](std::size_t j) {
+                          // Each pair once (the relation is symmetric), closer than the
+                          // tolerance as nanoflann's radius search decides it.
+                          if (j > i && PixelGrid::squaredDistance(in[i], in[j]) < r2)
+                            sets.join(static_cast<int>(i), static_cast<int>(j));
+                        });
+                      }
+                    });
   return true;
 }
 }  // namespace

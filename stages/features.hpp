@@ -7,6 +7,7 @@
 
 #include <pcl/point_types.h>
 
+#include <optional>
 #include <string>
 
 namespace binpick {
@@ -29,7 +30,12 @@ void describe(V& v, NormalConfig& c) {
   v("threads", c.threads, "", "unused since normals run on the application's TBB arena; kept so older cell files load");
   v("viewpoint", c.viewpoint, "mm", "normals are flipped to face this point (camera centre)");
 }
-NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config);
+/// With `grid`, the intrinsics of the camera grid the points came from, the neighbourhoods come
+/// from pixel windows (PixelGrid: the k-d tree's neighbourhoods exactly, without building it);
+/// the points a window cannot serve, and all of them without a grid, search a k-d tree. The
+/// neighbours are summed in index order either way, so both give the same normals.
+NormalCloudPtr estimateNormals(const Cloud& cloud, const NormalConfig& config,
+                               const std::optional<Intrinsics>& grid = std::nullopt);
 
 /// Step 8: keypoints by uniform sampling (one point per voxel of the given size).
 struct KeypointConfig {

@@ -135,12 +135,11 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
   auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });
-  p.clusters = timings.run("clusters", [&] {
-    // The grid's intrinsics (of the subsampled grid, not the camera's): clustering searches
-    // pixel windows.
-    const std::optional<Intrinsics> grid = keep_grid ? estimateIntrinsics(*sampled) : std::nullopt;
-    return clusterEuclidean(*planes.cloud, config.clusters, grid);
-  });
+  // The grid's intrinsics (of the subsampled grid, not the camera's): clustering and normals
+  // search pixel windows.
+  if (keep_grid) p.grid = estimateIntrinsics(*sampled);
+  p.clusters = timings.run(
+      "clusters", [&] { return clusterEuclidean(*planes.cloud, config.clusters, p.grid); });
   if (config.matcher.residual_hypotheses > 0) p.searched = planes.cloud;
   p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {
@@ -159,7 +158,8 @@ namespace {
 /// Steps 7-13 on one region of the scene (a cluster, or the residual), `ci` its number. With
 /// `subset`, the hypotheses come from those points of `cluster` only, and ICP still sees all of
 /// it (the residual: a part's points next to a found one are explained, but still its surface).
-ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view, std::size_t ci,
+ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
+                           const std::optional<Intrinsics>& grid, std::size_t ci,
                            const Model& model, const LocalizeConfig& config,
                            const pcl::Indices* subset = nullptr) {
   ClusterSearch out;
@@ -168,7 +168,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view, std::
   if (!cluster || cluster->empty() ||
       (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
     return out;
-  auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals); });
+  auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals, grid); });
   std::vector<Hypothesis> hypotheses;
   if (ppf) {
     hypotheses = timings.run("ppf", [&] {
@@ -299,7 +299,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view, std::
 ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Model& model,
                             const LocalizeConfig& config) {
   if (ci >= scene.clusters.size()) return {};
-  return searchRegion(scene.clusters[ci], scene.view, ci, model, config);
+  return searchRegion(scene.clusters[ci], scene.view, scene.grid, ci, model, config);
 }
 
 pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>& accepted,
@@ -371,7 +371,8 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       LocalizeConfig rc = config;
       rc.ppf.max_hypotheses = config.matcher.residual_hypotheses;
       residual_search =
-          searchRegion(scene.searched, scene.view, scene.clusters.size(), model, rc, &residual);
+          searchRegion(scene.searched, scene.view, scene.grid, scene.clusters.size(), model, rc,
+                       &residual);
       for (const auto& t : residual_search.timings) timings.add(t.stage, t.ms);
       r.hypotheses += residual_search.hypotheses;
       patch_of.push_back(&residual_search.patch);

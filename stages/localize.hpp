@@ -144,6 +144,8 @@ struct PreparedScene {
   std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
   SceneView view;                   ///< for verification (whole filtered scene)
   CloudPtr searched;                ///< after plane removal (clusters' source), for the residual
+  std::optional<Intrinsics> grid;   ///< of the camera grid the points came from (subsampled):
+                                    ///< clusters and normals search its pixel windows
   std::vector<StageTiming> timings;
   std::string reason;               ///< non-empty when there is nothing to search
   std::size_t input_points = 0, preprocessed_points = 0;

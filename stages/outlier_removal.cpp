@@ -10,6 +10,7 @@
 #include <optional>
 #include <vector>
 
+#include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
 #include "stages/preprocess.hpp"
 #include "stages/verify.hpp"
@@ -96,12 +97,7 @@ class Smallest {
     worst_ = std::numeric_limits<float>::infinity();
   }
   void offer(const Point& p, const Point& q) {
-    // As nanoflann's L2_Simple: ((0 + dx^2) + dy^2) + dz^2 in float. A NaN (no point there)
-    // compares false and is skipped.
-    const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
-    float d = dx * dx;
-    d += dy * dy;
-    d += dz * dz;
+    const float d = PixelGrid::squaredDistance(p, q);  // NaN (no point) fails the test below
     if (!(d < worst_)) return;
     const std::size_t size = best_.size();
     std::size_t j = n_ < size ? n_++ : size - 1;
@@ -109,8 +105,6 @@ class Smallest {
     best_[j] = d;
     if (n_ == size) worst_ = best_[size - 1];
   }
-  bool full() const { return n_ == best_.size(); }
-  float worst() const { return worst_; }
   std::size_t count() const { return n_; }
   const float* data() const { return best_.data(); }
 
@@ -131,108 +125,60 @@ std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, 
     st.beyond = st.points;
     return meanNeighbourDistances(in, k, 100000);
   };
-  const bool grid = in.isOrganized() &&
-                    in.size() == static_cast<std::size_t>(in.width) * in.height;  // not truncated
-  const std::optional<Intrinsics> K = grid ? estimateIntrinsics(in) : std::nullopt;
+  const bool organized =
+      in.isOrganized() && in.size() == static_cast<std::size_t>(in.width) * in.height;  // whole
+  const std::optional<Intrinsics> K = organized ? estimateIntrinsics(in) : std::nullopt;
   if (k < 2 || !K) return fallback();
-  const int W = static_cast<int>(in.width), H = static_cast<int>(in.height);
-  // The worst residual of any point against the pinhole: a neighbour's pixel is within the
+  // The worst residual of a point against the pinhole: a neighbour's pixel is within the
   // projected bound plus twice this. Every depth must be positive for the bound to hold.
-  struct Residual {
-    double worst = 0;
-    bool positive = true;
-  };
-  const Residual res = tbb::parallel_reduce(
-      tbb::blocked_range<int>(0, H), Residual{},
-      [&](const tbb::blocked_range<int>& rows, Residual r) {
-        for (int v = rows.begin(); v != rows.end(); ++v)
-          for (int u = 0; u < W; ++u) {
-            const Point& p = in.at(u, v);
-            if (!pcl::isFinite(p)) continue;
-            if (!(p.z > 0)) {
-              r.positive = false;
-              continue;
-            }
-            r.worst = std::max({r.worst, std::abs(K->fx * p.x / p.z + K->cx - u),
-                                std::abs(K->fy * p.y / p.z + K->cy - v)});
-          }
-        return r;
+  const int W = static_cast<int>(in.width);
+  const double rounding = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, in.size(), 16384), 0.0,
+      [&](const tbb::blocked_range<std::size_t>& range, double worst) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const Point& p = in[i];
+          if (!pcl::isFinite(p)) continue;
+          if (!(p.z > 0)) return std::numeric_limits<double>::infinity();
+          const double u = static_cast<double>(i % static_cast<std::size_t>(W));
+          const double v = static_cast<double>(i / static_cast<std::size_t>(W));
+          worst = std::max({worst, std::abs(K->fx * p.x / p.z + K->cx - u),
+                            std::abs(K->fy * p.y / p.z + K->cy - v)});
+        }
+        return worst;
       },
-      [](Residual a, const Residual& b) {
-        a.worst = std::max(a.worst, b.worst);
-        a.positive = a.positive && b.positive;
-        return a;
-      });
-  if (!res.positive || !(res.worst <= 4.0)) return fallback();
+      [](double a, double b) { return std::max(a, b); });
+  if (!(rounding <= 4.0)) return fallback();
   st.on_grid = true;
-  st.residual_px = res.worst;
-  const double margin = 2.0 * res.worst + 1e-3;  // 1e-3 px for the rounding of the bound itself
-  const std::size_t others = k - 1;              // the tree's k counts the point itself
+  st.residual_px = rounding;
+  const std::size_t others = k - 1;  // the tree's k counts the point itself
   std::vector<float> mean_distance(in.size(), -1.0f);
   std::vector<std::size_t> beyond;
   std::mutex beyond_mutex;
   std::atomic<std::size_t> finite{0}, grown{0};
-  // Each point visits the pixels around it ring by ring (ring h: those at Chebyshev distance h)
-  // and keeps the k - 1 smallest squared distances, ascending. After each ring, once it has
-  // k - 1, the bound of their largest tells whether a point beyond the ring could be nearer.
-  tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& rows) {
-    Smallest best(others);
-    std::vector<std::size_t> late;
-    std::size_t n_finite = 0, n_grown = 0;
-    for (int v = rows.begin(); v != rows.end(); ++v)
-      for (int u = 0; u < W; ++u) {
-        const Point& p = in.at(u, v);
-        if (!pcl::isFinite(p)) continue;
-        ++n_finite;
-        best.reset();
-        const auto visit = [&](const Point& q) { best.offer(p, q); };
-        // Bound on how far (in pixels) a point within r can lie, for this p.
-        const double z = p.z;
-        const double reach = std::max(K->fx * std::sqrt(static_cast<double>(p.x) * p.x + z * z),
-                                      K->fy * std::sqrt(static_cast<double>(p.y) * p.y + z * z)) /
-                             z;
-        bool done = false;
-        for (int h = 1; h <= max_half; ++h) {
-          const int u0 = u - h, u1 = u + h, v0 = v - h, v1 = v + h;
-          const int a0 = std::max(0, u0), a1 = std::min(W - 1, u1);
-          if (v0 >= 0) {
-            const Point* row = &in.at(0, v0);
-            for (int a = a0; a <= a1; ++a) visit(row[a]);
-          }
-          if (v1 < H) {
-            const Point* row = &in.at(0, v1);
-            for (int a = a0; a <= a1; ++a) visit(row[a]);
-          }
-          for (int b = std::max(0, v0 + 1); b <= std::min(H - 1, v1 - 1); ++b) {
-            if (u0 >= 0) visit(in.at(u0, b));
-            if (u1 < W) visit(in.at(u1, b));
-          }
-          if (u0 <= 0 && v0 <= 0 && u1 >= W - 1 && v1 >= H - 1) {  // the whole grid: exact
-            done = true;
-            break;
-          }
-          if (!best.full()) continue;
-          const double r = std::sqrt(static_cast<double>(best.worst()));
-          if (!(z - r > 0)) break;
-          if (reach * r / (z - r) + margin < static_cast<double>(h) + 1.0) {  // none beyond ring h
-            done = true;
-            n_grown += h > 2 ? 1 : 0;
-            break;
-          }
-        }
-        const std::size_t i = static_cast<std::size_t>(v) * W + u;
-        if (!done)
-          late.push_back(i);
-        else if (best.count() > 0)
-          mean_distance[i] = meanOfRoots(best.data(), best.count());
-      }
-    finite += n_finite;
-    grown += n_grown;
-    if (!late.empty()) {
-      const std::lock_guard<std::mutex> lock(beyond_mutex);
-      beyond.insert(beyond.end(), late.begin(), late.end());
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, in.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<float> d2;
+                      std::vector<std::size_t> late;
+                      std::size_t n_finite = 0, n_grown = 0;
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        if (!pcl::isFinite(in[i])) continue;
+                        ++n_finite;
+                        const int rings = nearestKOnOrganized(in, *K, rounding, i, k, max_half, d2);
+                        if (rings == 0) {
+                          late.push_back(i);
+                          continue;
+                        }
+                        n_grown += rings > 2 ? 1 : 0;
+                        if (d2.size() >= 2)  // the first is the point itself (or its double)
+                          mean_distance[i] = meanOfRoots(d2.data() + 1, d2.size() - 1);
+                      }
+                      finite += n_finite;
+                      grown += n_grown;
+                      if (!late.empty()) {
+                        const std::lock_guard<std::mutex> lock(beyond_mutex);
+                        beyond.insert(beyond.end(), late.begin(), late.end());
+                      }
+                    });
   st.points = finite;
   st.grown = grown;
   st.beyond = beyond.size();

@@ -76,24 +76,18 @@ std::vector<float> meanNeighbourDistances(const Cloud& in, std::size_t k, std::s
 /// What meanNeighbourDistancesOnGrid did, for tests and profiling.
 struct GridSearchStats {
   bool on_grid = false;    ///< false: not a pinhole grid, every point went to the k-d tree
-  double residual_px = 0;  ///< worst |fx x/z + cx - u| (and for v) over the finite points
+  double residual_px = 0;  ///< worst distance of a point's projection from its pixel
   std::size_t points = 0;  ///< finite points
   std::size_t grown = 0;   ///< points whose window had to grow past 5x5
   std::size_t beyond = 0;  ///< points no window up to max_half could vouch for: searched
                            ///< over the whole cloud (all of them when not on a grid)
 };
 /// meanNeighbourDistances on an organized cloud (NaN where there is no point), with the same
-/// distances, but most points search a pixel window and no k-d tree is built. A 3D ball of
-/// radius r around p = (x, y, z) holds only points whose pixel column is within
-/// fx r sqrt(x^2 + z^2) / (z (z - r)) + 2e of p's (e: the grid's worst residual against the
-/// pinhole u = fx x/z + cx fitted to it; rows likewise with fy, y), since
-/// x_q/z_q - x/z = ((x_q - x) z - x (z_q - z)) / (z z_q), whose numerator is at most
-/// r sqrt(x^2 + z^2) (Cauchy-Schwarz), and z_q >= z - r. So once the k - 1 nearest of
-/// a window lie within r and that bound fits inside the window, no point outside it can be
-/// nearer: the window's k - 1 nearest are the cloud's. Windows grow ring by ring until the bound
-/// fits; a point still unsure at `max_half` pixels is compared with every point (up to 100 such
-/// points; more share one k-d tree). A grid that fits no pinhole within 4 px goes to
-/// meanNeighbourDistances whole.
+/// distances, but most points search rings of pixels around them (nearestKOnOrganized, whose
+/// bound, PixelGrid's, proves that no point outside the rings can be nearer) and no k-d tree is
+/// built. A point still unsure at `max_half` rings is compared with every point (up to 100 such
+/// points; more share one k-d tree). A grid that fits no pinhole within 4 px (stages/verify.hpp,
+/// estimateIntrinsics) goes to meanNeighbourDistances whole.
 std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& organized, std::size_t k,
                                                 int max_half = 48,
                                                 GridSearchStats* stats = nullptr);
@@ -137,13 +131,10 @@ void describe(V& v, ClusterConfig& c) {
   v("max_points", c.max_points, "", "larger clusters are dropped");
 }
 /// Clusters, largest first. With `grid`, the intrinsics of the camera grid the points came from
-/// (any points, in any order: the grid only makes it faster), the neighbours are searched in
-/// pixel windows instead of a k-d tree, with the same clusters: each point is put at the pixel
-/// nearest its projection (so within e <= 0.5 px of it), and a point within tolerance t of
-/// p = (x, y, z) lies within fx t sqrt(x^2 + z^2) / (z (z - t)) + 2e columns of p's pixel (the
-/// bound of meanNeighbourDistancesOnGrid). Two points on one pixel, a depth not above t, or a
-/// window wider than 2 * 48 + 1 pixels: the k-d tree after all. `on_grid` (when given) says
-/// which ran.
+/// (any points, in any order), the neighbours come from pixel windows (PixelGrid) instead of a
+/// k-d tree, with the same clusters. Two points on one pixel, a depth not above the tolerance
+/// or a window wider than 2 * 48 + 1 pixels: the k-d tree after all. `on_grid` (when given)
+/// says which ran.
 std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config,
                                        const std::optional<Intrinsics>& grid = std::nullopt,
                                        bool* on_grid = nullptr);

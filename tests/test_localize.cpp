@@ -1,14 +1,16 @@
 // The whole localization on real data (PCL's milk scene) and on synthetic bins with known truth.
-#include "binpick/app_config.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/model_io.hpp"
-#include "binpick/pose.hpp"
-#include "stages/synth.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <random>
+
+#include "binpick/app_config.hpp"
+#include "binpick/mesh.hpp"
+#include "binpick/model_io.hpp"
+#include "binpick/pose.hpp"
+#include "stages/pixel_grid.hpp"
+#include "stages/point_index.hpp"
+#include "stages/synth.hpp"
 
 using namespace binpick;
 
@@ -16,8 +18,8 @@ namespace {
 std::string data(const std::string& f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
 
 struct Match {
-  int found = 0;            ///< true parts with an accepted detection within 1 mm and 1 deg
-  double worst_false = 0;   ///< largest distance of an accepted detection to its nearest part
+  int found = 0;           ///< true parts with an accepted detection within 1 mm and 1 deg
+  double worst_false = 0;  ///< largest distance of an accepted detection to its nearest part
 };
 Match compare(const LocalizeResult& r, const SynthScene& truth, Symmetry sym) {
   Match m;
@@ -39,8 +41,8 @@ Match compare(const LocalizeResult& r, const SynthScene& truth, Symmetry sym) {
 TEST(RealData, MilkCartonFoundAtIdentity) {
   const auto cfg = loadAppConfig(data("../../config/milk_m.yaml"));
   const Model model = loadModel(data("pcl/milk.pcd"), Units::Metres, cfg.localize);
-  const CloudPtr scene = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres,
-                                   CloudRole::Scene);
+  const CloudPtr scene =
+      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
   const auto r = localize(scene, model, cfg.localize);
   ASSERT_FALSE(r.detections.empty()) << r.reason;
   const auto [t, rot] = poseError(model, r.detections[0].T_cam_obj, Eigen::Isometry3d::Identity());
@@ -202,7 +204,8 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
     auto planes = removePlanes(*cloud, cfg.localize.plane);
     const ScenePatch patch = makeScenePatch(planes.cloud);
     Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
-    off.linear() = Eigen::AngleAxisd(deg2rad(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    off.linear() =
+        Eigen::AngleAxisd(deg2rad(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
     off.translation() = Eigen::Vector3d(0.6, -0.5, 0.5);
     for (const bool at_truth : {true, false}) {
       const Eigen::Isometry3d start = at_truth ? truth : truth * off;
@@ -211,7 +214,8 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
       const auto polished = polishIcp(model, patch, icp.T, cfg.localize.icp);
       ASSERT_TRUE(polished.converged);
       const auto [t, rot] = poseError(model, polished.T, truth);
-      std::printf("seed %llu: %.3f mm %.3f deg\n", static_cast<unsigned long long>(seed), t, rad2deg(rot));
+      std::printf("seed %llu: %.3f mm %.3f deg\n", static_cast<unsigned long long>(seed), t,
+                  rad2deg(rot));
       EXPECT_LT(t, at_truth ? 0.2 : 0.5);
       EXPECT_LT(rot, deg2rad(at_truth ? 0.2 : 1.0));
     }
@@ -266,8 +270,8 @@ TEST(OutlierRemoval, GridWindowsGiveTheTreeDistancesExactly) {
     ASSERT_EQ((*kept_grid)[i].getVector3fMap(), (*kept_tree)[i].getVector3fMap()) << i;
   EXPECT_LT(kept_grid->size(), unorganized.size());
 
-  const CloudPtr milk = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres,
-                                  CloudRole::Scene);
+  const CloudPtr milk =
+      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
   ASSERT_TRUE(milk->isOrganized());
   const auto milk_grid = meanNeighbourDistancesOnGrid(*milk, k, 48, &st);
   EXPECT_TRUE(st.on_grid);
@@ -296,8 +300,8 @@ TEST(Clustering, PixelWindowsGiveTheTreeClustersExactly) {
   sc.downscale = 2;
   const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
   const auto milk_cfg = loadAppConfig(data("../../config/milk_m.yaml"));
-  const CloudPtr milk = loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres,
-                                  CloudRole::Scene);
+  const CloudPtr milk =
+      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
   struct Case {
     CloudPtr grid;
     LocalizeConfig config;
@@ -325,5 +329,83 @@ TEST(Clustering, PixelWindowsGiveTheTreeClustersExactly) {
     const auto from_coarse = clusterEuclidean(*planes.cloud, c.config.clusters, coarse, &on_grid);
     EXPECT_FALSE(on_grid);
     EXPECT_EQ(from_coarse.size(), from_tree.size());
+  }
+}
+
+// Normals from pixel-window neighbourhoods must be the k-d tree's: with a radius (the bin
+// profile) the neighbourhoods are the same sets and are summed in the same order, so the
+// normals are equal bit for bit; with k nearest (the milk profile) a tie at the k-th distance
+// may pick another point of the same distance, so nearly all are equal and none is far off.
+TEST(Normals, PixelWindowsGiveTheTreeNormals) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  SynthConfig sc;
+  sc.count = 12;
+  sc.seed = 11;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const auto milk_cfg = loadAppConfig(data("../../config/milk_m.yaml"));
+  const CloudPtr milk =
+      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
+  struct Case {
+    CloudPtr grid;
+    LocalizeConfig config;
+  };
+  for (const Case& c : {Case{scene.cloud, cfg.localize}, Case{milk, milk_cfg.localize}}) {
+    const auto K = estimateIntrinsics(*c.grid);
+    ASSERT_TRUE(K);
+    const auto cropped = cropBox(*c.grid, c.config.crop_box);
+    const auto planes = removePlanes(*removeOutliers(*cropped, c.config.outliers), c.config.plane);
+    const auto clusters = clusterEuclidean(*planes.cloud, c.config.clusters);
+    ASSERT_FALSE(clusters.empty());
+    const bool by_radius = c.config.normals.k_neighbors == 0;
+    std::size_t points = 0, equal = 0;
+    double worst_deg = 0;
+    for (const CloudPtr& cluster : clusters) {
+      const auto grid = estimateNormals(*cluster, c.config.normals, K);
+      const auto tree = estimateNormals(*cluster, c.config.normals);
+      ASSERT_EQ(grid->size(), tree->size());
+      for (std::size_t i = 0; i < grid->size(); ++i) {
+        const Eigen::Vector3f a = (*grid)[i].getNormalVector3fMap(),
+                              b = (*tree)[i].getNormalVector3fMap();
+        ++points;
+        if (a == b || (!a.allFinite() && !b.allFinite())) {
+          ++equal;
+          continue;
+        }
+        ASSERT_TRUE(a.allFinite() && b.allFinite()) << i;
+        worst_deg = std::max(worst_deg, rad2deg(std::acos(std::clamp(a.dot(b), -1.0f, 1.0f))));
+      }
+    }
+    std::printf("%s: %zu of %zu normals equal, worst %.4f deg\n",
+                by_radius ? "radius" : "k nearest", equal, points, worst_deg);
+    if (by_radius) {
+      EXPECT_EQ(equal, points);
+      continue;
+    }
+    // k nearest: the distances are the tree's exactly, for every point; only which point of a
+    // tie is taken may differ, and that may turn an ill-conditioned normal (few points on the
+    // Kinect's depth steps), so the normals are compared by count only.
+    EXPECT_GE(equal, points * 98 / 100);
+    const auto k = static_cast<std::size_t>(c.config.normals.k_neighbors);
+    std::size_t ties = 0;
+    for (const CloudPtr& cluster : clusters) {
+      const PixelGrid pixels(*cluster, *K);
+      ASSERT_TRUE(pixels.ok());
+      const PointIndex tree(cluster);
+      std::vector<std::size_t> gi, ti(k);
+      std::vector<float> gd, td(k);
+      for (std::size_t i = 0; i < cluster->size(); ++i) {
+        ASSERT_TRUE(pixels.nearestK(i, k, 48, gi, gd));
+        const std::size_t n =
+            tree.nearestK((*cluster)[i].getVector3fMap(), k, ti.data(), td.data());
+        ASSERT_EQ(gd.size(), n);
+        for (std::size_t j = 0; j < n; ++j) ASSERT_EQ(gd[j], td[j]) << i << " " << j;
+        std::sort(gi.begin(), gi.end());
+        std::sort(ti.begin(), ti.begin() + static_cast<std::ptrdiff_t>(n));
+        ties += !std::equal(gi.begin(), gi.end(), ti.begin());
+      }
+    }
+    std::printf("k nearest: %zu points took another point of a tie\n", ties);
+    EXPECT_LE(ties, points / 50);
   }
 }

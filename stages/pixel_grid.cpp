@@ -1,0 +1,145 @@
+#include "stages/pixel_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace binpick {
+
+PixelGrid::PixelGrid(const Cloud& cloud, const Intrinsics& K)
+    : cloud_(&cloud), K_(K), pixel_(cloud.size(), {-1, -1}) {
+  if (!(K.fx > 0) || !(K.fy > 0) || K.width <= 0 || K.height <= 0 ||
+      cloud.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    return;
+  int umin = K.width, umax = -1, vmin = K.height, vmax = -1;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Point& p = cloud[i];
+    if (!pcl::isFinite(p)) continue;
+    if (!(p.z > 0)) return;
+    const double pu = K.fx * p.x / p.z + K.cx, pv = K.fy * p.y / p.z + K.cy;
+    const double u = std::round(pu), v = std::round(pv);
+    if (!(u >= 0 && u < K.width && v >= 0 && v < K.height)) return;
+    rounding_ = std::max({rounding_, std::abs(pu - u), std::abs(pv - v)});
+    pixel_[i] = {static_cast<int>(u), static_cast<int>(v)};
+    umin = std::min(umin, pixel_[i][0]), umax = std::max(umax, pixel_[i][0]);
+    vmin = std::min(vmin, pixel_[i][1]), vmax = std::max(vmax, pixel_[i][1]);
+  }
+  if (umax < 0) {  // no finite point: an empty grid, nothing to find
+    ok_ = true;
+    return;
+  }
+  u0_ = umin, v0_ = vmin, w_ = umax - umin + 1, h_ = vmax - vmin + 1;
+  image_.assign(static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_), -1);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (pixel_[i][0] < 0) continue;
+    pixel_[i][0] -= u0_, pixel_[i][1] -= v0_;
+    int& cell = image_[static_cast<std::size_t>(pixel_[i][1]) * static_cast<std::size_t>(w_) +
+                       static_cast<std::size_t>(pixel_[i][0])];
+    if (cell >= 0) return;  // two points on one pixel
+    cell = static_cast<int>(i);
+  }
+  margin_ = 2.0 * rounding_ + 1e-3;
+  ok_ = true;
+}
+
+bool PixelGrid::window(std::size_t i, double r, int max_half, std::array<int, 2>& half) const {
+  const Point& p = (*cloud_)[i];
+  const double z = p.z;
+  if (!(z > r)) return false;
+  const double scale = r / (z * (z - r));
+  const double x = p.x, y = p.y;
+  const double hu = K_.fx * scale * std::sqrt(x * x + z * z) + margin_;
+  const double hv = K_.fy * scale * std::sqrt(y * y + z * z) + margin_;
+  if (!(hu <= max_half && hv <= max_half)) return false;
+  half = {static_cast<int>(hu), static_cast<int>(hv)};
+  return true;
+}
+
+namespace {
+/// The ring search behind PixelGrid::nearestK and nearestKOnOrganized: `at(a, b)` is the index
+/// of the point at pixel (a, b) of a w x h grid (-1, or a NaN point, for none); the point
+/// searched for sits at (u, v).
+template <bool WithIndices, class At>
+int ringSearch(const Cloud& cloud, const Intrinsics& K, double margin, std::size_t i, int u, int v,
+               int w, int h, std::size_t k, int max_half, At&& at, std::size_t* best_i,
+               float* best_d, std::size_t& n) {
+  n = 0;
+  if (k == 0) return 0;
+  const Point& p = cloud[i];
+  // The k smallest so far, ascending, by insertion (most offers fail the first comparison).
+  float worst = std::numeric_limits<float>::infinity();
+  const auto offer = [&](int j) {
+    if (j < 0) return;
+    const float d = PixelGrid::squaredDistance(p, cloud[static_cast<std::size_t>(j)]);
+    if (!(d < worst)) return;  // also a NaN: no point there
+    std::size_t s = n < k ? n++ : k - 1;
+    for (; s > 0 && best_d[s - 1] > d; --s) {
+      best_d[s] = best_d[s - 1];
+      if constexpr (WithIndices) best_i[s] = best_i[s - 1];
+    }
+    best_d[s] = d;
+    if constexpr (WithIndices) best_i[s] = static_cast<std::size_t>(j);
+    if (n == k) worst = best_d[k - 1];
+  };
+  offer(static_cast<int>(i));
+  const double z = p.z, x = p.x, y = p.y;
+  const double reach =
+      std::max(K.fx * std::sqrt(x * x + z * z), K.fy * std::sqrt(y * y + z * z)) / z;
+  for (int r = 1; r <= max_half; ++r) {
+    const int a0 = std::max(0, u - r), a1 = std::min(w - 1, u + r);
+    if (v - r >= 0)
+      for (int a = a0; a <= a1; ++a) offer(at(a, v - r));
+    if (v + r < h)
+      for (int a = a0; a <= a1; ++a) offer(at(a, v + r));
+    for (int b = std::max(0, v - r + 1); b <= std::min(h - 1, v + r - 1); ++b) {
+      if (u - r >= 0) offer(at(u - r, b));
+      if (u + r < w) offer(at(u + r, b));
+    }
+    if (u - r <= 0 && v - r <= 0 && u + r >= w - 1 && v + r >= h - 1) return r;  // all seen
+    if (n < k) continue;
+    const double dist = std::sqrt(static_cast<double>(worst));
+    if (!(z - dist > 0)) return 0;
+    if (reach * dist / (z - dist) + margin < static_cast<double>(r) + 1.0) return r;
+  }
+  return 0;
+}
+}  // namespace
+
+template <bool WithIndices>
+int PixelGrid::rings(std::size_t i, std::size_t k, int max_half, std::size_t* best_i, float* best_d,
+                     std::size_t& n) const {
+  const auto at = [this](int a, int b) {
+    return image_[static_cast<std::size_t>(b) * static_cast<std::size_t>(w_) +
+                  static_cast<std::size_t>(a)];
+  };
+  return ringSearch<WithIndices>(*cloud_, K_, margin_, i, pixel_[i][0], pixel_[i][1], w_, h_, k,
+                                 max_half, at, best_i, best_d, n);
+}
+
+int nearestKOnOrganized(const Cloud& organized, const Intrinsics& K, double rounding, std::size_t i,
+                        std::size_t k, int max_half, std::vector<float>& squared_distances) {
+  const int w = static_cast<int>(organized.width), h = static_cast<int>(organized.height);
+  squared_distances.resize(k);
+  std::size_t n = 0;
+  const auto at = [w](int a, int b) { return b * w + a; };
+  const int rings = ringSearch<false>(organized, K, 2.0 * rounding + 1e-3, i,
+                                      static_cast<int>(i % static_cast<std::size_t>(w)),
+                                      static_cast<int>(i / static_cast<std::size_t>(w)), w, h, k,
+                                      max_half, at, nullptr, squared_distances.data(), n);
+  squared_distances.resize(n);
+  return rings;
+}
+
+int PixelGrid::nearestK(std::size_t i, std::size_t k, int max_half,
+                        std::vector<std::size_t>& indices,
+                        std::vector<float>& squared_distances) const {
+  indices.resize(k);
+  squared_distances.resize(k);
+  std::size_t n = 0;
+  const int h = rings<true>(i, k, max_half, indices.data(), squared_distances.data(), n);
+  indices.resize(n);
+  squared_distances.resize(n);
+  return h;
+}
+
+}  // namespace binpick

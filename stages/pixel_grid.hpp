@@ -1,0 +1,82 @@
+#pragma once
+/// \file pixel_grid.hpp
+/// Neighbour searches in pixel windows for points that came from one camera grid, in any order
+/// and any subset (a cluster, the scene after plane removal): each point is put back at the
+/// pixel nearest its projection through the grid's intrinsics, so within 0.5 px of it. A point
+/// q within r of p = (x, y, z) then lies within fx r sqrt(x^2 + z^2) / (z (z - r)) + 1 columns
+/// of p's pixel (rows likewise with fy, y): x_q/z_q - x/z = ((x_q - x) z - x (z_q - z)) /
+/// (z z_q), whose numerator is at most r sqrt(x^2 + z^2) (Cauchy-Schwarz), and z_q >= z - r;
+/// the 1 is twice the worst rounding, at most half a pixel (and next to nothing for points
+/// that came from the grid through these intrinsics: the margin is measured). A window of that size
+/// holds every neighbour, so the searches give exactly what a k-d tree gives, without building one.
+
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <vector>
+
+#include "binpick/types.hpp"
+
+namespace binpick {
+
+class PixelGrid {
+ public:
+  /// Places the finite points of `cloud` (which must outlive this). ok() is false when two
+  /// points fall on one pixel, a depth is not positive or a point projects outside the grid.
+  PixelGrid(const Cloud& cloud, const Intrinsics& K);
+  bool ok() const { return ok_; }
+  /// The worst distance of a point's projection from the centre of its pixel.
+  double rounding() const { return rounding_; }
+  /// The half sizes (columns, rows) of the window around point i that holds every point
+  /// within r of it; false when no window of at most `max_half` pixels can (depth <= r).
+  bool window(std::size_t i, double r, int max_half, std::array<int, 2>& half) const;
+  /// Calls f(j) for every point j of the window of half sizes `half` around point i (i too).
+  template <class F>
+  void visit(std::size_t i, const std::array<int, 2>& half, F&& f) const {
+    const int u = pixel_[i][0], v = pixel_[i][1];
+    const int a0 = std::max(u - half[0], 0), a1 = std::min(u + half[0], w_ - 1);
+    const int b0 = std::max(v - half[1], 0), b1 = std::min(v + half[1], h_ - 1);
+    for (int b = b0; b <= b1; ++b) {
+      const int* row = image_.data() + static_cast<std::size_t>(b) * static_cast<std::size_t>(w_);
+      for (int a = a0; a <= a1; ++a)
+        if (row[a] >= 0) f(static_cast<std::size_t>(row[a]));
+    }
+  }
+  /// The k nearest points to point i (itself among them), nearest first, as a k-d tree's
+  /// k-nearest search gives them (ties in any order): rings of pixels around i until the bound
+  /// of the k-th distance fits. Returns the rings visited, 0 when `max_half` rings are not
+  /// enough (the buffers then hold nothing useful).
+  int nearestK(std::size_t i, std::size_t k, int max_half, std::vector<std::size_t>& indices,
+               std::vector<float>& squared_distances) const;
+
+  /// Squared distance as nanoflann's L2_Simple computes it: ((0 + dx^2) + dy^2) + dz^2 in
+  /// float, so that comparisons with a tree's radius decide alike.
+  static float squaredDistance(const Point& p, const Point& q) {
+    const float dx = p.x - q.x, dy = p.y - q.y, dz = p.z - q.z;
+    float d = dx * dx;
+    d += dy * dy;
+    d += dz * dz;
+    return d;
+  }
+
+ private:
+  template <bool WithIndices>
+  int rings(std::size_t i, std::size_t k, int max_half, std::size_t* indices, float* distances,
+            std::size_t& n) const;
+  const Cloud* cloud_;
+  Intrinsics K_;
+  int u0_ = 0, v0_ = 0, w_ = 0, h_ = 0;    ///< the occupied pixels' bounding box
+  std::vector<int> image_;                 ///< point index per pixel of the box, -1 for none
+  std::vector<std::array<int, 2>> pixel_;  ///< each point's pixel in the box (-1 when not finite)
+  double rounding_ = 0;
+  double margin_ = 1.001;  ///< 2 rounding() + 1e-3 (for the rounding of the bound itself)
+  bool ok_ = false;
+};
+
+/// PixelGrid::nearestK's distances for point i of an organized cloud, which is its own grid
+/// (point (a, b) at index b * width + a, NaN for none), without building a PixelGrid:
+/// `rounding` is the grid's worst distance of a point's projection through K from its pixel.
+int nearestKOnOrganized(const Cloud& organized, const Intrinsics& K, double rounding, std::size_t i,
+                        std::size_t k, int max_half, std::vector<float>& squared_distances);
+
+}  // namespace binpick
