@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <optional>
 #include <random>
+#include <utility>
 
 #include "binpick/app_config.hpp"
 #include "binpick/mesh.hpp"
@@ -288,33 +290,48 @@ TEST(OutlierRemoval, GridWindowsGiveTheTreeDistancesExactly) {
   EXPECT_EQ(from_shuffled, meanNeighbourDistances(shuffled, k, 100000));
 }
 
+namespace {
+/// A camera grid and its profile, preprocessed up to plane removal: the 12-bracket bin at
+/// 960x600 (radius normals) and PCL's Kinect scene (k-nearest normals).
+struct GridCase {
+  LocalizeConfig config;
+  std::optional<Intrinsics> K;  ///< fitted to the grid
+  CloudPtr rest;                ///< after crop, outlier filter and plane removal, unorganized
+};
+std::vector<GridCase> gridCases() {
+  SynthConfig sc;
+  sc.count = 12;
+  sc.seed = 11;
+  sc.downscale = 2;
+  const CloudPtr bin = synthesizeScene(loadMesh(data("bracket.stl")), sc).cloud;
+  const CloudPtr milk =
+      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
+  std::vector<GridCase> cases;
+  for (const auto& [grid, profile] :
+       {std::pair{bin, "bin_mm.yaml"}, std::pair{milk, "milk_m.yaml"}}) {
+    GridCase c;
+    c.config = loadAppConfig(data(std::string("../../config/") + profile)).localize;
+    c.K = estimateIntrinsics(*grid);
+    const auto cropped = cropBox(*grid, c.config.crop_box);
+    c.rest = removePlanes(*removeOutliers(*cropped, c.config.outliers), c.config.plane).cloud;
+    cases.push_back(c);
+  }
+  return cases;
+}
+}  // namespace
+
 // Clustering in pixel windows must give the k-d tree's clusters point for point: on the
 // plane-removed synthetic bin (its points unorganized, placed back on the grid through its
 // intrinsics) and on PCL's Kinect scene; and a grid whose pixels are too coarse for the points
 // (two on one pixel) must fall back to the tree.
 TEST(Clustering, PixelWindowsGiveTheTreeClustersExactly) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
-  SynthConfig sc;
-  sc.count = 12;
-  sc.seed = 11;
-  sc.downscale = 2;
-  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
-  const auto milk_cfg = loadAppConfig(data("../../config/milk_m.yaml"));
-  const CloudPtr milk =
-      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
-  struct Case {
-    CloudPtr grid;
-    LocalizeConfig config;
-  };
-  for (const Case& c : {Case{scene.cloud, cfg.localize}, Case{milk, milk_cfg.localize}}) {
-    const auto K = estimateIntrinsics(*c.grid);
-    ASSERT_TRUE(K);
-    const auto cropped = cropBox(*c.grid, c.config.crop_box);
-    const auto planes = removePlanes(*removeOutliers(*cropped, c.config.outliers), c.config.plane);
+  for (const GridCase& c : gridCases()) {
+    ASSERT_TRUE(c.K);
+    const auto& K = c.K;
     bool on_grid = false;
-    const auto from_grid = clusterEuclidean(*planes.cloud, c.config.clusters, K, &on_grid);
+    const auto from_grid = clusterEuclidean(*c.rest, c.config.clusters, K, &on_grid);
     EXPECT_TRUE(on_grid);
-    const auto from_tree = clusterEuclidean(*planes.cloud, c.config.clusters);
+    const auto from_tree = clusterEuclidean(*c.rest, c.config.clusters);
     ASSERT_EQ(from_grid.size(), from_tree.size());
     EXPECT_GE(from_grid.size(), 3u);
     for (std::size_t i = 0; i < from_grid.size(); ++i) {
@@ -326,7 +343,7 @@ TEST(Clustering, PixelWindowsGiveTheTreeClustersExactly) {
     Intrinsics coarse = *K;
     coarse.fx /= 4, coarse.fy /= 4, coarse.cx /= 4, coarse.cy /= 4;
     coarse.width /= 4, coarse.height /= 4;
-    const auto from_coarse = clusterEuclidean(*planes.cloud, c.config.clusters, coarse, &on_grid);
+    const auto from_coarse = clusterEuclidean(*c.rest, c.config.clusters, coarse, &on_grid);
     EXPECT_FALSE(on_grid);
     EXPECT_EQ(from_coarse.size(), from_tree.size());
   }
@@ -337,25 +354,10 @@ TEST(Clustering, PixelWindowsGiveTheTreeClustersExactly) {
 // normals are equal bit for bit; with k nearest (the milk profile) a tie at the k-th distance
 // may pick another point of the same distance, so nearly all are equal and none is far off.
 TEST(Normals, PixelWindowsGiveTheTreeNormals) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
-  SynthConfig sc;
-  sc.count = 12;
-  sc.seed = 11;
-  sc.downscale = 2;
-  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
-  const auto milk_cfg = loadAppConfig(data("../../config/milk_m.yaml"));
-  const CloudPtr milk =
-      loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
-  struct Case {
-    CloudPtr grid;
-    LocalizeConfig config;
-  };
-  for (const Case& c : {Case{scene.cloud, cfg.localize}, Case{milk, milk_cfg.localize}}) {
-    const auto K = estimateIntrinsics(*c.grid);
-    ASSERT_TRUE(K);
-    const auto cropped = cropBox(*c.grid, c.config.crop_box);
-    const auto planes = removePlanes(*removeOutliers(*cropped, c.config.outliers), c.config.plane);
-    const auto clusters = clusterEuclidean(*planes.cloud, c.config.clusters);
+  for (const GridCase& c : gridCases()) {
+    ASSERT_TRUE(c.K);
+    const auto& K = c.K;
+    const auto clusters = clusterEuclidean(*c.rest, c.config.clusters);
     ASSERT_FALSE(clusters.empty());
     const bool by_radius = c.config.normals.k_neighbors == 0;
     std::size_t points = 0, equal = 0;
