@@ -1,14 +1,14 @@
 #pragma once
 /// \file pixel_grid.hpp
 /// Neighbour searches in pixel windows for points that came from one camera grid, in any order
-/// and any subset (a cluster, the scene after plane removal): each point is put back at the
-/// pixel nearest its projection through the grid's intrinsics, so within 0.5 px of it. A point
-/// q within r of p = (x, y, z) then lies within fx r sqrt(x^2 + z^2) / (z (z - r)) + 1 columns
-/// of p's pixel (rows likewise with fy, y): x_q/z_q - x/z = ((x_q - x) z - x (z_q - z)) /
-/// (z z_q), whose numerator is at most r sqrt(x^2 + z^2) (Cauchy-Schwarz), and z_q >= z - r;
-/// the 1 is twice the worst rounding, at most half a pixel (and next to nothing for points
-/// that came from the grid through these intrinsics: the margin is measured). A window of that size
-/// holds every neighbour, so the searches give exactly what a k-d tree gives, without building one.
+/// and any subset (a cluster, the scene after plane removal). Each point is put back at the
+/// pixel nearest its projection through the grid's intrinsics; e, the worst distance of a
+/// projection from its pixel, is measured (at most half a pixel, next to nothing for points of
+/// that grid). A point q within r of p = (x, y, z) then lies within
+/// fx r sqrt(x^2 + z^2) / (z (z - r)) + 2e columns of p's pixel (rows likewise with fy, y):
+/// x_q/z_q - x/z = ((x_q - x) z - x (z_q - z)) / (z z_q), whose numerator is at most
+/// r sqrt(x^2 + z^2) (Cauchy-Schwarz), and z_q >= z - r. A window of that size holds every
+/// neighbour, so the searches give exactly what a k-d tree gives, without building one.
 
 #include <algorithm>
 #include <array>
