@@ -55,6 +55,7 @@ Case binModel(bool reference) {
     c.config.match.neighbors = 1;
     c.config.hough.threshold = 5;
     c.config.icp.polish_iterations = 0;
+    c.config.icp.settled_mm = 0;               // every hypothesis gets every pass
     c.config.subsample.target_spacing_mm = 0;  // every pixel, as the thesis
   }
   c.model = std::make_shared<Model>(loadModel(data("bracket.stl"), Units::Millimetres, c.config));

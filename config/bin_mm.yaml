@@ -77,6 +77,8 @@ localize:
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
     coarse_fit_fraction: 0.5         # after the coarse pass: no dense pass for a pose that half misses
+    settled_mm: 1.0                  # after the coarse pass, this close to where an earlier hypothesis
+    settled_deg: 3.0                 # ended: no dense pass (it would end there; same recall on 4 suites)
     transformation_epsilon: 1.0e-6
   verify:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface

@@ -250,7 +250,7 @@ bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& 
 }  // namespace
 
 IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config) {
+                    const IcpConfig& config, const std::vector<Eigen::Isometry3d>& settled) {
   IcpResult r;
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
@@ -273,6 +273,20 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
       r.T = T;
       r.reason = "after the coarse ICP pass only " + std::to_string(f) + " of the part fits";
       return r;
+    }
+  }
+  // Refined once is enough: from the same spot the dense passes end at the same pose.
+  if (config.settled_mm > 0 && config.settled_deg > 0) {
+    const Eigen::Vector3d centre = T * model.centroid;
+    for (const auto& S : settled) {
+      const double mm = (S * model.centroid - centre).norm();
+      const double deg = rad2deg(Eigen::AngleAxisd(S.linear().transpose() * T.linear()).angle());
+      if (mm < config.settled_mm && deg < config.settled_deg) {
+        r.T = T;
+        r.reason = "after the coarse ICP pass it lies " + std::to_string(mm) + " mm and " +
+                   std::to_string(deg) + " deg from where an earlier hypothesis ended";
+        return r;
+      }
     }
   }
   if (!fineAndFinal(model, scene, config, config.fine_iterations, config.dense_fine_pass, T, r))

@@ -238,13 +238,17 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   // The candidates are refined in order, as if one after another, but a batch at a time in
   // parallel: a batch takes the next candidates the cap does not skip now, and its results are
   // then applied in order, where a candidate that an earlier one of the same batch has capped is
-  // skipped after all (its refinement wasted, the result the same as the serial one's).
+  // skipped after all (its refinement wasted, the result the same as the serial one's). A
+  // candidate's coarse pose is compared with where the refinements of the earlier batches ended
+  // (icp.settled_mm), not with those of its own batch, which run beside it: the outcome does
+  // not depend on the threads.
   struct Refined {
     IcpResult icp;
     Verification ver;
     double icp_ms = 0, verify_ms = 0;
   };
   const std::size_t batch_size = 4;
+  std::vector<Eigen::Isometry3d> settled;  // where the refined hypotheses of earlier batches ended
   std::size_t next = 0;
   while (next < candidates.size()) {
     std::vector<std::size_t> batch;
@@ -257,7 +261,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
       if (full_part(c) > 0) return;  // only the first of a batch can be capped already
       Refined& r = results[b];
       const auto t0 = Clock::now();
-      r.icp = refineIcp(model, out.patch, c.h->T_init, config.icp);
+      r.icp = refineIcp(model, out.patch, c.h->T_init, config.icp, settled);
       const auto t1 = Clock::now();
       r.ver = verifyHypothesis(model, r.icp.T, view, config.verify);
       r.icp_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
@@ -288,6 +292,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
       if (part != parts.end()) ++part->second;
       else if (d.accepted) parts.push_back({refined, 1});
       (d.accepted ? out.accepted : out.rejected).push_back(d);
+      if (r.icp.converged && !d.accepted) settled.push_back(r.icp.T);
     }
     next = batch_end;
   }

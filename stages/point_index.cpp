@@ -96,93 +96,103 @@ bool PointIndex::nearestWithin(const Eigen::Vector3d& q, double squared_radius,
 }
 
 namespace {
-/// A nanoflann result set for the two nearest points within a bound.
-struct TwoWithin {
+/// A nanoflann result set for the k nearest points within a bound, nearest first; of equal
+/// distances the first found stays ahead, as in nanoflann's KNNResultSet.
+struct KWithin {
   float bound;
-  float d[2] = {0, 0};
-  std::size_t i[2] = {0, 0};
-  int count = 0;
-  bool full() const { return count == 2; }
-  float worstDist() const { return count == 2 ? d[1] : bound; }
+  std::size_t k;
+  float* d;
+  std::size_t* i;
+  std::size_t count = 0;
+  bool full() const { return count == k; }
+  float worstDist() const { return count == k ? d[k - 1] : bound; }
   bool addPoint(float d2, std::size_t index) {
-    if (count == 2 && !(d2 < d[1])) return true;
-    if (count == 0 || d2 < d[0]) {  // strictly nearer than the nearest: as KNNResultSet
-      d[1] = d[0];
-      i[1] = i[0];
-      d[0] = d2;
-      i[0] = index;
-    } else {
-      d[1] = d2;
-      i[1] = index;
+    if (count == k && !(d2 < d[k - 1])) return true;
+    std::size_t j = count < k ? count++ : k - 1;
+    for (; j > 0 && d2 < d[j - 1]; --j) {
+      d[j] = d[j - 1];
+      i[j] = i[j - 1];
     }
-    count = std::min(count + 1, 2);
+    d[j] = d2;
+    i[j] = index;
     return true;
   }
 };
 }  // namespace
 
-int PointIndex::nearestTwoWithin(const Eigen::Vector3d& q, double squared_radius,
-                                 std::size_t index[2], double squared_distance[2],
-                                 Eigen::Vector3f* points) const {
-  if (!impl_ || !(squared_radius >= 0)) return 0;
+std::size_t PointIndex::nearestKWithin(const Eigen::Vector3d& q, std::size_t k,
+                                       double squared_radius, std::size_t* indices,
+                                       float* squared_distances, Eigen::Vector3f* points) const {
+  if (!impl_ || k == 0 || !(squared_radius >= 0)) return 0;
   const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
                           static_cast<float>(q.z())};
-  TwoWithin result{std::nextafter(static_cast<float>(squared_radius),
-                                  std::numeric_limits<float>::infinity())};
+  KWithin result{
+      std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity()), k,
+      squared_distances, indices};
   impl_->tree->findNeighbors(result, query, nanoflann::SearchParams());
-  int n = 0;
-  for (int k = 0; k < result.count; ++k) {
-    if (static_cast<double>(result.d[k]) > squared_radius) break;
-    index[k] = impl_->original[result.i[k]];
-    squared_distance[k] = result.d[k];
-    if (points) points[k] = impl_->points.p[result.i[k]];
-    ++n;
+  std::size_t n = 0;
+  for (; n < result.count; ++n) {
+    if (static_cast<double>(squared_distances[n]) > squared_radius) break;
+    if (points) points[n] = impl_->points.p[indices[n]];
+    indices[n] = impl_->original[indices[n]];
   }
   return n;
 }
 
 MovingNearest::MovingNearest(const PointIndex& index, std::size_t n, double radius)
-    : index_(index), radius_(radius), state_(n) {}
+    : index_(index), radius_(radius), state_(n), cached_(n * kCached), cached_index_(n * kCached) {}
 
 bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index,
                          double& squared_distance) {
   // Slack for float rounding: the tree's distances are in float, on coordinates up to 2 m.
   constexpr double slack = 1e-3;
   State& s = state_[i];
+  Eigen::Vector3f* c = &cached_[i * kCached];
+  std::size_t* ci = &cached_index_[i * kCached];
   const double r2 = radius_ * radius_;
+  const Eigen::Vector3f pf = p.cast<float>();
+  float best = std::numeric_limits<float>::infinity();
+  std::size_t best_j = 0;
   if (s.known) {
-    const double moved = (p - s.last).norm();
-    s.last = p;
-    s.others -= moved;
-    if (!s.has_nearest) {
-      if (s.others - slack > radius_) return false;  // still nothing within the radius
+    // Every point not cached was at least `others` from the search origin, so it is at least
+    // others - |p - origin| from p (triangle inequality).
+    const double others = s.others - (p - s.origin).norm();
+    if (s.count == 0) {
+      if (others - slack > radius_) return false;  // still nothing within the radius
     } else {
-      const double dq2 = (p.cast<float>() - s.q).squaredNorm();  // in float, as the tree
-      if (std::sqrt(dq2) + slack < s.others) {  // q is still the nearest
-        if (dq2 > r2) return false;
-        index = s.nearest;
-        squared_distance = dq2;
+      for (std::size_t j = 0; j < s.count; ++j) {
+        const float d2 = (pf - c[j]).squaredNorm();  // in float, as the tree
+        if (d2 < best) {
+          best = d2;
+          best_j = j;
+        }
+      }
+      if (std::sqrt(best) + slack < others) {  // the nearest cached one is the nearest
+        if (best > r2) return false;
+        index = ci[best_j];
+        squared_distance = best;
         return true;
       }
     }
   }
-  // Search: within twice the radius, or where the last nearest now is when that is farther.
+  // Search: within twice the radius, or where the nearest cached point now is when farther.
   double bound = 2.0 * radius_;
-  if (s.known && s.has_nearest)
-    bound = std::max(bound, std::sqrt((p.cast<float>() - s.q).squaredNorm()) + slack);
-  std::size_t found_index[2];
-  double found_d2[2];
-  Eigen::Vector3f found_point[2];
-  const int n = index_.nearestTwoWithin(p, bound * bound, found_index, found_d2, found_point);
+  if (s.known && s.count > 0) bound = std::max(bound, std::sqrt(static_cast<double>(best)) + slack);
+  std::size_t found_index[kCached + 1];
+  float found_d2[kCached + 1];
+  Eigen::Vector3f found_point[kCached + 1];
+  const std::size_t n =
+      index_.nearestKWithin(p, kCached + 1, bound * bound, found_index, found_d2, found_point);
   ++searches_;
   s.known = true;
-  s.last = p;
-  s.has_nearest = n > 0;
-  s.others = n == 2 ? std::sqrt(found_d2[1]) : bound;
-  if (n == 0) return false;
-  s.nearest = found_index[0];
-  s.q = found_point[0];
-  if (found_d2[0] > r2) return false;
+  s.origin = p;
+  s.count = std::min(n, kCached);
+  s.others = n > kCached ? std::sqrt(static_cast<double>(found_d2[kCached])) : bound;
+  for (std::size_t j = 0; j < s.count; ++j) {
+    c[j] = found_point[j];
+    ci[j] = found_index[j];
+  }
+  if (n == 0 || found_d2[0] > r2) return false;
   index = found_index[0];
   squared_distance = found_d2[0];
   return true;

@@ -41,11 +41,13 @@ class PointIndex {
   /// reuses across queries). Returns how many.
   std::size_t within(const Eigen::Vector3f& q, float squared_radius,
                      std::vector<std::pair<std::size_t, float>>& found) const;
-  /// The two nearest points to q within sqrt(squared_radius), nearest first (the nearest is
-  /// the one nearestWithin gives): indices, squared distances and, when `points` is given,
-  /// their coordinates. Returns how many (0, 1 or 2).
-  int nearestTwoWithin(const Eigen::Vector3d& q, double squared_radius, std::size_t index[2],
-                       double squared_distance[2], Eigen::Vector3f* points = nullptr) const;
+  /// The k nearest points to q within sqrt(squared_radius), nearest first (of equal distances,
+  /// the one nearestWithin gives first): indices into the cloud, squared distances and, when
+  /// `points` is given, their coordinates, into caller buffers with room for k. Returns how
+  /// many (fewer than k when fewer lie within the radius).
+  std::size_t nearestKWithin(const Eigen::Vector3d& q, std::size_t k, double squared_radius,
+                             std::size_t* indices, float* squared_distances,
+                             Eigen::Vector3f* points = nullptr) const;
   bool empty() const;
 
  private:
@@ -56,13 +58,13 @@ class PointIndex {
 /// The nearest points of an index to a set of points that moves a little between rounds (the
 /// model points of an ICP pass, round after round): for point i at p, find(i, p) gives the
 /// same answer as index.nearestWithin(p, radius^2), and searches the tree only when the
-/// triangle inequality cannot vouch for the last answer. After a search, point i knows its
-/// nearest neighbour q and a lower bound D on the distance to every other point (its second
-/// nearest). Having moved by m since, it is at least D - m from every other point, so while
-/// |p - q| is below that, q is still its nearest and no search is needed. A point with nothing
-/// within L is at least L - m from everything, so it needs no search while that exceeds the
-/// radius (occluded and off-surface model points). As the pass converges the points barely
-/// move, and most of the rounds search nothing.
+/// triangle inequality cannot vouch for a remembered answer. A search from o keeps the point's
+/// kCached nearest neighbours and the distance D of the next one: every point not kept is at
+/// least D from o, so at least D - |p - o| from p. While the nearest kept point is closer than
+/// that, it is the nearest of all and no search is needed. A point with nothing within L is at
+/// least L - |p - o| from everything, so it needs no search while that exceeds the radius
+/// (occluded and off-surface model points). As the pass converges the points barely move, and
+/// most of the rounds search nothing.
 class MovingNearest {
  public:
   /// n points, indices 0..n-1; `index` must outlive this.
@@ -74,17 +76,21 @@ class MovingNearest {
   std::size_t searches() const { return searches_; }
 
  private:
+  /// Neighbours kept per point. With one kept (and D its second nearest), the full-frame
+  /// benchmark's ICP passes searched 1.46 M times; with 4, 0.77 M, and it ran 5-10 % faster; 8
+  /// and 16 were slower than 1 (each search and each check costs more).
+  static constexpr std::size_t kCached = 4;
   struct State {
-    Eigen::Vector3d last;     ///< where the point was at its last find()
-    Eigen::Vector3f q;        ///< its nearest neighbour (when `has_nearest`)
-    std::size_t nearest = 0;  ///< index of q
-    double others = 0;        ///< every other point at least this far (from `last`)
-    bool known = false;       ///< a search has been made
-    bool has_nearest = false; ///< false: nothing within `others`
+    Eigen::Vector3d origin;  ///< where the point was at its last search
+    double others = 0;       ///< every point not cached at least this far from `origin`
+    std::size_t count = 0;   ///< cached points
+    bool known = false;      ///< a search has been made
   };
   const PointIndex& index_;
   double radius_;
   std::vector<State> state_;
+  std::vector<Eigen::Vector3f> cached_;    ///< kCached per point, nearest first
+  std::vector<std::size_t> cached_index_;  ///< their indices in the cloud
   std::size_t searches_ = 0;
 };
 

@@ -4,6 +4,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "stages/model.hpp"
 #include "stages/point_index.hpp"
@@ -26,6 +27,8 @@ struct IcpConfig {
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
   double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
+  double settled_mm = 1.0;           ///< after the coarse pass: this close to a settled pose ...
+  double settled_deg = 3.0;          ///< ... and this close in rotation: stop (0: never)
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
@@ -58,6 +61,12 @@ void describe(V& v, IcpConfig& c) {
     "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
     "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
     "refines every one");
+  v("settled_mm", c.settled_mm, "mm",
+    "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier "
+    "hypothesis of the same cluster ended ...");
+  v("settled_deg", c.settled_deg, "deg",
+    "... and whose rotation is this close gets no fine pass: it would end there too (its "
+    "verdict would be the same); 0 refines every one");
 }
 
 struct IcpResult {
@@ -83,8 +92,12 @@ ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normal
 /// the scene points within final_distance_mm of the posed model onto the whole model with its
 /// exact normals; every such point has a true counterpart, so grazing-angle dropouts bias
 /// nothing, and depth and tilt settle where point to point crawls on flat faces.
+/// `settled`: where earlier hypotheses on this patch ended (searchRegion passes the rejected
+/// ones). A hypothesis whose coarse pose lies within settled_mm / settled_deg of one of them
+/// stops there, not converged. On the full-frame benchmark this spares 11 of 66 dense passes;
+/// every pair found so by a diagnostic run had had the same verdict.
 IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config);
+                    const IcpConfig& config, const std::vector<Eigen::Isometry3d>& settled = {});
 
 /// The fine and final passes again from an accepted pose, with polish_iterations point-to-point
 /// iterations: only the few accepted detections pay for the slow in-plane convergence.

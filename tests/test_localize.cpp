@@ -224,6 +224,48 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
   }
 }
 
+// A hypothesis whose coarse pose lands where an earlier one ended gets no dense pass
+// (icp.settled_mm / settled_deg), and only then: a settled pose 10 mm away, or the check turned
+// off, leaves the refinement as it was, to the bit.
+TEST(SyntheticBin, IcpStopsWhereAnEarlierHypothesisEnded) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  SynthConfig sc;
+  sc.count = 1;
+  sc.seed = 5;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  auto planes = removePlanes(*cropBox(*scene.cloud, cfg.localize.crop_box), cfg.localize.plane);
+  const ScenePatch patch = makeScenePatch(planes.cloud);
+  Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
+  off.linear() =
+      Eigen::AngleAxisd(deg2rad(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  off.translation() = Eigen::Vector3d(0.6, -0.5, 0.5);
+  const Eigen::Isometry3d start = scene.instances[0].T_cam_obj * off;
+  const IcpConfig& icp = cfg.localize.icp;
+  ASSERT_GT(icp.settled_mm, 0);
+  const auto first = refineIcp(model, patch, start, icp);
+  ASSERT_TRUE(first.converged);
+
+  const auto again = refineIcp(model, patch, start, icp, {first.T});
+  EXPECT_FALSE(again.converged);
+  EXPECT_NE(again.reason.find("from where an earlier hypothesis ended"), std::string::npos)
+      << again.reason;
+  const auto [t, rot] = poseError(model, again.T, first.T);
+  EXPECT_LT(t, icp.settled_mm);
+  EXPECT_LT(rad2deg(rot), icp.settled_deg);
+
+  Eigen::Isometry3d far = first.T;
+  far.translation() += Eigen::Vector3d(10, 0, 0);
+  IcpConfig off_cfg = icp;
+  off_cfg.settled_mm = 0;
+  for (const auto& r : {refineIcp(model, patch, start, icp, {far}),
+                        refineIcp(model, patch, start, off_cfg, {first.T})}) {
+    ASSERT_TRUE(r.converged) << r.reason;
+    EXPECT_TRUE(r.T.matrix() == first.T.matrix()) << r.T.matrix() << "\n" << first.T.matrix();
+  }
+}
+
 // The outlier filter's pixel windows must give the k-d tree's distances exactly: on a
 // synthetic bin cropped to a grid (with the bin walls' NaNs), on the same grid with flying
 // pixels that only the tree can serve, on PCL's Kinect scene, and on a grid that is no pinhole

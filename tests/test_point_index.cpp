@@ -1,15 +1,16 @@
 // The ICP passes' nearest-neighbour searches (bounded, two nearest, and for a moving point
 // set), and the allocator setting that lets each frame reuse the last one's memory.
-#include "binpick/memory.hpp"
-#include "stages/point_index.hpp"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <random>
 #include <vector>
+
+#include "binpick/memory.hpp"
+#include "stages/point_index.hpp"
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -60,29 +61,38 @@ TEST(PointIndex, NearestWithinIsTheNearestInsideTheRadiusAndNothingBeyond) {
   EXPECT_FALSE(PointIndex().nearestWithin(Eigen::Vector3d::Zero(), 1.0, j, d2));
 }
 
-TEST(PointIndex, NearestTwoWithinAreTheTwoNearestInOrder) {
+TEST(PointIndex, NearestKWithinAreTheKNearestInOrder) {
   const auto cloud = sheet(3);
   const PointIndex index(cloud);
-  for (const auto& q : queries(2000, 4)) {
-    std::size_t knn[2];
-    float kd2[2];
-    ASSERT_EQ(index.nearestK(q.cast<float>(), 2, knn, kd2), 2u);
-    std::size_t two[2];
-    double td2[2];
-    Eigen::Vector3f pts[2];
-    const int n = index.nearestTwoWithin(q, 1.0, two, td2, pts);
-    const int expected = (kd2[0] <= 1.0f) + (kd2[1] <= 1.0f);
-    ASSERT_EQ(n, expected);
-    for (int k = 0; k < n; ++k) {
-      EXPECT_NEAR(td2[k], kd2[k], 1e-6);
-      EXPECT_EQ(pts[k], (*cloud)[two[k]].getVector3fMap());
-    }
-    std::size_t j = 0;
-    double d2 = 0;
-    if (n > 0 && index.nearestWithin(q, 1.0, j, d2)) {
-      EXPECT_EQ(two[0], j);
+  int partial = 0;
+  for (const std::size_t k : {std::size_t{1}, std::size_t{2}, std::size_t{5}}) {
+    for (const auto& q : queries(2000, 4)) {
+      std::size_t knn[5];
+      float kd2[5];
+      ASSERT_EQ(index.nearestK(q.cast<float>(), k, knn, kd2), k);
+      std::size_t got[5];
+      float gd2[5];
+      Eigen::Vector3f pts[5];
+      const std::size_t n = index.nearestKWithin(q, k, 1.0, got, gd2, pts);
+      const auto expected = static_cast<std::size_t>(
+          std::count_if(kd2, kd2 + k, [](float d2) { return d2 <= 1.0f; }));
+      ASSERT_EQ(n, expected);
+      partial += n > 0 && n < k;
+      for (std::size_t m = 0; m < n; ++m) {
+        EXPECT_NEAR(gd2[m], kd2[m], 1e-6);
+        EXPECT_EQ(pts[m], (*cloud)[got[m]].getVector3fMap());
+        if (m > 0) {
+          EXPECT_LE(gd2[m - 1], gd2[m]);
+        }
+      }
+      std::size_t j = 0;
+      double d2 = 0;
+      if (n > 0 && index.nearestWithin(q, 1.0, j, d2)) {
+        EXPECT_EQ(got[0], j);
+      }
     }
   }
+  EXPECT_GT(partial, 100);  // some queries have fewer than k within the radius
 }
 
 TEST(MovingNearest, SameAnswersAsAFreshSearchEveryRoundWithFewerSearches) {
@@ -119,9 +129,10 @@ TEST(MovingNearest, SameAnswersAsAFreshSearchEveryRoundWithFewerSearches) {
     }
   }
   EXPECT_GT(found, 5000);
-  // The point of it: a third of the searches spared even with these jumps (13 % of the
-  // rounds searched in the full-frame benchmark's dense ICP passes).
-  EXPECT_LT(moving.searches(), start.size() * rounds * 2 / 3);  // 18,426 of 32,000 here
+  // The point of it: more than half of the searches spared even with these jumps. Keeping
+  // only the nearest (and the distance of the second) searched 18,426 times here; keeping
+  // four, 11,590.
+  EXPECT_LT(moving.searches(), start.size() * rounds * 45 / 100);
 }
 
 TEST(Memory, KeepFreedMemoryKeepsAFramesBlockForTheNextFrame) {
