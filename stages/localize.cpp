@@ -239,9 +239,9 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   // parallel: a batch takes the next candidates the cap does not skip now, and its results are
   // then applied in order, where a candidate that an earlier one of the same batch has capped is
   // skipped after all (its refinement wasted, the result the same as the serial one's). A
-  // candidate's coarse pose is compared with where the refinements of the earlier batches ended
-  // (icp.settled_mm), not with those of its own batch, which run beside it: the outcome does
-  // not depend on the threads.
+  // candidate's coarse pose is compared with where the rejected refinements of the earlier
+  // batches ended (icp.settled_mm), not with those of its own batch, which run beside it: the
+  // outcome does not depend on the threads.
   struct Refined {
     IcpResult icp;
     Verification ver;

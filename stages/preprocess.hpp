@@ -101,6 +101,7 @@ struct PlaneConfig {
   int max_iterations = 500;
   int max_planes = 1;
   double min_fraction = 0.2;
+  int sample_points = 20000;  // RANSAC scores on every n-th point, at most this many
 };
 template <class V>
 void describe(V& v, PlaneConfig& c) {
@@ -109,11 +110,20 @@ void describe(V& v, PlaneConfig& c) {
   v("max_iterations", c.max_iterations, "", "RANSAC iterations per plane");
   v("max_planes", c.max_planes, "", "at most this many planes are removed");
   v("min_fraction", c.min_fraction, "", "a plane is removed only with this fraction of the points");
+  v("sample_points", c.sample_points, "",
+    "RANSAC finds and fits the plane on every n-th point, at most this many; the plane's distance "
+    "is then tested once on every point (a plane of 20 % of 300 k points is still 4,000 sampled "
+    "points); 0: RANSAC scores every point");
 }
 struct PlaneRemovalResult {
   CloudPtr cloud;                          ///< what is left
   std::vector<Eigen::Vector4d> planes;     ///< removed planes, ax + by + cz + d = 0
 };
+/// RANSAC planes (Fischler & Bolles 1981), largest first, each fitted by least squares to its
+/// inliers (PCL's SACSegmentation with optimized coefficients). With `sample_points`, RANSAC
+/// and the fit run on an evenly strided subset and the inliers are then every point within
+/// distance_mm of the fitted plane: the same test PCL applies after its fit, on a plane whose
+/// parameters come from fewer points (the floor's 100 k+ points gain nothing over 20 k).
 PlaneRemovalResult removePlanes(const Cloud& in, const PlaneConfig& config);
 
 /// Step 6: Euclidean clustering (Rusu 2009, sec. 6.2); every cluster is searched on its own.

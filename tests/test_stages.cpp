@@ -130,19 +130,24 @@ TEST(OutlierRemoval, TwoTreesGiveTheDistancesOfOneEvenAcrossTheSplit) {
   EXPECT_GT(one.front(), 0.0f);
 }
 
+// On every point, and on every 2nd and 12th (sample_points): the same plane, the same rest.
 TEST(PlaneRemoval, PlaneGoneObjectKept) {
   auto scene = planeGrid(800, 150, 2);
   const std::size_t plane_points = scene->size();
   auto obj = blob({0, 0, 760}, 5.f, 1500, 2);
   *scene += *obj;
-  auto r = removePlanes(*scene, PlaneConfig{});
-  ASSERT_EQ(r.planes.size(), 1u);
-  const Eigen::Vector4d p = r.planes[0] / r.planes[0].head<3>().norm();
-  EXPECT_NEAR(std::abs(p.z()), 1.0, 1e-4);
-  EXPECT_NEAR(std::abs(p.w()), 800.0, 0.1);
-  EXPECT_LT(r.cloud->size(), obj->size() + 10);
-  EXPECT_GT(r.cloud->size(), obj->size() - 10);
-  EXPECT_GT(plane_points, 10000u);
+  EXPECT_GT(plane_points, 20000u);
+  for (const int sample : {0, 20000, 2000}) {
+    PlaneConfig config;
+    config.sample_points = sample;
+    auto r = removePlanes(*scene, config);
+    ASSERT_EQ(r.planes.size(), 1u) << sample;
+    const Eigen::Vector4d p = r.planes[0] / r.planes[0].head<3>().norm();
+    EXPECT_NEAR(std::abs(p.z()), 1.0, 1e-4) << sample;
+    EXPECT_NEAR(std::abs(p.w()), 800.0, 0.1) << sample;
+    EXPECT_LT(r.cloud->size(), obj->size() + 10) << sample;
+    EXPECT_GT(r.cloud->size(), obj->size() - 10) << sample;
+  }
 }
 
 TEST(PlaneRemoval, SmallFlatFaceIsNotAFloor) {
