@@ -8,11 +8,12 @@
 
 namespace binpick {
 
-ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals) {
+ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals,
+                          const std::optional<Intrinsics>& grid) {
   ScenePatch p;
   p.cloud = cloud;
   if (normals && cloud && normals->size() == cloud->size()) p.normals = std::move(normals);
-  p.index = PointIndex(cloud);
+  p.index = PointIndex(cloud, grid);
   return p;
 }
 

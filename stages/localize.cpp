@@ -185,7 +185,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
     out.matches = matches.size();
   }
   out.hypotheses = hypotheses.size();
-  if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster, normals); });
+  if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster, normals, grid); });
   // Cheap rejection first: a hypothesis far from the surface or through the bin floor never
   // reaches ICP (checked at the coarse distance, with twice its depth tolerance).
   VerifyConfig coarse = config.verify;

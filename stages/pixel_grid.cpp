@@ -60,14 +60,16 @@ namespace {
 /// of the point at pixel (a, b) of a w x h grid (-1, or a NaN point, for none); the point
 /// searched for sits at (u, v).
 template <bool WithIndices, class At>
-int ringSearch(const Cloud& cloud, const Intrinsics& K, double margin, std::size_t i, int u, int v,
-               int w, int h, std::size_t k, int max_half, At&& at, std::size_t* best_i,
-               float* best_d, std::size_t& n) {
+int ringSearch(const Cloud& cloud, const Intrinsics& K, double margin, const Point& p, int u, int v,
+               int w, int h, std::size_t k, int max_half, double radius, At&& at,
+               std::size_t* best_i, float* best_d, std::size_t& n) {
   n = 0;
   if (k == 0) return 0;
-  const Point& p = cloud[i];
   // The k smallest so far, ascending, by insertion (most offers fail the first comparison).
-  float worst = std::numeric_limits<float>::infinity();
+  // Within the radius, as a k-d tree searches: below the float just above radius^2.
+  float worst = std::isfinite(radius) ? std::nextafter(static_cast<float>(radius * radius),
+                                                       std::numeric_limits<float>::infinity())
+                                      : std::numeric_limits<float>::infinity();
   const auto offer = [&](int j) {
     if (j < 0) return;
     const float d = PixelGrid::squaredDistance(p, cloud[static_cast<std::size_t>(j)]);
@@ -81,23 +83,27 @@ int ringSearch(const Cloud& cloud, const Intrinsics& K, double margin, std::size
     if constexpr (WithIndices) best_i[s] = static_cast<std::size_t>(j);
     if (n == k) worst = best_d[k - 1];
   };
-  offer(static_cast<int>(i));
+  if (u >= 0 && u < w && v >= 0 && v < h) offer(at(u, v));
   const double z = p.z, x = p.x, y = p.y;
   const double reach =
       std::max(K.fx * std::sqrt(x * x + z * z), K.fy * std::sqrt(y * y + z * z)) / z;
   for (int r = 1; r <= max_half; ++r) {
+    // The ring's pixels inside the grid (the centre may lie outside it).
     const int a0 = std::max(0, u - r), a1 = std::min(w - 1, u + r);
-    if (v - r >= 0)
+    if (v - r >= 0 && v - r < h)
       for (int a = a0; a <= a1; ++a) offer(at(a, v - r));
-    if (v + r < h)
+    if (v + r < h && v + r >= 0)
       for (int a = a0; a <= a1; ++a) offer(at(a, v + r));
-    for (int b = std::max(0, v - r + 1); b <= std::min(h - 1, v + r - 1); ++b) {
-      if (u - r >= 0) offer(at(u - r, b));
-      if (u + r < w) offer(at(u + r, b));
-    }
+    const bool left = u - r >= 0 && u - r < w, right = u + r < w && u + r >= 0;
+    if (left || right)
+      for (int b = std::max(0, v - r + 1); b <= std::min(h - 1, v + r - 1); ++b) {
+        if (left) offer(at(u - r, b));
+        if (right) offer(at(u + r, b));
+      }
     if (u - r <= 0 && v - r <= 0 && u + r >= w - 1 && v + r >= h - 1) return r;  // all seen
-    if (n < k) continue;
-    const double dist = std::sqrt(static_cast<double>(worst));
+    if (n < k && !std::isfinite(radius)) continue;
+    // Every point this close has been seen once the window for it fits in r rings.
+    const double dist = n < k ? radius : std::sqrt(static_cast<double>(worst));
     if (!(z - dist > 0)) return 0;
     if (reach * dist / (z - dist) + margin < static_cast<double>(r) + 1.0) return r;
   }
@@ -112,8 +118,29 @@ int PixelGrid::rings(std::size_t i, std::size_t k, int max_half, std::size_t* be
     return image_[static_cast<std::size_t>(b) * static_cast<std::size_t>(w_) +
                   static_cast<std::size_t>(a)];
   };
-  return ringSearch<WithIndices>(*cloud_, K_, margin_, i, pixel_[i][0], pixel_[i][1], w_, h_, k,
-                                 max_half, at, best_i, best_d, n);
+  return ringSearch<WithIndices>(*cloud_, K_, margin_, (*cloud_)[i], pixel_[i][0], pixel_[i][1], w_,
+                                 h_, k, max_half, std::numeric_limits<double>::infinity(), at,
+                                 best_i, best_d, n);
+}
+
+int PixelGrid::nearestKWithin(const Eigen::Vector3f& q, std::size_t k, double squared_radius,
+                              int max_half, std::size_t* indices, float* squared_distances,
+                              std::size_t& n) const {
+  n = 0;
+  if (!ok_ || image_.empty() || !q.allFinite() || !(squared_radius >= 0) || !(q.z() > 0)) return 0;
+  const double pu = K_.fx * q.x() / q.z() + K_.cx - u0_, pv = K_.fy * q.y() / q.z() + K_.cy - v0_;
+  // Far outside the box: no window of max_half pixels reaches it anyway.
+  if (!(std::abs(pu) < 1e6 && std::abs(pv) < 1e6)) return 0;
+  const auto at = [this](int a, int b) {
+    return image_[static_cast<std::size_t>(b) * static_cast<std::size_t>(w_) +
+                  static_cast<std::size_t>(a)];
+  };
+  // The centre is the pixel nearest q's projection (at most half a pixel from it), and each
+  // point's pixel is within rounding() of its own projection.
+  return ringSearch<true>(*cloud_, K_, rounding_ + 0.5 + 1e-3, Point(q.x(), q.y(), q.z()),
+                          static_cast<int>(std::lround(pu)), static_cast<int>(std::lround(pv)), w_,
+                          h_, k, max_half, std::sqrt(squared_radius), at, indices,
+                          squared_distances, n);
 }
 
 int nearestKOnOrganized(const Cloud& organized, const Intrinsics& K, double rounding, std::size_t i,
@@ -122,10 +149,11 @@ int nearestKOnOrganized(const Cloud& organized, const Intrinsics& K, double roun
   squared_distances.resize(k);
   std::size_t n = 0;
   const auto at = [w](int a, int b) { return b * w + a; };
-  const int rings = ringSearch<false>(organized, K, 2.0 * rounding + 1e-3, i,
+  const int rings = ringSearch<false>(organized, K, 2.0 * rounding + 1e-3, organized[i],
                                       static_cast<int>(i % static_cast<std::size_t>(w)),
                                       static_cast<int>(i / static_cast<std::size_t>(w)), w, h, k,
-                                      max_half, at, nullptr, squared_distances.data(), n);
+                                      max_half, std::numeric_limits<double>::infinity(), at,
+                                      nullptr, squared_distances.data(), n);
   squared_distances.resize(n);
   return rings;
 }

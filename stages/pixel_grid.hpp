@@ -49,6 +49,15 @@ class PixelGrid {
   int nearestK(std::size_t i, std::size_t k, int max_half, std::vector<std::size_t>& indices,
                std::vector<float>& squared_distances) const;
 
+  /// The k nearest points to any point q (not one of the grid's) within sqrt(squared_radius),
+  /// nearest first, as PointIndex::nearestKWithin gives them (ties in any order): rings around
+  /// the pixel of q's projection until the bound of the k-th distance, or of the radius, fits.
+  /// Indices into the cloud and squared distances go to caller buffers with room for k, their
+  /// number to n. Returns the rings visited, 0 when the grid cannot answer (q not in front of
+  /// the camera, or more than `max_half` rings needed): ask a k-d tree then.
+  int nearestKWithin(const Eigen::Vector3f& q, std::size_t k, double squared_radius, int max_half,
+                     std::size_t* indices, float* squared_distances, std::size_t& n) const;
+
   /// Squared distance as nanoflann's L2_Simple computes it: ((0 + dx^2) + dy^2) + dz^2 in
   /// float, so that comparisons with a tree's radius decide alike.
   static float squaredDistance(const Point& p, const Point& q) {

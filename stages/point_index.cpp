@@ -3,12 +3,24 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <nanoflann.hpp>
+#include <optional>
 #include <vector>
 
+#include "stages/pixel_grid.hpp"
+
 namespace binpick {
+namespace {
+/// The grid answers a query when at most this many rings of pixels hold its answer (at 0.7 mm
+/// per pixel, a radius of 20 mm); beyond, the k-d tree does.
+constexpr int kGridRings = 28;
+}  // namespace
 
 struct PointIndex::Impl {
+  CloudConstPtr cloud;
+  std::optional<PixelGrid> grid;  ///< answers first when the cloud is one camera grid
   /// nanoflann's dataset interface over the finite points.
   struct Points {
     std::vector<Eigen::Vector3f> p;
@@ -25,12 +37,28 @@ struct PointIndex::Impl {
                                                    Points, 3, std::size_t>;
   Points points;
   std::vector<std::size_t> original;  ///< index in the source cloud of each finite point
-  std::unique_ptr<Tree> tree;
+  /// The tree, built at the first query that needs it (with a grid, most indexes never do).
+  const Tree& tree() const {
+    std::call_once(built, [this] {
+      // nanoflann's constructor builds the index.
+      tree_ = std::make_unique<Tree>(3, points, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    });
+    return *tree_;
+  }
+
+ private:
+  mutable std::once_flag built;
+  mutable std::unique_ptr<Tree> tree_;
 };
 
-PointIndex::PointIndex(const CloudConstPtr& cloud) {
+PointIndex::PointIndex(const CloudConstPtr& cloud, const std::optional<Intrinsics>& grid) {
   if (!cloud || cloud->empty()) return;
   auto impl = std::make_shared<Impl>();
+  impl->cloud = cloud;
+  if (grid) {
+    impl->grid.emplace(*cloud, *grid);
+    if (!impl->grid->ok()) impl->grid.reset();
+  }
   impl->points.p.reserve(cloud->size());
   impl->original.reserve(cloud->size());
   for (std::size_t i = 0; i < cloud->size(); ++i) {
@@ -40,9 +68,7 @@ PointIndex::PointIndex(const CloudConstPtr& cloud) {
     impl->original.push_back(i);
   }
   if (impl->points.p.empty()) return;
-  impl->tree =
-      std::make_unique<Impl::Tree>(3, impl->points, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  impl->tree->buildIndex();
+  if (!impl->grid) impl->tree();
   impl_ = std::move(impl);
 }
 
@@ -53,7 +79,7 @@ bool PointIndex::nearest(const Eigen::Vector3d& q, std::size_t& index,
                           static_cast<float>(q.z())};
   std::size_t i = 0;
   float d2 = 0;
-  if (impl_->tree->knnSearch(query, 1, &i, &d2) != 1) return false;
+  if (impl_->tree().knnSearch(query, 1, &i, &d2) != 1) return false;
   index = impl_->original[i];
   squared_distance = d2;
   return true;
@@ -82,13 +108,23 @@ struct NearestWithin {
 bool PointIndex::nearestWithin(const Eigen::Vector3d& q, double squared_radius,
                                std::size_t& index, double& squared_distance) const {
   if (!impl_ || !(squared_radius >= 0)) return false;
+  if (impl_->grid) {
+    std::size_t n = 0;
+    float d2 = 0;
+    if (impl_->grid->nearestKWithin(q.cast<float>(), 1, squared_radius, kGridRings, &index, &d2,
+                                    n) > 0) {
+      if (n == 0 || static_cast<double>(d2) > squared_radius) return false;
+      squared_distance = d2;
+      return true;
+    }
+  }
   const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
                           static_cast<float>(q.z())};
   // Just above the bound in float, so a point at exactly the radius is seen; the caller's
   // test in double then decides as it would after nearest().
   NearestWithin result{std::nextafter(static_cast<float>(squared_radius),
                                       std::numeric_limits<float>::infinity())};
-  impl_->tree->findNeighbors(result, query, nanoflann::SearchParams());
+  impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
   if (!result.found || static_cast<double>(result.worst) > squared_radius) return false;
   index = impl_->original[result.index];
   squared_distance = result.worst;
@@ -124,12 +160,22 @@ std::size_t PointIndex::nearestKWithin(const Eigen::Vector3d& q, std::size_t k,
                                        double squared_radius, std::size_t* indices,
                                        float* squared_distances, Eigen::Vector3f* points) const {
   if (!impl_ || k == 0 || !(squared_radius >= 0)) return 0;
+  if (impl_->grid) {
+    std::size_t n = 0;
+    if (impl_->grid->nearestKWithin(q.cast<float>(), k, squared_radius, kGridRings, indices,
+                                    squared_distances, n) > 0) {
+      std::size_t m = 0;
+      for (; m < n && static_cast<double>(squared_distances[m]) <= squared_radius; ++m)
+        if (points) points[m] = (*impl_->cloud)[indices[m]].getVector3fMap();
+      return m;
+    }
+  }
   const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
                           static_cast<float>(q.z())};
   KWithin result{
       std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity()), k,
       squared_distances, indices};
-  impl_->tree->findNeighbors(result, query, nanoflann::SearchParams());
+  impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
   std::size_t n = 0;
   for (; n < result.count; ++n) {
     if (static_cast<double>(squared_distances[n]) > squared_radius) break;
@@ -201,7 +247,7 @@ bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& i
 std::size_t PointIndex::nearestK(const Eigen::Vector3f& q, std::size_t k, std::size_t* indices,
                                  float* squared_distances) const {
   if (!impl_ || k == 0) return 0;
-  const std::size_t n = impl_->tree->knnSearch(q.data(), k, indices, squared_distances);
+  const std::size_t n = impl_->tree().knnSearch(q.data(), k, indices, squared_distances);
   for (std::size_t i = 0; i < n; ++i) indices[i] = impl_->original[indices[i]];
   return n;
 }
@@ -211,7 +257,8 @@ std::size_t PointIndex::within(const Eigen::Vector3f& q, float squared_radius,
   found.clear();
   if (!impl_) return 0;
   // L2_Simple works on squared distances: the radius it takes is squared too.
-  impl_->tree->radiusSearch(q.data(), squared_radius, found, nanoflann::SearchParams(32, 0, false));
+  impl_->tree().radiusSearch(q.data(), squared_radius, found,
+                             nanoflann::SearchParams(32, 0, false));
   for (auto& f : found) f.first = impl_->original[f.first];
   return found.size();
 }

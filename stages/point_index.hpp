@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -19,8 +20,13 @@ class PointIndex {
  public:
   /// An empty index: nearest() finds nothing.
   PointIndex() = default;
-  /// Indexes the finite points of `cloud`; nearest() answers with indices into `cloud`.
-  explicit PointIndex(const CloudConstPtr& cloud);
+  /// Indexes the finite points of `cloud`; nearest() answers with indices into `cloud`. With
+  /// `grid` (the intrinsics of the camera grid the points came from), nearestWithin() and
+  /// nearestKWithin() search pixel windows around the query's projection (PixelGrid) and give
+  /// the tree's answer (ties aside); queries the windows cannot answer, and clouds that fit no
+  /// pinhole, go to the tree.
+  explicit PointIndex(const CloudConstPtr& cloud,
+                      const std::optional<Intrinsics>& grid = std::nullopt);
 
   /// The point of the cloud nearest to q: its index and squared distance (mm^2). False when
   /// the index is empty.

@@ -83,8 +83,10 @@ struct ScenePatch {
   NormalCloudConstPtr normals;  ///< per point of `cloud`, towards the camera; may be null
   PointIndex index;             ///< nearest neighbours in `cloud`
 };
-/// `normals` (same size as `cloud`, or null: no normal compatibility test).
-ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals = nullptr);
+/// `normals` (same size as `cloud`, or null: no normal compatibility test); `grid`: the
+/// intrinsics of the camera grid the points came from, for searches in pixel windows.
+ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals = nullptr,
+                          const std::optional<Intrinsics>& grid = std::nullopt);
 
 /// Three ICP passes. Coarse and fine, point to point: the model points that face the camera at
 /// the current pose (2 mm subsample, then full surface) onto the scene patch; hidden faces would

@@ -453,3 +453,70 @@ TEST(Normals, PixelWindowsGiveTheTreeNormals) {
     EXPECT_LE(ties, points / 50);
   }
 }
+
+// The ICP's nearest-point queries (PointIndex::nearestKWithin / nearestWithin on a scene patch)
+// in pixel windows around the query's projection must give the k-d tree's answers: the same
+// number within the radius, the same squared distances to the bit, the same points unless two
+// are equally far. Queries on the surface, a little and far off it (ICP's model points, poses
+// off by a few mm), and beyond the window limit or behind the camera (answered by the tree).
+TEST(PointIndex, PixelWindowsGiveTheTreeNearestPoints) {
+  for (const GridCase& c : gridCases()) {
+    ASSERT_TRUE(c.K);
+    const auto clusters = clusterEuclidean(*c.rest, c.config.clusters);
+    ASSERT_GE(clusters.size(), 2u);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<float> g(0.f, 1.f);
+    std::size_t queries = 0, found = 0, answered = 0, ties = 0;
+    for (std::size_t ci = 0; ci < std::min<std::size_t>(clusters.size(), 4); ++ci) {
+      const CloudConstPtr cluster = clusters[ci];
+      const PointIndex grid(cluster, c.K), tree(cluster);
+      const PixelGrid pixels(*cluster, *c.K);
+      ASSERT_TRUE(pixels.ok());
+      std::uniform_int_distribution<std::size_t> pick(0, cluster->size() - 1);
+      for (int q = 0; q < 1500; ++q) {
+        const float spread = q % 5 == 4 ? 200.f : q % 5 == 3 ? 6.f : q % 5 == 2 ? 2.f : 0.3f;
+        Eigen::Vector3f p = (*cluster)[pick(rng)].getVector3fMap();
+        p += spread * Eigen::Vector3f(g(rng), g(rng), g(rng));
+        if (q % 97 == 0) p.z() = -p.z();  // behind the camera
+        for (const double radius : {1.5, 5.0, 10.0}) {
+          for (const std::size_t k : {std::size_t{1}, std::size_t{5}}) {
+            std::size_t gi[5], ti[5], pi[5], pn = 0;
+            float gd[5], td[5], pd[5];
+            const double r2 = radius * radius;
+            const std::size_t gn = grid.nearestKWithin(p.cast<double>(), k, r2, gi, gd);
+            const std::size_t tn = tree.nearestKWithin(p.cast<double>(), k, r2, ti, td);
+            answered += pixels.nearestKWithin(p, k, r2, 28, pi, pd, pn) > 0;
+            ++queries;
+            ASSERT_EQ(gn, tn) << "query " << q << " radius " << radius << " k " << k;
+            found += gn > 0;
+            for (std::size_t m = 0; m < gn; ++m) {
+              ASSERT_EQ(gd[m], td[m]) << m;
+              const bool tie = (m > 0 && gd[m - 1] == gd[m]) || (m + 1 < gn && gd[m + 1] == gd[m]);
+              ties += tie && gi[m] != ti[m];
+              if (!tie) {
+                EXPECT_EQ(gi[m], ti[m]);
+              }
+            }
+            std::size_t gj = 0, tj = 0;
+            double gd2 = 0, td2 = 0;
+            const bool gw = grid.nearestWithin(p.cast<double>(), r2, gj, gd2);
+            ASSERT_EQ(gw, tree.nearestWithin(p.cast<double>(), r2, tj, td2));
+            if (gw) {
+              EXPECT_EQ(gd2, td2);
+              if (gn > 1 && gd[0] != gd[1]) {
+                EXPECT_EQ(gj, tj);
+              }
+            }
+          }
+        }
+      }
+    }
+    std::printf("%zu queries: %zu found something, %zu answered by the windows, %zu ties\n",
+                queries, found, answered, ties);
+    EXPECT_GT(found, queries / 3);            // the surface cases
+    EXPECT_LT(found, queries - queries / 5);  // and the far ones, which find nothing
+    EXPECT_GT(answered, queries * 3 / 4);     // the windows served most; the rest went to the tree
+    EXPECT_LT(answered, queries);
+    EXPECT_LT(ties, queries / 1000 + 1);
+  }
+}
