@@ -248,7 +248,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
     double icp_ms = 0, verify_ms = 0;
   };
   const std::size_t batch_size = 4;
-  std::vector<Eigen::Isometry3d> settled;  // where the refined hypotheses of earlier batches ended
+  std::vector<Eigen::Isometry3d> settled;  // where rejected refinements of earlier batches ended
   std::size_t next = 0;
   while (next < candidates.size()) {
     std::vector<std::size_t> batch;
