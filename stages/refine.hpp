@@ -27,7 +27,7 @@ struct IcpConfig {
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
   double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
-  double settled_mm = 1.0;           ///< after the coarse pass: this close to a settled pose ...
+  double settled_mm = 1.0;           ///< after the coarse pass: this close to a rejected pose ...
   double settled_deg = 3.0;          ///< ... and this close in rotation: stop (0: never)
 };
 template <class V>
@@ -62,8 +62,8 @@ void describe(V& v, IcpConfig& c) {
     "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
     "refines every one");
   v("settled_mm", c.settled_mm, "mm",
-    "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier "
-    "hypothesis of the same cluster ended ...");
+    "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier, "
+    "rejected hypothesis of the same cluster ended ...");
   v("settled_deg", c.settled_deg, "deg",
     "... and whose rotation is this close gets no fine pass: it would end there too (its "
     "verdict would be the same); 0 refines every one");

@@ -185,6 +185,17 @@ TEST(SyntheticBin, ShippedDemoSceneMatchesItsTruth) {
   EXPECT_LE(m.worst_false, 5.0);
 }
 
+namespace {
+/// 0.9 mm and 2 deg off: a start that ICP must bring back.
+Eigen::Isometry3d smallOffset() {
+  Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
+  off.linear() =
+      Eigen::AngleAxisd(deg2rad(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  off.translation() = Eigen::Vector3d(0.6, -0.5, 0.5);
+  return off;
+}
+}  // namespace
+
 // ICP (with the polish) on one noise-free synthetic part: started at the truth it must stay
 // within 0.2 mm / 0.2 deg (the pixel pitch at the part's edges biases point to point by about
 // 0.15 mm), started 0.9 mm / 2 deg away it must come back within 0.5 mm / 1 deg (a flat face
@@ -205,10 +216,7 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
     auto cloud = cropBox(*scene.cloud, cfg.localize.crop_box);
     auto planes = removePlanes(*cloud, cfg.localize.plane);
     const ScenePatch patch = makeScenePatch(planes.cloud);
-    Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
-    off.linear() =
-        Eigen::AngleAxisd(deg2rad(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-    off.translation() = Eigen::Vector3d(0.6, -0.5, 0.5);
+    const Eigen::Isometry3d off = smallOffset();
     for (const bool at_truth : {true, false}) {
       const Eigen::Isometry3d start = at_truth ? truth : truth * off;
       const auto icp = refineIcp(model, patch, start, cfg.localize.icp);
@@ -237,10 +245,7 @@ TEST(SyntheticBin, IcpStopsWhereAnEarlierHypothesisEnded) {
   const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
   auto planes = removePlanes(*cropBox(*scene.cloud, cfg.localize.crop_box), cfg.localize.plane);
   const ScenePatch patch = makeScenePatch(planes.cloud);
-  Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
-  off.linear() =
-      Eigen::AngleAxisd(deg2rad(2.0), Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  off.translation() = Eigen::Vector3d(0.6, -0.5, 0.5);
+  const Eigen::Isometry3d off = smallOffset();
   const Eigen::Isometry3d start = scene.instances[0].T_cam_obj * off;
   const IcpConfig& icp = cfg.localize.icp;
   ASSERT_GT(icp.settled_mm, 0);
