@@ -1,7 +1,9 @@
 /// \file point_index.cpp
 #include "stages/point_index.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -16,11 +18,137 @@ namespace {
 /// The grid answers a query when at most this many rings of pixels hold its answer (at 0.7 mm
 /// per pixel, a radius of 20 mm); beyond, the k-d tree does.
 constexpr int kGridRings = 28;
+/// A uniform grid answers a query whose sphere overlaps at most this many cells per axis.
+constexpr int kMaxCellsPerAxis = 4;
+/// At most this many cells in the uniform grid's box (their offsets: 16 MB).
+constexpr double kMaxCells = 4.0 * 1024 * 1024;
+
+/// The same squared distance as nanoflann's L2_Simple_Adaptor, in the same order, in float.
+inline float squaredDistance(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+  const float dx = a.x() - b.x(), dy = a.y() - b.y(), dz = a.z() - b.z();
+  float d = dx * dx;
+  d += dy * dy;
+  d += dz * dz;
+  return d;
+}
+
+/// The k smallest squared distances offered, ascending, below a starting bound; of equal
+/// distances the first offered stays ahead (nanoflann's KNNResultSet and KWithin below).
+struct KSmallest {
+  float bound;
+  std::size_t k;
+  float* d;
+  std::size_t* i;
+  std::size_t count = 0;
+  float worst() const { return count == k ? d[k - 1] : bound; }
+  void offer(float d2, std::size_t index) {
+    if (!(d2 < worst())) return;
+    std::size_t j = count < k ? count++ : k - 1;
+    for (; j > 0 && d2 < d[j - 1]; --j) {
+      d[j] = d[j - 1];
+      i[j] = i[j - 1];
+    }
+    d[j] = d2;
+    i[j] = index;
+  }
+};
+
+/// Points sorted by the cubic cell they lie in, with each cell's first point (CSR): the cells
+/// of one row along x hold consecutive points, so a query scans one run per (y, z).
+class UniformGrid {
+ public:
+  UniformGrid(const std::vector<Eigen::Vector3f>& points, double cell) {
+    if (points.empty() || !(cell > 0)) return;
+    Eigen::Vector3d lo = points[0].cast<double>(), hi = lo;
+    for (const auto& p : points) {
+      lo = lo.cwiseMin(p.cast<double>());
+      hi = hi.cwiseMax(p.cast<double>());
+    }
+    const Eigen::Vector3d extent = hi - lo;
+    auto cells = [&](double h) { return ((extent / h).array().floor() + 1.0).matrix().eval(); };
+    double h = cell;
+    if (cells(h).prod() > kMaxCells) h *= std::cbrt(cells(h).prod() / kMaxCells) * 1.01;
+    const Eigen::Vector3d n = cells(h);
+    origin_ = lo;
+    h_ = h;
+    inv_h_ = 1.0 / h;
+    n_ = n.cast<int>();
+    const std::size_t total = static_cast<std::size_t>(n_.x()) * n_.y() * n_.z();
+    std::vector<std::uint32_t> cell_of(points.size());
+    start_.assign(total + 1, 0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3i c = cellOf(points[i].cast<double>());
+      cell_of[i] = static_cast<std::uint32_t>(linear(c.x(), c.y(), c.z()));
+      ++start_[cell_of[i] + 1];
+    }
+    for (std::size_t c = 0; c < total; ++c) start_[c + 1] += start_[c];
+    p_.resize(points.size());
+    id_.resize(points.size());
+    std::vector<std::uint32_t> next(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < points.size(); ++i) {  // stable: index order within a cell
+      const std::uint32_t at = next[cell_of[i]]++;
+      p_[at] = points[i];
+      id_[at] = static_cast<std::uint32_t>(i);
+    }
+  }
+  bool ok() const { return !p_.empty(); }
+  double cell() const { return h_; }
+
+  /// The k nearest points within the bound (squared, float) into `result`, ids being
+  /// indices into the points given to the constructor. False when the query's sphere
+  /// overlaps too many cells (the caller asks the tree); true with nothing found when it lies
+  /// off the grid.
+  bool search(const Eigen::Vector3d& q, double radius, KSmallest& result) const {
+    if (!q.allFinite() || !(radius >= 0)) return false;
+    // A point within the radius lies within radius of q along every axis; the slack covers
+    // the float rounding of the distances the caller compares against the radius.
+    const double reach = radius + 1e-3;
+    Eigen::Vector3i a, b;
+    for (int k = 0; k < 3; ++k) {
+      const double from = std::floor((q[k] - reach - origin_[k]) * inv_h_);
+      const double to = std::floor((q[k] + reach - origin_[k]) * inv_h_);
+      if (to < 0 || from > n_[k] - 1) return true;  // off the grid: no point within reach
+      a[k] = static_cast<int>(std::max(from, 0.0));
+      b[k] = static_cast<int>(std::min(to, static_cast<double>(n_[k] - 1)));
+      if (b[k] - a[k] + 1 > kMaxCellsPerAxis) return false;
+    }
+    const Eigen::Vector3f qf = q.cast<float>();
+    for (int z = a.z(); z <= b.z(); ++z)
+      for (int y = a.y(); y <= b.y(); ++y) {
+        const std::size_t row = linear(0, y, z);
+        const std::uint32_t end = start_[row + static_cast<std::size_t>(b.x()) + 1];
+        for (std::uint32_t j = start_[row + static_cast<std::size_t>(a.x())]; j < end; ++j)
+          result.offer(squaredDistance(qf, p_[j]), id_[j]);
+      }
+    return true;
+  }
+
+ private:
+  Eigen::Vector3i cellOf(const Eigen::Vector3d& p) const {
+    Eigen::Vector3i c;
+    for (int k = 0; k < 3; ++k)
+      c[k] = std::clamp(static_cast<int>(std::floor((p[k] - origin_[k]) * inv_h_)), 0, n_[k] - 1);
+    return c;
+  }
+  std::size_t linear(int x, int y, int z) const {
+    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(n_.y()) +
+            static_cast<std::size_t>(y)) *
+               static_cast<std::size_t>(n_.x()) +
+           static_cast<std::size_t>(x);
+  }
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  double h_ = 0, inv_h_ = 0;
+  Eigen::Vector3i n_ = Eigen::Vector3i::Zero();
+  std::vector<std::uint32_t> start_;
+  std::vector<Eigen::Vector3f> p_;
+  std::vector<std::uint32_t> id_;
+};
 }  // namespace
 
 struct PointIndex::Impl {
   CloudConstPtr cloud;
   std::optional<PixelGrid> grid;  ///< answers first when the cloud is one camera grid
+  std::optional<UniformGrid> cells;  ///< or this, for small radii
   /// nanoflann's dataset interface over the finite points.
   struct Points {
     std::vector<Eigen::Vector3f> p;
@@ -72,6 +200,13 @@ PointIndex::PointIndex(const CloudConstPtr& cloud, const std::optional<Intrinsic
   impl_ = std::move(impl);
 }
 
+PointIndex::PointIndex(const CloudConstPtr& cloud, double cell_mm) : PointIndex(cloud) {
+  if (!impl_ || !(cell_mm > 0)) return;
+  auto impl = std::const_pointer_cast<Impl>(impl_);  // not shared yet: this object made it
+  impl->cells.emplace(impl->points.p, cell_mm);
+  if (!impl->cells->ok()) impl->cells.reset();
+}
+
 bool PointIndex::nearest(const Eigen::Vector3d& q, std::size_t& index,
                          double& squared_distance) const {
   if (!impl_) return false;
@@ -118,12 +253,24 @@ bool PointIndex::nearestWithin(const Eigen::Vector3d& q, double squared_radius,
       return true;
     }
   }
-  const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
-                          static_cast<float>(q.z())};
   // Just above the bound in float, so a point at exactly the radius is seen; the caller's
   // test in double then decides as it would after nearest().
-  NearestWithin result{std::nextafter(static_cast<float>(squared_radius),
-                                      std::numeric_limits<float>::infinity())};
+  const float bound =
+      std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity());
+  if (impl_->cells) {
+    float d2 = 0;
+    std::size_t i = 0;
+    KSmallest result{bound, 1, &d2, &i};
+    if (impl_->cells->search(q, std::sqrt(squared_radius), result)) {
+      if (result.count == 0 || static_cast<double>(d2) > squared_radius) return false;
+      index = impl_->original[i];
+      squared_distance = d2;
+      return true;
+    }
+  }
+  const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                          static_cast<float>(q.z())};
+  NearestWithin result{bound};
   impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
   if (!result.found || static_cast<double>(result.worst) > squared_radius) return false;
   index = impl_->original[result.index];
@@ -170,11 +317,23 @@ std::size_t PointIndex::nearestKWithin(const Eigen::Vector3d& q, std::size_t k,
       return m;
     }
   }
+  const float bound =
+      std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity());
+  if (impl_->cells) {
+    KSmallest result{bound, k, squared_distances, indices};
+    if (impl_->cells->search(q, std::sqrt(squared_radius), result)) {
+      std::size_t n = 0;
+      for (; n < result.count; ++n) {
+        if (static_cast<double>(squared_distances[n]) > squared_radius) break;
+        if (points) points[n] = impl_->points.p[indices[n]];
+        indices[n] = impl_->original[indices[n]];
+      }
+      return n;
+    }
+  }
   const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
                           static_cast<float>(q.z())};
-  KWithin result{
-      std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity()), k,
-      squared_distances, indices};
+  KWithin result{bound, k, squared_distances, indices};
   impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
   std::size_t n = 0;
   for (; n < result.count; ++n) {
@@ -264,5 +423,7 @@ std::size_t PointIndex::within(const Eigen::Vector3f& q, float squared_radius,
 }
 
 bool PointIndex::empty() const { return !impl_; }
+
+double PointIndex::cellSize() const { return impl_ && impl_->cells ? impl_->cells->cell() : 0.0; }
 
 }  // namespace binpick

@@ -27,6 +27,13 @@ class PointIndex {
   /// pinhole, go to the tree.
   explicit PointIndex(const CloudConstPtr& cloud,
                       const std::optional<Intrinsics>& grid = std::nullopt);
+  /// Indexes the finite points of `cloud` in cubic cells of `cell_mm` as well (a uniform grid,
+  /// points sorted by cell; for a fixed model, whose ICP queries all have small radii):
+  /// nearestWithin() and nearestKWithin() scan the cells that the query's sphere overlaps,
+  /// a few contiguous runs of points, and give the tree's answer (ties aside). A radius wider
+  /// than about two cells goes to the tree. Cells grow when the box would need more than
+  /// 4 M of them; a cell of 0 or less makes it a plain tree.
+  PointIndex(const CloudConstPtr& cloud, double cell_mm);
 
   /// The point of the cloud nearest to q: its index and squared distance (mm^2). False when
   /// the index is empty.
@@ -55,6 +62,8 @@ class PointIndex {
                              std::size_t* indices, float* squared_distances,
                              Eigen::Vector3f* points = nullptr) const;
   bool empty() const;
+  /// The uniform grid's cell edge (mm) after any growth; 0 without one.
+  double cellSize() const;
 
  private:
   struct Impl;

@@ -95,6 +95,66 @@ TEST(PointIndex, NearestKWithinAreTheKNearestInOrder) {
   EXPECT_GT(partial, 100);  // some queries have fewer than k within the radius
 }
 
+TEST(PointIndex, CellsGiveTheTreeNearestPoints) {
+  // The sheet with NaN points among it, and a copy spread over 20 m, whose cells must grow.
+  auto near = sheet(7);
+  for (std::size_t i = 0; i < near->size(); i += 50) (*near)[i].x = std::nanf("");
+  auto wide = std::make_shared<Cloud>(*near);
+  wide->push_back(Point(-10000, -10000, 0));
+  wide->push_back(Point(10000, 10000, 5000));
+  struct Case {
+    CloudPtr cloud;
+    double cell;
+  };
+  for (const Case& c : {Case{near, 2.0}, Case{near, 0.5}, Case{wide, 2.0}}) {
+    const PointIndex cells(c.cloud, c.cell), tree(c.cloud);
+    if (c.cloud == near) {
+      EXPECT_EQ(cells.cellSize(), c.cell);
+    } else {
+      EXPECT_GT(cells.cellSize(), 2.0 * c.cell);  // 20 m at 2 mm would be 10^13 cells
+    }
+    EXPECT_EQ(tree.cellSize(), 0.0);
+    std::size_t found = 0, ties = 0, total = 0;
+    for (const auto& q0 : queries(3000, 8)) {
+      for (const double lift : {0.0, 0.3, 3.0, 500.0}) {  // on the sheet, above it, far off
+        const Eigen::Vector3d q = q0 + Eigen::Vector3d(0, 0, lift);
+        for (const double radius : {0.4, 1.0, 2.0, 3.0, 9.0}) {  // 9 mm: too many cells, tree
+          const double r2 = radius * radius;
+          for (const std::size_t k : {std::size_t{1}, std::size_t{5}}) {
+            std::size_t ci[5], ti[5];
+            float cd[5], td[5];
+            Eigen::Vector3f cp[5];
+            const std::size_t cn = cells.nearestKWithin(q, k, r2, ci, cd, cp);
+            ASSERT_EQ(cn, tree.nearestKWithin(q, k, r2, ti, td))
+                << q.transpose() << " r " << radius;
+            ++total;
+            found += cn > 0;
+            for (std::size_t m = 0; m < cn; ++m) {
+              ASSERT_EQ(cd[m], td[m]);  // the same float arithmetic, bit for bit
+              EXPECT_EQ(cp[m], (*c.cloud)[ci[m]].getVector3fMap());
+              const bool tie = (m > 0 && cd[m - 1] == cd[m]) || (m + 1 < cn && cd[m + 1] == cd[m]);
+              ties += tie;
+              if (!tie) {
+                EXPECT_EQ(ci[m], ti[m]);
+              }
+            }
+          }
+          std::size_t cj = 0, tj = 0;
+          double cd2 = 0, td2 = 0;
+          const bool cw = cells.nearestWithin(q, r2, cj, cd2);
+          ASSERT_EQ(cw, tree.nearestWithin(q, r2, tj, td2));
+          if (cw) {
+            EXPECT_EQ(cd2, td2);
+          }
+        }
+      }
+    }
+    EXPECT_GT(found, total / 4);      // the queries on and near the sheet
+    EXPECT_LT(found, total * 3 / 4);  // and the far ones, which find nothing
+    EXPECT_LT(ties, total / 100);
+  }
+}
+
 TEST(MovingNearest, SameAnswersAsAFreshSearchEveryRoundWithFewerSearches) {
   const auto cloud = sheet(5);
   const PointIndex index(cloud);
