@@ -96,6 +96,7 @@ localize:
     ambiguity_deg: 10.0              # ... and this far in rotation: no pick
   model:
     sample_spacing_mm: 1.0
+    polish_spacing_mm: 0.5           # the polish's own sample: off > 1 mm / 1 deg 15 -> 4 on 201-220
     max_samples: 200000
     verify_spacing_mm: 2.0
     symmetry: none                   # the L-bracket has no rotational symmetry

@@ -128,6 +128,7 @@ void validate(const AppConfig& c) {
   positive(l.verify.inlier_mm, "localize.verify.inlier_mm");
   positive(l.model.sample_spacing_mm, "localize.model.sample_spacing_mm");
   positive(l.model.verify_spacing_mm, "localize.model.verify_spacing_mm");
+  atLeast(l.model.polish_spacing_mm, 0, "localize.model.polish_spacing_mm");
   validateCell(c);
 }
 

@@ -1,11 +1,12 @@
 #include "binpick/model_io.hpp"
 
-#include "binpick/mesh.hpp"
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+
+#include "binpick/mesh.hpp"
+#include "stages/ppf.hpp"
 
 namespace binpick {
 
@@ -41,7 +42,21 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
         auto w = checkExtent(*s.points, units, CloudRole::Model, path);
         warnings->insert(warnings->end(), w.begin(), w.end());
       }
-      return prepareModel(s.points, s.normals, config, name);
+      Model m = prepareModel(s.points, s.normals, config, name);
+      const double polish = config.model.polish_spacing_mm;
+      if (polish > 0 && polish < spacing && config.icp.polish_iterations > 0) {
+        // The polish's sample: four random points per polish_spacing^2, thinned to the one
+        // nearest each voxel's centre. A random sample alone is clumpy, and on a noise-free part
+        // its clumps at the edges of a face held the polish 0.4 deg off the truth.
+        const auto dense = static_cast<std::size_t>(
+            std::clamp(4.0 * area / (polish * polish), 100.0,
+                       4.0 * static_cast<double>(config.model.max_samples)));
+        const SurfaceSample p = sampleSurface(mesh, dense, 2);
+        const std::vector<int> even = voxelSample(*p.points, *p.normals, polish);
+        m.polish_points = std::make_shared<Cloud>(*p.points, even);
+        m.polish_normals = std::make_shared<NormalCloud>(*p.normals, even);
+      }
+      return m;
     }
     const CloudPtr cloud = loadCloud(path, units, CloudRole::Model, warnings);
     return prepareModel(cloud, nullptr, config, name);

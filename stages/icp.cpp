@@ -217,17 +217,21 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
 }
 /// Fine point-to-point pass (`iterations`) then the final point-to-plane pass, from T.
 bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& config,
-                  int iterations, bool dense, Eigen::Isometry3d& T, IcpResult& r) {
+                  int iterations, bool dense, Eigen::Isometry3d& T, IcpResult& r,
+                  bool polish = false) {
   const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
   // Point to point, model onto scene (full surface, or the subsample). Only the model points the
   // camera sees take part: hidden faces would be pulled onto whatever lies behind the part. Model
   // points beyond the edge of the seen surface pull the part into place in the plane of a flat
   // face, which scene-to-model matching cannot see; that pull is weak (only the edges carry it),
   // so this pass converges slowly in the plane and gets its own iteration count.
-  auto source = dense ? visibleModel(*model.points, *model.normals, model, T, cos_max,
-                                     config.visibility_cell_mm)
-                      : visibleModel(*model.verify_points, *model.verify_normals, model, T, cos_max,
-                                     config.visibility_cell_mm);
+  const bool own = polish && model.polish_points && model.polish_normals;
+  auto source = own ? visibleModel(*model.polish_points, *model.polish_normals, model, T, cos_max,
+                                   config.visibility_cell_mm)
+                : dense ? visibleModel(*model.points, *model.normals, model, T, cos_max,
+                                       config.visibility_cell_mm)
+                        : visibleModel(*model.verify_points, *model.verify_normals, model, T,
+                                       cos_max, config.visibility_cell_mm);
   if (source.size() < 10) return false;
   const auto fine =
       align(source, scene, T, config.fine_distance_mm, iterations, config, &r.fitness, model);
@@ -304,7 +308,7 @@ IcpResult polishIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
   Eigen::Isometry3d T = T_init;
-  if (!fineAndFinal(model, scene, config, config.polish_iterations, true, T, r)) return r;
+  if (!fineAndFinal(model, scene, config, config.polish_iterations, true, T, r, true)) return r;
   r.converged = true;
   r.T = T;
   r.T_icp = T * T_init.inverse();

@@ -22,6 +22,7 @@ struct ModelConfig {
   std::string symmetry = "none";    ///< "none" or "axial_z" (rotationally symmetric about z)
   int views = 40;                   ///< mesh models: describe the part as seen from this many directions
   double view_cell_mm = 1.0;        ///< z-buffer cell of a view
+  double polish_spacing_mm = 0.5;   ///< mesh models: denser sample for the polish (0: none)
 };
 template <class V>
 void describe(V& v, ModelConfig& c) {
@@ -31,6 +32,11 @@ void describe(V& v, ModelConfig& c) {
   v("symmetry", c.symmetry, "", "\"none\" or \"axial_z\": the part is symmetric about its z axis");
   v("views", c.views, "", "mesh models: SHOT computed on this many simulated views (0: whole surface)");
   v("view_cell_mm", c.view_cell_mm, "mm", "mesh models: z-buffer cell size of a simulated view");
+  v("polish_spacing_mm", c.polish_spacing_mm, "mm",
+    "mesh models: the polish's point-to-point pass uses a second, denser and even surface sample "
+    "(one point per voxel of this size; when below sample_spacing_mm and the polish runs): the "
+    "position in the plane of a face seen head on rests on the model points at its edges, which "
+    "the sparse random sample leaves ragged; 0: the model points");
 }
 
 enum class Symmetry { None, AxialZ };
@@ -43,6 +49,8 @@ struct Model {
   NormalCloudPtr normals;            ///< outward (mesh) or towards the capturing camera (cloud)
   CloudPtr verify_points;            ///< subsample used by verification
   NormalCloudPtr verify_normals;
+  CloudPtr polish_points;  ///< denser surface sample for the polish; null: `points`
+  NormalCloudPtr polish_normals;
   std::shared_ptr<pcl::search::KdTree<Point>> tree;  ///< over points (PCL searches)
   PointIndex nearest;                ///< over points: the ICP's nearest neighbours
   Features features;                 ///< keypoints, SHOT, frames

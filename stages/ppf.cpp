@@ -10,10 +10,6 @@
 
 namespace binpick {
 
-namespace {
-constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
-
-/// One point per voxel of size `step` (the one nearest the voxel centre), as indices.
 std::vector<int> voxelSample(const Cloud& cloud, const NormalCloud& normals, double step) {
   std::unordered_map<std::uint64_t, std::pair<int, double>> best;
   best.reserve(cloud.size() / 4 + 1);
@@ -39,6 +35,9 @@ std::vector<int> voxelSample(const Cloud& cloud, const NormalCloud& normals, dou
   std::sort(out.begin(), out.end());  // deterministic order
   return out;
 }
+
+namespace {
+constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
 
 double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));

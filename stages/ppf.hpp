@@ -84,6 +84,11 @@ struct PpfModel {
   }
 };
 
+/// One point per voxel of size `step` (the finite point with a finite normal nearest the voxel
+/// centre), as indices in ascending order: PPF's sampling (Drost et al. sec. 3.1), and an even
+/// thinning of a dense random surface sample.
+std::vector<int> voxelSample(const Cloud& cloud, const NormalCloud& normals, double step);
+
 /// Samples the model surface and fills the table. Throws std::invalid_argument on empty input.
 std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
                                               double diameter, const PpfConfig& config);

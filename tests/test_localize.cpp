@@ -232,6 +232,49 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
   }
 }
 
+// The polish's own, denser surface sample (model.polish_spacing_mm): on a bin of the held-out
+// suite (seed 205, 9 parts) three accepted detections were 1.0-1.3 deg off with the 1 mm
+// sample alone, each turned about the viewing ray (the in-plane position of a face seen head
+// on rests on the model points at its edges). With the even 0.5 mm sample none is, and no part
+// is lost.
+TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  SynthConfig sc;
+  sc.count = 9;
+  sc.seed = 205;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  ASSERT_EQ(cfg.localize.model.polish_spacing_mm, 0.5);
+  struct Outcome {
+    int accepted = 0, right = 0;
+  };
+  const auto run = [&](double spacing) {
+    cfg.localize.model.polish_spacing_mm = spacing;
+    const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+    EXPECT_EQ(model.polish_points != nullptr, spacing > 0);
+    if (spacing > 0) {  // about (1 / 0.5)^2 = 4 times the points of the 1 mm sample
+      EXPECT_GT(model.polish_points->size(), 3 * model.points->size());
+    }
+    const auto r = localize(scene.cloud, model, cfg.localize);
+    Outcome o;
+    for (const auto& d : r.detections) {
+      ++o.accepted;
+      for (const auto& inst : scene.instances) {
+        const auto [t, rot] = poseError(model.symmetry, d.T_cam_obj, inst.T_cam_obj);
+        o.right += t <= 1.0 && rot <= deg2rad(1.0);
+      }
+    }
+    std::printf("polish sample %.1f mm: %d accepted, %d within 1 mm / 1 deg\n", spacing, o.accepted,
+                o.right);
+    return o;
+  };
+  const Outcome sparse = run(0.0), dense = run(0.5);
+  EXPECT_GE(sparse.accepted - sparse.right, 2);  // the case this guards: imprecise without it
+  EXPECT_GE(dense.accepted, sparse.accepted);
+  EXPECT_EQ(dense.right, dense.accepted);
+}
+
 // A hypothesis whose coarse pose lands where an earlier one ended gets no dense pass
 // (icp.settled_mm / settled_deg), and only then: a settled pose 10 mm away, or the check turned
 // off, leaves the refinement as it was, to the bit.
