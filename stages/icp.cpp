@@ -215,23 +215,18 @@ std::optional<Eigen::Isometry3d> alignToSurface(const std::vector<Eigen::Vector3
   }
   return step;
 }
-/// Fine point-to-point pass (`iterations`) then the final point-to-plane pass, from T.
+/// Fine point-to-point pass (`iterations`, with the model sample `points` / `normals`) then the
+/// final point-to-plane pass, from T.
 bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& config,
-                  int iterations, bool dense, Eigen::Isometry3d& T, IcpResult& r,
-                  bool polish = false) {
+                  int iterations, const Cloud& points, const NormalCloud& normals,
+                  Eigen::Isometry3d& T, IcpResult& r) {
   const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
   // Point to point, model onto scene (full surface, or the subsample). Only the model points the
   // camera sees take part: hidden faces would be pulled onto whatever lies behind the part. Model
   // points beyond the edge of the seen surface pull the part into place in the plane of a flat
   // face, which scene-to-model matching cannot see; that pull is weak (only the edges carry it),
   // so this pass converges slowly in the plane and gets its own iteration count.
-  const bool own = polish && model.polish_points && model.polish_normals;
-  auto source = own ? visibleModel(*model.polish_points, *model.polish_normals, model, T, cos_max,
-                                   config.visibility_cell_mm)
-                : dense ? visibleModel(*model.points, *model.normals, model, T, cos_max,
-                                       config.visibility_cell_mm)
-                        : visibleModel(*model.verify_points, *model.verify_normals, model, T,
-                                       cos_max, config.visibility_cell_mm);
+  auto source = visibleModel(points, normals, model, T, cos_max, config.visibility_cell_mm);
   if (source.size() < 10) return false;
   const auto fine =
       align(source, scene, T, config.fine_distance_mm, iterations, config, &r.fitness, model);
@@ -294,7 +289,10 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
       }
     }
   }
-  if (!fineAndFinal(model, scene, config, config.fine_iterations, config.dense_fine_pass, T, r))
+  const bool dense = config.dense_fine_pass;
+  if (!fineAndFinal(model, scene, config, config.fine_iterations,
+                    dense ? *model.points : *model.verify_points,
+                    dense ? *model.normals : *model.verify_normals, T, r))
     return r;
   r.converged = true;
   r.T = T;
@@ -308,7 +306,12 @@ IcpResult polishIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
   Eigen::Isometry3d T = T_init;
-  if (!fineAndFinal(model, scene, config, config.polish_iterations, true, T, r, true)) return r;
+  // The polish's own, denser and even sample when the model has one (model.polish_spacing_mm).
+  const bool own = model.polish_points && model.polish_normals;
+  if (!fineAndFinal(model, scene, config, config.polish_iterations,
+                    own ? *model.polish_points : *model.points,
+                    own ? *model.polish_normals : *model.normals, T, r))
+    return r;
   r.converged = true;
   r.T = T;
   r.T_icp = T * T_init.inverse();

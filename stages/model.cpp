@@ -55,7 +55,7 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
   m.tree = std::make_shared<pcl::search::KdTree<Point>>();
   m.tree->setInputCloud(m.points);
   // The final ICP pass's queries (MovingNearest searches within 1.5 times its distance) scan the
-  // few cells of a uniform grid of that size instead of descending the tree.
+  // few cells of a uniform grid (cells of twice that distance) instead of descending the tree.
   m.nearest = PointIndex(m.points, 2.0 * config.icp.final_distance_mm);
 
   // Verification subsample: the point nearest to each voxel centroid, keeping its normal.

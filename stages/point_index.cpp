@@ -33,7 +33,7 @@ inline float squaredDistance(const Eigen::Vector3f& a, const Eigen::Vector3f& b)
 }
 
 /// The k smallest squared distances offered, ascending, below a starting bound; of equal
-/// distances the first offered stays ahead (nanoflann's KNNResultSet and KWithin below).
+/// distances the first offered stays ahead, as in nanoflann's KNNResultSet.
 struct KSmallest {
   float bound;
   std::size_t k;
@@ -220,84 +220,22 @@ bool PointIndex::nearest(const Eigen::Vector3d& q, std::size_t& index,
   return true;
 }
 
-namespace {
-/// A nanoflann result set for the one nearest point within a bound: the bound is its worst
-/// distance from the start, so the search never enters a cell farther than it.
-struct NearestWithin {
-  float worst;
-  std::size_t index = 0;
-  bool found = false;
-  bool full() const { return found; }
-  float worstDist() const { return worst; }
-  bool addPoint(float d2, std::size_t i) {
-    if (d2 < worst) {  // strictly nearer, as nanoflann's KNNResultSet: the first of ties wins
-      worst = d2;
-      index = i;
-      found = true;
-    }
-    return true;
-  }
-};
-}  // namespace
-
 bool PointIndex::nearestWithin(const Eigen::Vector3d& q, double squared_radius,
                                std::size_t& index, double& squared_distance) const {
-  if (!impl_ || !(squared_radius >= 0)) return false;
-  if (impl_->grid) {
-    std::size_t n = 0;
-    float d2 = 0;
-    if (impl_->grid->nearestKWithin(q.cast<float>(), 1, squared_radius, kGridRings, &index, &d2,
-                                    n) > 0) {
-      if (n == 0 || static_cast<double>(d2) > squared_radius) return false;
-      squared_distance = d2;
-      return true;
-    }
-  }
-  // Just above the bound in float, so a point at exactly the radius is seen; the caller's
-  // test in double then decides as it would after nearest().
-  const float bound =
-      std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity());
-  if (impl_->cells) {
-    float d2 = 0;
-    std::size_t i = 0;
-    KSmallest result{bound, 1, &d2, &i};
-    if (impl_->cells->search(q, std::sqrt(squared_radius), result)) {
-      if (result.count == 0 || static_cast<double>(d2) > squared_radius) return false;
-      index = impl_->original[i];
-      squared_distance = d2;
-      return true;
-    }
-  }
-  const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
-                          static_cast<float>(q.z())};
-  NearestWithin result{bound};
-  impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
-  if (!result.found || static_cast<double>(result.worst) > squared_radius) return false;
-  index = impl_->original[result.index];
-  squared_distance = result.worst;
+  float d2 = 0;
+  if (nearestKWithin(q, 1, squared_radius, &index, &d2) == 0) return false;
+  squared_distance = d2;
   return true;
 }
 
 namespace {
-/// A nanoflann result set for the k nearest points within a bound, nearest first; of equal
-/// distances the first found stays ahead, as in nanoflann's KNNResultSet.
-struct KWithin {
-  float bound;
-  std::size_t k;
-  float* d;
-  std::size_t* i;
-  std::size_t count = 0;
+/// KSmallest as a nanoflann result set: the k nearest points within a bound, nearest first.
+/// nanoflann offers only points nearer than worstDist(), which is KSmallest's own test.
+struct KWithin : KSmallest {
   bool full() const { return count == k; }
-  float worstDist() const { return count == k ? d[k - 1] : bound; }
+  float worstDist() const { return worst(); }
   bool addPoint(float d2, std::size_t index) {
-    if (count == k && !(d2 < d[k - 1])) return true;
-    std::size_t j = count < k ? count++ : k - 1;
-    for (; j > 0 && d2 < d[j - 1]; --j) {
-      d[j] = d[j - 1];
-      i[j] = i[j - 1];
-    }
-    d[j] = d2;
-    i[j] = index;
+    offer(d2, index);
     return true;
   }
 };
@@ -317,24 +255,16 @@ std::size_t PointIndex::nearestKWithin(const Eigen::Vector3d& q, std::size_t k,
       return m;
     }
   }
+  // Just above the bound in float, so a point at exactly the radius is seen; the test in
+  // double below then decides as it would after nearest().
   const float bound =
       std::nextafter(static_cast<float>(squared_radius), std::numeric_limits<float>::infinity());
-  if (impl_->cells) {
-    KSmallest result{bound, k, squared_distances, indices};
-    if (impl_->cells->search(q, std::sqrt(squared_radius), result)) {
-      std::size_t n = 0;
-      for (; n < result.count; ++n) {
-        if (static_cast<double>(squared_distances[n]) > squared_radius) break;
-        if (points) points[n] = impl_->points.p[indices[n]];
-        indices[n] = impl_->original[indices[n]];
-      }
-      return n;
-    }
+  KWithin result{{bound, k, squared_distances, indices}};
+  if (!impl_->cells || !impl_->cells->search(q, std::sqrt(squared_radius), result)) {
+    const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                            static_cast<float>(q.z())};
+    impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
   }
-  const float query[3] = {static_cast<float>(q.x()), static_cast<float>(q.y()),
-                          static_cast<float>(q.z())};
-  KWithin result{bound, k, squared_distances, indices};
-  impl_->tree().findNeighbors(result, query, nanoflann::SearchParams());
   std::size_t n = 0;
   for (; n < result.count; ++n) {
     if (static_cast<double>(squared_distances[n]) > squared_radius) break;

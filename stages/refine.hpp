@@ -102,7 +102,9 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
                     const IcpConfig& config, const std::vector<Eigen::Isometry3d>& settled = {});
 
 /// The fine and final passes again from an accepted pose, with polish_iterations point-to-point
-/// iterations: only the few accepted detections pay for the slow in-plane convergence.
+/// iterations: only the few accepted detections pay for the slow in-plane convergence. The
+/// point-to-point pass uses model.polish_points when the model has them (an even 0.5 mm sample
+/// of the mesh: the in-plane pose of a face seen head on rests on the points at its edges).
 IcpResult polishIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
                     const IcpConfig& config);
 
