@@ -111,7 +111,7 @@ TEST(PointIndex, CellsGiveTheTreeNearestPoints) {
     if (c.cloud == near) {
       EXPECT_EQ(cells.cellSize(), c.cell);
     } else {
-      EXPECT_GT(cells.cellSize(), 2.0 * c.cell);  // 20 m at 2 mm would be 10^13 cells
+      EXPECT_GT(cells.cellSize(), 2.0 * c.cell);  // 20 x 20 x 5 m at 2 mm: 2.5e11 cells
     }
     EXPECT_EQ(tree.cellSize(), 0.0);
     std::size_t found = 0, ties = 0, total = 0;
