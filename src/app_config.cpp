@@ -129,6 +129,20 @@ void validate(const AppConfig& c) {
   positive(l.model.sample_spacing_mm, "localize.model.sample_spacing_mm");
   positive(l.model.verify_spacing_mm, "localize.model.verify_spacing_mm");
   atLeast(l.model.polish_spacing_mm, 0, "localize.model.polish_spacing_mm");
+  atLeast(l.ppf.boundary_weight, 0, "localize.ppf.boundary_weight");
+  if (!(l.ppf.edge_angle_deg > 0 && l.ppf.edge_angle_deg < 180))
+    throw ConfigError(
+        "config key 'localize.ppf.edge_angle_deg': expected 0 to 180 (exclusive), got " +
+        std::to_string(l.ppf.edge_angle_deg));
+  positive(l.ppf.boundary_jump_mm, "localize.ppf.boundary_jump_mm");
+  if (!(l.verify.max_edge_continued >= 0 && l.verify.max_edge_continued <= 1))
+    throw ConfigError("config key 'localize.verify.max_edge_continued': expected 0 to 1, got " +
+                      std::to_string(l.verify.max_edge_continued));
+  positive(l.verify.edge_offset_mm, "localize.verify.edge_offset_mm");
+  if (!(l.rank.max_interpenetration >= 0 && l.rank.max_interpenetration <= 1))
+    throw ConfigError("config key 'localize.rank.max_interpenetration': expected 0 to 1, got " +
+                      std::to_string(l.rank.max_interpenetration));
+  atLeast(l.rank.interpenetration_mm, 0, "localize.rank.interpenetration_mm");
   validateCell(c);
 }
 

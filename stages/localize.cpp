@@ -1,13 +1,14 @@
 #include "stages/localize.hpp"
 
-#include "binpick/pose.hpp"
-#include "stages/point_index.hpp"
-
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+
+#include "binpick/pose.hpp"
+#include "stages/point_index.hpp"
 
 namespace binpick {
 
@@ -66,6 +67,34 @@ double LocalizeResult::total_ms() const {
   return s;
 }
 
+namespace {
+/// The fraction of the model's verification points, posed at T_b, that lie more than `depth`
+/// inside the part posed at T_a. Inside: below the nearest surface point of A, against its
+/// outward normal; a point more than half the diameter from A's centre, or with no surface
+/// point of A within 2 * depth + the sample spacing (the walls' own half thickness bounds
+/// it for thin parts), is outside.
+double insideFraction(const Model& model, const Eigen::Isometry3d& T_a,
+                      const Eigen::Isometry3d& T_b, double depth) {
+  const Cloud& points = *model.verify_points;
+  if (points.empty() || !model.normals) return 0;
+  const Eigen::Isometry3d T_ab = T_a.inverse() * T_b;  // B's model frame into A's
+  const double reach = 0.5 * model.diameter;
+  const double search = 4.0 * depth + 2.0;
+  std::size_t inside = 0;
+  for (const auto& p : points) {
+    const Eigen::Vector3d q = T_ab * p.getVector3fMap().cast<double>();
+    if ((q - model.centroid).squaredNorm() > reach * reach) continue;
+    std::size_t j = 0;
+    double d2 = 0;
+    if (!model.nearest.nearestWithin(q, search * search, j, d2)) continue;
+    const Eigen::Vector3d s = (*model.points)[j].getVector3fMap().cast<double>();
+    const Eigen::Vector3d n = (*model.normals)[j].getNormalVector3fMap().cast<double>();
+    if ((q - s).dot(n) < -depth) ++inside;
+  }
+  return static_cast<double>(inside) / static_cast<double>(points.size());
+}
+}  // namespace
+
 void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& rejected,
                     const Model& model, const RankConfig& config) {
   std::stable_sort(accepted.begin(), accepted.end(),
@@ -91,9 +120,37 @@ void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& re
       ambiguous.push_back(false);
     }
   }
+  // Rigid parts do not overlap: of two that would, at least one pose is wrong.
+  std::vector<std::string> conflict(kept.size());
+  if (config.max_interpenetration < 1.0)
+    for (std::size_t j = 1; j < kept.size(); ++j)
+      for (std::size_t i = 0; i < j; ++i) {
+        if (ambiguous[i] || !conflict[i].empty()) continue;
+        if ((kept[i].T_cam_obj * model.centroid - kept[j].T_cam_obj * model.centroid).norm() >
+            model.diameter)
+          continue;
+        const double overlap = std::max(
+            insideFraction(model, kept[i].T_cam_obj, kept[j].T_cam_obj, config.interpenetration_mm),
+            insideFraction(model, kept[j].T_cam_obj, kept[i].T_cam_obj,
+                           config.interpenetration_mm));
+        if (overlap <= config.max_interpenetration) continue;
+        char why[160];
+        std::snprintf(why, sizeof why, "would overlap %s detection (%.0f %% of a surface inside)",
+                      kept[j].score >= config.ambiguity_ratio * kept[i].score
+                          ? "another, nearly as good,"
+                          : "a better",
+                      100.0 * overlap);
+        conflict[j] = why;
+        if (kept[j].score >= config.ambiguity_ratio * kept[i].score) conflict[i] = why;
+        break;
+      }
   accepted.clear();
   for (std::size_t k = 0; k < kept.size(); ++k) {
-    if (ambiguous[k]) {
+    if (!conflict[k].empty()) {
+      kept[k].accepted = false;
+      kept[k].reason = conflict[k];
+      rejected.push_back(kept[k]);
+    } else if (ambiguous[k]) {
       kept[k].accepted = false;
       kept[k].reason = "ambiguous: a rival pose on the same part scores nearly as well";
       rejected.push_back(kept[k]);
@@ -171,10 +228,19 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals, grid); });
   std::vector<Hypothesis> hypotheses;
   if (ppf) {
+    // The region's silhouette in the raw scene, for the surface-to-boundary pairs.
+    PpfLines boundary;
+    if (config.ppf.boundary_weight > 0 && !model.ppf->edge_entries.empty() && view.organized &&
+        view.intrinsics)
+      boundary = timings.run("boundary", [&] {
+        return sceneBoundary(subset ? Cloud(*cluster, *subset) : *cluster, *view.organized,
+                             *view.intrinsics, model.ppf->distance_step,
+                             config.ppf.boundary_jump_mm);
+      });
     hypotheses = timings.run("ppf", [&] {
-      if (!subset) return matchPpf(*model.ppf, *cluster, *normals, config.ppf);
+      if (!subset) return matchPpf(*model.ppf, *cluster, *normals, config.ppf, &boundary);
       return matchPpf(*model.ppf, Cloud(*cluster, *subset), NormalCloud(*normals, *subset),
-                      config.ppf);
+                      config.ppf, &boundary);
     });
   } else {
     auto keypoints = timings.run("keypoints", [&] { return sampleKeypoints(*cluster, config.scene_keypoints); });

@@ -36,6 +36,8 @@ struct RankConfig {
   int max_detections = 50;
   double ambiguity_ratio = 0.8;     ///< a rival pose on the same part scoring this close ...
   double ambiguity_deg = 10.0;      ///< ... and this far off in rotation makes a part ambiguous
+  double max_interpenetration = 1.0;  ///< of a detection's surface inside another's; 1: no test
+  double interpenetration_mm = 1.5;   ///< inside: deeper than this below the other's surface
 };
 template <class V>
 void describe(V& v, RankConfig& c) {
@@ -44,6 +46,13 @@ void describe(V& v, RankConfig& c) {
   v("ambiguity_ratio", c.ambiguity_ratio, "",
     "reject a part when a rival pose on it scores at least this fraction of the best");
   v("ambiguity_deg", c.ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
+  v("max_interpenetration", c.max_interpenetration, "",
+    "two accepted detections whose parts would overlap, one with more than this fraction of its "
+    "surface inside the other (rigid parts cannot): the weaker one is rejected, or both when it "
+    "scores at least ambiguity_ratio of the other; 1 disables");
+  v("interpenetration_mm", c.interpenetration_mm, "mm",
+    "a surface point counts as inside another part when it lies deeper than this below its "
+    "surface");
 }
 
 /// Which matcher produces the pose hypotheses of a cluster.

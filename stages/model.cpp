@@ -78,6 +78,9 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
     }
   }
 
+  if (config.verify.max_edge_continued < 1.0)
+    m.edges = modelEdges(*m.points, *m.normals, config.model.verify_spacing_mm,
+                         config.ppf.edge_angle_deg);
   if (config.matcher.method == "ppf") {
     m.ppf = buildPpfModel(*m.points, *m.normals, m.diameter, config.ppf);
     return m;

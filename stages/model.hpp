@@ -56,6 +56,7 @@ struct Model {
   Features features;                 ///< keypoints, SHOT, frames
   std::shared_ptr<DescriptorIndex> index;
   std::shared_ptr<const PpfModel> ppf;  ///< point pair feature table (matcher "ppf")
+  PpfLines edges;  ///< convex edges, one per verify_spacing_mm (verification's silhouette test)
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
   Symmetry symmetry = Symmetry::None;

@@ -2,11 +2,15 @@
 
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <unordered_map>
+
+#include "stages/point_index.hpp"
 
 namespace binpick {
 
@@ -48,6 +52,21 @@ Eigen::Vector4d feature(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
                         const Eigen::Vector3d& p2, const Eigen::Vector3d& n2) {
   const Eigen::Vector3d d = p2 - p1;
   return {d.norm(), angleBetween(n1, d), angleBetween(n2, d), angleBetween(n1, n2)};
+}
+
+/// The angle between two lines (directions of either sign), in [0, pi/2].
+double lineAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), std::abs(a.dot(b)));
+}
+
+/// Surface-to-boundary feature (Choi, Taguchi, Tuzel, Liu, Ramalingam 2012, "Voting-based pose
+/// estimation for robotic assembly using a 3D sensor", sec. III-B): eq. 1 with the second
+/// point's normal replaced by its line direction t2, whose sign carries no meaning, so its two
+/// angles are between lines: (|d|, angle(n1, d), line angle(t2, d), line angle(n1, t2)).
+Eigen::Vector4d boundaryFeature(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                                const Eigen::Vector3d& p2, const Eigen::Vector3d& t2) {
+  const Eigen::Vector3d d = p2 - p1;
+  return {d.norm(), angleBetween(n1, d), lineAngle(t2, d), lineAngle(n1, t2)};
 }
 
 /// Moves p to the origin and turns n onto +x (Drost et al. sec. 3.3).
@@ -98,7 +117,161 @@ int neighbourCells(const PpfModel& m, const Eigen::Vector4d& f, double astep, lo
         }
   return n;
 }
+/// The pairs (r, i) of `refs` model reference points and `seconds` second points, in cells:
+/// feature(r, i) is the pair's feature (nullopt: no pair), alpha(r, i) its angle about the
+/// reference normal. Two passes (count, then place) fill each cell's run in pair order.
+template <class Feature, class Alpha>
+void fillTable(const PpfModel& m, std::size_t refs, std::size_t seconds, const Feature& feature,
+               const Alpha& alpha, std::vector<std::uint32_t>& first,
+               std::vector<PpfModel::Entry>& entries) {
+  const double astep = kTwoPi / m.angle_bins;
+  const std::size_t cells = static_cast<std::size_t>(m.distance_cells) *
+                            static_cast<std::size_t>(m.angle_cells * m.angle_cells * m.angle_cells);
+  std::vector<std::int32_t> cell_of(refs * seconds, -1);  // pair -> cell
+  first.assign(cells + 1, 0);
+  for (std::size_t r = 0; r < refs; ++r)
+    for (std::size_t i = 0; i < seconds; ++i) {
+      const std::optional<Eigen::Vector4d> f = feature(r, i);
+      if (!f) continue;
+      const long c =
+          m.cellOf(static_cast<int>((*f)[0] / m.distance_step), static_cast<int>((*f)[1] / astep),
+                   static_cast<int>((*f)[2] / astep), static_cast<int>((*f)[3] / astep));
+      cell_of[r * seconds + i] = static_cast<std::int32_t>(c);
+      if (c >= 0) ++first[static_cast<std::size_t>(c) + 1];
+    }
+  for (std::size_t c = 0; c < cells; ++c) first[c + 1] += first[c];
+  entries.resize(first[cells]);
+  std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+  for (std::size_t r = 0; r < refs; ++r)
+    for (std::size_t i = 0; i < seconds; ++i) {
+      const std::int32_t c = cell_of[r * seconds + i];
+      if (c < 0) continue;
+      entries[fill[static_cast<std::size_t>(c)]++] = {
+          static_cast<std::uint32_t>(r * static_cast<std::size_t>(m.angle_bins)),
+          static_cast<std::uint16_t>(alphaStep(alpha(r, i), m.alpha_steps))};
+    }
+}
+
+/// `lines` thinned to one per voxel of `step` (the one nearest the voxel's centre).
+PpfLines thinLines(const PpfLines& lines, double step) {
+  Cloud cloud;
+  NormalCloud directions;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const Eigen::Vector3f p = lines.points[i].cast<float>(), t = lines.directions[i].cast<float>();
+    cloud.push_back(Point(p.x(), p.y(), p.z()));
+    directions.push_back(pcl::Normal(t.x(), t.y(), t.z()));
+  }
+  PpfLines out;
+  const bool faces = lines.face_a.size() == lines.size() && lines.face_b.size() == lines.size();
+  for (const int i : voxelSample(cloud, directions, step)) {
+    const auto k = static_cast<std::size_t>(i);
+    out.points.push_back(lines.points[k]);
+    out.directions.push_back(lines.directions[k]);
+    if (faces) {
+      out.face_a.push_back(lines.face_a[k]);
+      out.face_b.push_back(lines.face_b[k]);
+    }
+  }
+  return out;
+}
 }  // namespace
+
+PpfLines modelEdges(const Cloud& points, const NormalCloud& normals, double step,
+                    double edge_angle_deg) {
+  PpfLines lines;
+  if (points.size() != normals.size() || points.size() < 2 || !(step > 0)) return lines;
+  const PointIndex index(CloudConstPtr(std::shared_ptr<const Cloud>(), &points));
+  // The sample's spacing: the median distance to the nearest point (of up to 2000 points).
+  std::vector<float> gaps;
+  {
+    std::size_t nn[2];
+    float d2[2];
+    for (std::size_t i = 0; i < points.size(); i += std::max<std::size_t>(1, points.size() / 2000))
+      if (pcl::isFinite(points[i]) && index.nearestK(points[i].getVector3fMap(), 2, nn, d2) == 2)
+        gaps.push_back(std::sqrt(d2[1]));
+  }
+  if (gaps.empty()) return lines;
+  std::nth_element(gaps.begin(), gaps.begin() + static_cast<long>(gaps.size() / 2), gaps.end());
+  const double radius = 2.5 * gaps[gaps.size() / 2];
+  const double cos_edge = std::cos(edge_angle_deg * kTwoPi / 360.0);
+  std::vector<std::pair<std::size_t, float>> near;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
+    const Eigen::Vector3d n = normals[i].getNormalVector3fMap().cast<double>().normalized();
+    if (!p.allFinite() || !n.allFinite()) continue;
+    index.within(points[i].getVector3fMap(), static_cast<float>(radius * radius), near);
+    for (const auto& [j, d2] : near) {
+      const Eigen::Vector3d q = points[j].getVector3fMap().cast<double>();
+      const Eigen::Vector3d m = normals[j].getNormalVector3fMap().cast<double>().normalized();
+      const double c = n.dot(m);
+      // Convex: the other face falls away behind this one's plane.
+      if (!m.allFinite() || !(c < cos_edge) || (q - p).dot(n) > 0) continue;
+      // The point nearest p on both planes: p + a n + b m with n.x = n.p and m.x = m.q.
+      const double b = m.dot(q - p) / (1.0 - c * c), a = -b * c;
+      lines.points.push_back(p + a * n + b * m);
+      lines.directions.push_back(n.cross(m).normalized());
+      lines.face_a.push_back(n);
+      lines.face_b.push_back(m);
+      break;
+    }
+  }
+  return thinLines(lines, step);
+}
+
+PpfLines sceneBoundary(const Cloud& region, const Cloud& raw, const Intrinsics& K, double step,
+                       double jump_mm) {
+  PpfLines out;
+  if (!raw.isOrganized() || raw.size() != static_cast<std::size_t>(raw.width) * raw.height ||
+      !(step > 0))
+    return out;
+  const int W = static_cast<int>(raw.width), H = static_cast<int>(raw.height);
+  auto silhouette = std::make_shared<Cloud>();
+  for (const Point& p : region) {
+    if (!pcl::isFinite(p) || !(p.z > 0)) continue;
+    const int u = static_cast<int>(std::lround(K.fx * p.x / p.z + K.cx));
+    const int v = static_cast<int>(std::lround(K.fy * p.y / p.z + K.cy));
+    if (u < 0 || v < 0 || u >= W || v >= H) continue;
+    const int s = std::max(1, static_cast<int>(std::lround(1.0 * K.fx / p.z)));  // about 1 mm
+    bool behind = false, in_front = false;
+    for (int dv = -s; dv <= s; dv += s)
+      for (int du = -s; du <= s; du += s) {
+        const int a = u + du, b = v + dv;
+        if ((du == 0 && dv == 0) || a < 0 || b < 0 || a >= W || b >= H) continue;
+        const Point& q = raw.at(a, b);
+        if (!pcl::isFinite(q) || q.z > p.z + jump_mm)
+          behind = true;
+        else if (q.z < p.z - jump_mm)
+          in_front = true;
+      }
+    if (behind && !in_front) silhouette->push_back(p);
+  }
+  if (silhouette->size() < 3) return out;
+  // The outline's direction at each thinned point: the principal axis of the silhouette
+  // points within `step`, when it has one (the largest spread at least 4x the next).
+  const PointIndex index(silhouette);
+  NormalCloud unused;
+  unused.resize(silhouette->size());
+  for (auto& n : unused) n.normal_x = n.normal_y = n.normal_z = 1.0f;
+  std::vector<std::pair<std::size_t, float>> near;
+  for (const int i : voxelSample(*silhouette, unused, step)) {
+    const Point& c = (*silhouette)[static_cast<std::size_t>(i)];
+    index.within(c.getVector3fMap(), static_cast<float>(step * step), near);
+    if (near.size() < 5) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& nb : near) mean += (*silhouette)[nb.first].getVector3fMap().cast<double>();
+    mean /= static_cast<double>(near.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& nb : near) {
+      const Eigen::Vector3d d = (*silhouette)[nb.first].getVector3fMap().cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    if (!(eig.eigenvalues()(2) >= 4.0 * eig.eigenvalues()(1))) continue;
+    out.points.push_back(c.getVector3fMap().cast<double>());
+    out.directions.push_back(eig.eigenvectors().col(2));
+  }
+  return out;
+}
 
 std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
                                               double diameter, const PpfConfig& config) {
@@ -120,45 +293,36 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
     N[i] = (*m->normals)[i].getNormalVector3fMap().cast<double>().normalized();
     m->to_local.push_back(toLocal(P[i], N[i]));
   }
-  const double astep = kTwoPi / config.angle_bins;
   m->distance_cells = static_cast<int>(diameter / m->distance_step) + 2;
   m->angle_cells = config.angle_bins / 2 + 2;
   // A power of two per bin (2^11 for 30 bins: 0.006 deg), so a vote's bin is a shift.
   m->alpha_shift = 0;
   while ((config.angle_bins << (m->alpha_shift + 1)) <= 65535) ++m->alpha_shift;
   m->alpha_steps = config.angle_bins << m->alpha_shift;
-  const std::size_t cells =
-      static_cast<std::size_t>(m->distance_cells) *
-      static_cast<std::size_t>(m->angle_cells * m->angle_cells * m->angle_cells);
-  // Two passes (count, then place) fill each cell's run in pair order.
-  std::vector<std::int32_t> cell_of(n * n, -1);  // pair -> cell
-  m->first.assign(cells + 1, 0);
-  for (std::size_t r = 0; r < n; ++r)
-    for (std::size_t i = 0; i < n; ++i) {
-      if (i == r) continue;
-      const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
-      const long c =
-          m->cellOf(static_cast<int>(f[0] / m->distance_step), static_cast<int>(f[1] / astep),
-                    static_cast<int>(f[2] / astep), static_cast<int>(f[3] / astep));
-      cell_of[r * n + i] = static_cast<std::int32_t>(c);
-      if (c >= 0) ++m->first[static_cast<std::size_t>(c) + 1];
-    }
-  for (std::size_t c = 0; c < cells; ++c) m->first[c + 1] += m->first[c];
-  m->entries.resize(m->first[cells]);
-  std::vector<std::uint32_t> fill(m->first.begin(), m->first.end() - 1);
-  for (std::size_t r = 0; r < n; ++r)
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::int32_t c = cell_of[r * n + i];
-      if (c < 0) continue;
-      m->entries[fill[static_cast<std::size_t>(c)]++] = {
-          static_cast<std::uint32_t>(r * static_cast<std::size_t>(config.angle_bins)),
-          static_cast<std::uint16_t>(alphaStep(alphaOf(m->to_local[r], P[i]), m->alpha_steps))};
-    }
+  fillTable(
+      *m, n, n,
+      [&](std::size_t r, std::size_t i) -> std::optional<Eigen::Vector4d> {
+        if (i == r) return std::nullopt;
+        return feature(P[r], N[r], P[i], N[i]);
+      },
+      [&](std::size_t r, std::size_t i) { return alphaOf(m->to_local[r], P[i]); }, m->first,
+      m->entries);
+  if (config.boundary_weight > 0) {
+    m->edges = modelEdges(points, normals, m->distance_step, config.edge_angle_deg);
+    fillTable(
+        *m, n, m->edges.size(),
+        [&](std::size_t r, std::size_t i) -> std::optional<Eigen::Vector4d> {
+          return boundaryFeature(P[r], N[r], m->edges.points[i], m->edges.directions[i]);
+        },
+        [&](std::size_t r, std::size_t i) { return alphaOf(m->to_local[r], m->edges.points[i]); },
+        m->edge_first, m->edge_entries);
+  }
   return m;
 }
 
 std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
-                                 const NormalCloud& normals, const PpfConfig& config) {
+                                 const NormalCloud& normals, const PpfConfig& config,
+                                 const PpfLines* boundary) {
   std::vector<Hypothesis> out;
   if (scene.size() != normals.size() || scene.empty() || model.points->empty()) return out;
   const auto idx = voxelSample(scene, normals, model.distance_step);
@@ -197,6 +361,9 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   const std::uint32_t max_cell = config.max_cell_pairs > 0
                                      ? static_cast<std::uint32_t>(config.max_cell_pairs)
                                      : std::numeric_limits<std::uint32_t>::max();
+  const bool use_boundary = boundary && config.boundary_weight > 0 && !model.edge_entries.empty();
+  const std::size_t nb = use_boundary ? boundary->size() : 0;
+  const auto boundary_weight = static_cast<float>(config.boundary_weight);
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, references, 4),
       [&](const tbb::blocked_range<std::size_t>& range) {
@@ -207,17 +374,18 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
           const std::size_t r = ri * stride;
           std::fill(acc.begin(), acc.end(), 0.0f);
           const Eigen::Isometry3d Ts = toLocal(P[r], N[r]);
-          for (std::size_t i = 0; i < n; ++i) {
-            if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
-            const Eigen::Vector4d f = feature(P[r], N[r], P[i], N[i]);
+          // One scene pair's votes: its feature's cells in one table, at its angle alpha_s.
+          const auto vote = [&](const Eigen::Vector4d& f, const Eigen::Vector3d& second,
+                                const std::vector<std::uint32_t>& firsts,
+                                const std::vector<PpfModel::Entry>& entries, float pair_weight,
+                                std::size_t salt) {
             long keys[16];
             const int nk = neighbourCells(model, f, astep, keys);
-            const int alpha_s = alphaStep(alphaOf(Ts, P[i]), steps);
+            const int alpha_s = alphaStep(alphaOf(Ts, second), steps);
             ++pair_id;
             for (int k = 0; k < nk; ++k) {
-              const std::uint32_t first = model.first[static_cast<std::size_t>(keys[k])];
-              const std::uint32_t count =
-                  model.first[static_cast<std::size_t>(keys[k]) + 1] - first;
+              const std::uint32_t first = firsts[static_cast<std::size_t>(keys[k])];
+              const std::uint32_t count = firsts[static_cast<std::size_t>(keys[k]) + 1] - first;
               if (count == 0 || count > max_cell) continue;
               // Cells crowded by flat-face pairs (but not beyond max_cell) say little: their
               // votes are weighted down in inverse proportion to their size.
@@ -225,20 +393,21 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
               float weight = crowded
                                  ? static_cast<float>(config.max_bucket) / static_cast<float>(count)
                                  : 1.0f;
+              weight *= pair_weight;
               std::uint32_t begin = first, step = 1;
               if (crowded && config.sample_crowded) {
                 // Every step-th pair, from an offset that depends on the scene pair only (not on
                 // the schedule), each with the weight the whole cell would have had per pair.
                 step = (count + static_cast<std::uint32_t>(config.max_bucket) - 1) /
                        static_cast<std::uint32_t>(config.max_bucket);
-                begin = first + static_cast<std::uint32_t>((r * 31 + i) % step);
+                begin = first + static_cast<std::uint32_t>(salt % step);
                 weight *= static_cast<float>(step);
               }
               // alpha = alpha_s - alpha_m, in fine steps; shifted by half a turn so that bin 0
               // starts at -pi as the peak's angle below expects.
               const int shift = alpha_s + steps + half;
               for (std::uint32_t q = begin; q < first + count; q += step) {
-                const PpfModel::Entry e = model.entries[q];
+                const PpfModel::Entry e = entries[q];
                 int a = shift - e.alpha;
                 if (a >= steps) a -= steps;
                 if (a >= steps) a -= steps;
@@ -248,6 +417,18 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
                 acc[cell] += weight;
               }
             }
+          };
+          for (std::size_t i = 0; i < n; ++i) {
+            if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
+            vote(feature(P[r], N[r], P[i], N[i]), P[i], model.first, model.entries, 1.0f,
+                 r * 31 + i);
+          }
+          // Surface to boundary: the silhouette points against the model's edges.
+          for (std::size_t b = 0; b < nb; ++b) {
+            const Eigen::Vector3d& q = boundary->points[b];
+            if ((q - P[r]).squaredNorm() > d2max) continue;
+            vote(boundaryFeature(P[r], N[r], q, boundary->directions[b]), q, model.edge_first,
+                 model.edge_entries, boundary_weight, r * 31 + n + b);
           }
           // The strongest peaks of this reference point (Drost: one; more keep the right pose when
           // a mirrored one wins the first place on a flat face).

@@ -28,6 +28,9 @@ struct PpfConfig {
   int peaks_per_reference = 1;  ///< accumulator peaks kept per scene reference point
   double peak_ratio = 0.7;      ///< a further peak needs this fraction of the first's votes
   bool sample_crowded = false;  ///< crowded cells: every k-th pair votes with weight 1
+  double boundary_weight = 0.0;   ///< weight of a surface-to-boundary pair's vote (0: none)
+  double edge_angle_deg = 60.0;   ///< model: a convex crease whose faces turn by more is an edge
+  double boundary_jump_mm = 4.0;  ///< scene: a depth step this deep behind a point bounds it
 };
 template <class V>
 void describe(V& v, PpfConfig& c) {
@@ -52,7 +55,27 @@ void describe(V& v, PpfConfig& c) {
     "a cell with more than max_bucket model pairs: every k-th of them votes with weight 1 (the "
     "same "
     "vote mass as weighting all of them, k times less work); false: all vote, weighted");
+  v("boundary_weight", c.boundary_weight, "",
+    "surface-to-boundary pairs (Choi 2012): a scene surface point and a point of the cluster's "
+    "silhouette vote with this weight for the model poses that put a model edge there (a part "
+    "that shows one flat face has no other pair that says how it is turned); 0: none");
+  v("edge_angle_deg", c.edge_angle_deg, "deg",
+    "model edges for the boundary pairs and the silhouette test (verify.max_edge_continued): "
+    "convex "
+    "creases whose two faces turn by more than this");
+  v("boundary_jump_mm", c.boundary_jump_mm, "mm",
+    "scene silhouette for the boundary pairs: a point is on it when the raw scene beside it "
+    "lies this much deeper, or holds no point (about 1 mm beside it)");
 }
+
+/// Points on lines, each with the line's direction (unit, sign arbitrary): a model's convex
+/// edges, or the silhouette of a scene region.
+struct PpfLines {
+  std::vector<Eigen::Vector3d> points, directions;
+  /// Model edges: the outward normals of the two faces that meet there (empty for a scene).
+  std::vector<Eigen::Vector3d> face_a, face_b;
+  std::size_t size() const { return points.size(); }
+};
 
 /// The model's table of quantized point pair features, built once: a dense array over the
 /// quantized feature space (distance x three angles, about 90 k cells for 30 angle steps), each
@@ -68,6 +91,11 @@ struct PpfModel {
   /// Cell c's pairs are entries[first[c]] .. entries[first[c + 1]] (in the order they were made).
   std::vector<std::uint32_t> first;
   std::vector<Entry> entries;
+  /// Surface-to-boundary pairs (reference: a sampled point, second: a point of `edges`), in the
+  /// same layout; their features have unsigned line angles (boundaryFeature).
+  PpfLines edges;
+  std::vector<std::uint32_t> edge_first;
+  std::vector<Entry> edge_entries;
   double distance_step = 1;  ///< mm
   double diameter = 0;
   int angle_bins = 30;
@@ -89,13 +117,33 @@ struct PpfModel {
 /// thinning of a dense random surface sample.
 std::vector<int> voxelSample(const Cloud& cloud, const NormalCloud& normals, double step);
 
+/// The convex edges of a dense surface sample with exact normals (a mesh's): where a point has a
+/// neighbour within 2.5 sample spacings (the median distance to the nearest point) whose normal
+/// turns by more than `edge_angle_deg` away from its own plane, the point's projection onto the
+/// two planes' intersection line, with that line's direction and the two normals; thinned to one
+/// per voxel of `step`.
+PpfLines modelEdges(const Cloud& points, const NormalCloud& normals, double step,
+                    double edge_angle_deg);
+
+/// The silhouette of a scene region (points of the organized `raw` scene, or a subset of them,
+/// `K` its intrinsics): points beside which, about 1 mm away in the image, the raw scene holds
+/// no point or one more than `jump_mm` deeper (the region lies in front there: an outline of
+/// the part, not of what hides it), with the direction of the outline (principal axis of the
+/// silhouette points within `step`; corners and scatter, without one, are left out); thinned to
+/// one per voxel of `step`.
+PpfLines sceneBoundary(const Cloud& region, const Cloud& raw, const Intrinsics& K, double step,
+                       double jump_mm);
+
 /// Samples the model surface and fills the table. Throws std::invalid_argument on empty input.
 std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
                                               double diameter, const PpfConfig& config);
 
 /// Pose hypotheses for one scene cluster (points with normals facing the camera), most votes
-/// first, clustered as in Drost et al. sec. 3.4.
+/// first, clustered as in Drost et al. sec. 3.4. With `boundary` (the cluster's silhouette,
+/// sceneBoundary) and boundary_weight > 0, each reference point also pairs with the silhouette
+/// points, against the model's surface-to-boundary table.
 std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
-                                 const NormalCloud& normals, const PpfConfig& config);
+                                 const NormalCloud& normals, const PpfConfig& config,
+                                 const PpfLines* boundary = nullptr);
 
 }  // namespace binpick

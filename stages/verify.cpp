@@ -126,6 +126,51 @@ Verification verifyHypothesis(const Model& model, const Eigen::Isometry3d& T_cam
       }
     }
   }
+  if (scene.organized && config.max_edge_continued < 1.0) {
+    // The silhouette test: where the posed model's outline runs along an edge whose one face
+    // the camera sees and whose other face it does not (turned away, or beyond
+    // max_incidence_deg), the scene just beyond the edge, in the seen face's plane, must lie
+    // deeper (the part ends there) or be hidden by something in front; at the face's own depth
+    // the surface goes on, and the model sits inside a larger face.
+    const auto& k = *scene.intrinsics;
+    for (std::size_t e = 0; e < model.edges.size(); ++e) {
+      const Eigen::Vector3d p = T_cam_obj * model.edges.points[e];
+      if (p.z() <= 0) continue;
+      const Eigen::Vector3d ray = p.normalized();
+      const Eigen::Vector3d a = R * model.edges.face_a[e], b = R * model.edges.face_b[e];
+      // One face seen well (within 60 deg of the ray), the other not at all.
+      const double ca = -a.dot(ray), cb = -b.dot(ray);
+      const bool a_seen = ca >= 0.5 && cb < cos_max, b_seen = cb >= 0.5 && ca < cos_max;
+      if (!a_seen && !b_seen) continue;
+      // An edge on the bin floor: the floor goes on beside it where the part stands on it.
+      bool on_support = false;
+      for (const auto& plane : scene.support_planes)
+        on_support |= std::abs(plane.head<3>().dot(p) + plane.w()) < config.depth_tolerance_mm;
+      if (on_support) continue;
+      const Eigen::Vector3d& seen = a_seen ? a : b;
+      const Eigen::Vector3d& unseen = a_seen ? b : a;
+      const Eigen::Vector3d out = (unseen - unseen.dot(seen) * seen).normalized();
+      const Eigen::Vector3d x = p + config.edge_offset_mm * out;
+      if (!(x.z() > 0)) continue;
+      const int u = static_cast<int>(std::lround(k.fx * x.x() / x.z() + k.cx));
+      const int vv = static_cast<int>(std::lround(k.fy * x.y() / x.z() + k.cy));
+      if (u < 0 || vv < 0 || u >= k.width || vv >= k.height) continue;
+      const auto& s = scene.organized->at(u, vv);
+      if (!pcl::isFinite(s)) {  // no return beyond the edge: an outline
+        ++v.edges_judged;
+        continue;
+      }
+      // Depth along the ray through the pixel, against the seen face's plane there.
+      const Eigen::Vector3d q = s.getVector3fMap().cast<double>();
+      const double denom = seen.dot(q);
+      if (std::abs(denom) < 1e-9) continue;
+      const double plane = seen.dot(p) / denom;       // the face's plane meets the ray at plane * q
+      const double dz = (1.0 - plane) * q.norm();     // > 0: the scene lies behind the plane
+      if (dz < -config.depth_tolerance_mm) continue;  // something in front: no evidence
+      ++v.edges_judged;
+      if (dz <= config.depth_tolerance_mm) ++v.edges_continued;
+    }
+  }
   const int seen = v.judged;  // supported, violating, and in-band misses
   v.inlier_fraction = seen ? static_cast<double>(v.supported) / seen : 0.0;
   v.coverage = total ? static_cast<double>(v.supported) / static_cast<double>(total) : 0.0;
@@ -145,6 +190,10 @@ Verification verifyHypothesis(const Model& model, const Eigen::Isometry3d& T_cam
     v.reason = "inlier fraction " + fmt(v.inlier_fraction) + " < " + fmt(config.min_inlier_fraction);
   else if (v.rmse_mm > config.max_rmse_mm)
     v.reason = "rmse " + fmt(v.rmse_mm) + " mm > " + fmt(config.max_rmse_mm);
+  else if (v.edges_judged >= 8 &&
+           v.edges_continued > config.max_edge_continued * static_cast<double>(v.edges_judged))
+    v.reason = "silhouette: the scene goes on past " + std::to_string(v.edges_continued) + " of " +
+               std::to_string(v.edges_judged) + " outline edge points";
   v.accepted = v.reason.empty();
   v.score = v.accepted ? v.coverage : 0.0;
   return v;

@@ -24,6 +24,8 @@ struct VerifyConfig {
   double max_incidence_deg = 80.0;  ///< model points seen more obliquely are not judged
   double max_penetration = 0.02;    ///< fraction of model points allowed behind a support plane
   double precheck_inlier_fraction = 0.4;  ///< before ICP, at ICP's coarse distance; 0 disables
+  double max_edge_continued = 1.0;        ///< of the model's silhouette edges; 1 disables the test
+  double edge_offset_mm = 2.0;  ///< how far beyond a silhouette edge the scene is looked at
 };
 template <class V>
 void describe(V& v, VerifyConfig& c) {
@@ -37,6 +39,13 @@ void describe(V& v, VerifyConfig& c) {
     "before ICP: reject below this inlier fraction at the coarse ICP distance (0: off)");
   v("max_penetration", c.max_penetration, "",
     "reject above: fraction of the model behind the bin floor (beyond depth_tolerance_mm)");
+  v("max_edge_continued", c.max_edge_continued, "",
+    "silhouette test: reject when, beyond more than this fraction of the posed model's outline "
+    "edges, the scene surface goes on at the depth of the face that ends there (a pose inside a "
+    "larger face, which every other test passes); 1 disables");
+  v("edge_offset_mm", c.edge_offset_mm, "mm",
+    "silhouette test: the scene is looked at this far beyond an outline edge, in the plane of its "
+    "visible face");
 }
 
 /// What verification compares against, built once per frame.
@@ -66,6 +75,8 @@ struct Verification {
   double rmse_mm = 0;
   int supported = 0, violated = 0, occluded = 0, judged = 0;
   int penetrating = 0;         ///< model points behind a support plane
+  int edges_judged = 0;        ///< silhouette edge points with the scene beyond them seen
+  int edges_continued = 0;     ///< ... where the scene surface goes on past the edge
   std::string reason;          ///< why rejected (empty when accepted)
 };
 Verification verifyHypothesis(const Model& model, const Eigen::Isometry3d& T_cam_obj,

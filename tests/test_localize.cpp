@@ -275,6 +275,52 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
   EXPECT_EQ(dense.right, dense.accepted);
 }
 
+// A part lying on its side shows one flat face: its point pairs all lie in the table's crowded
+// face-to-face cells, which do not vote, and nothing else says how the part is turned. The
+// surface-to-boundary pairs (ppf.boundary_weight) pair the face with its outline. Bin 316
+// (12 parts, 960x600): the parts lying on their side that are at least half visible, and how
+// many of them have a hypothesis within 5 mm and 10 deg, without and with the boundary pairs.
+TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  SynthConfig sc;
+  sc.count = 12;
+  sc.seed = 316;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  std::vector<std::size_t> sideways;
+  for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+    const auto& inst = scene.instances[k];
+    const Eigen::Vector3d z = inst.T_cam_obj.linear() * Eigen::Vector3d::UnitZ();
+    if (inst.visible_fraction >= 0.5 &&
+        std::abs(z.dot(inst.T_cam_obj.translation().normalized())) < 0.3)
+      sideways.push_back(k);
+  }
+  ASSERT_GE(sideways.size(), 3u);
+  const auto covered = [&](double weight) {
+    cfg.localize.ppf.boundary_weight = weight;
+    const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+    EXPECT_EQ(model.ppf->edge_entries.empty(), weight == 0);
+    const auto r = localize(scene.cloud, model, cfg.localize);
+    std::size_t n = 0;
+    for (const std::size_t k : sideways) {
+      bool near = false;
+      for (const auto* list : {&r.detections, &r.rejected})
+        for (const auto& d : *list) {
+          const auto [t, rot] = poseError(model.symmetry, d.T_init, scene.instances[k].T_cam_obj);
+          near |= t <= 5.0 && rot <= deg2rad(10.0);
+        }
+      n += near;
+    }
+    std::printf("boundary weight %.1f: %zu of %zu parts on their side have a hypothesis\n", weight,
+                n, sideways.size());
+    return n;
+  };
+  const std::size_t without = covered(0.0), with = covered(1.0);
+  EXPECT_GE(with, without + 2);
+  EXPECT_GE(with, sideways.size() - 1);
+}
+
 // A hypothesis whose coarse pose lands where an earlier one ended gets no dense pass
 // (icp.settled_mm / settled_deg), and only then: a settled pose 10 mm away, or the check turned
 // off, leaves the refinement as it was, to the bit.

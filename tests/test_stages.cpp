@@ -299,6 +299,33 @@ TEST(FeaturesMatchingHoughIcp, RecoverAKnownMotion) {
   EXPECT_TRUE(composeDetection(chosen.T_icp, chosen_h.T_init).isApprox(chosen.T, 1e-9));  // eq. 18
 }
 
+namespace {
+/// An organized 320 x 240 view of the bracket at T (the dense sample ray-cast through a
+/// pinhole), with a floor `floor_mm` behind the part's origin wherever the part is not.
+CloudPtr renderPart(const Mesh& mesh, const Eigen::Isometry3d& T, const Intrinsics& k,
+                    double floor_mm) {
+  auto organized = std::make_shared<Cloud>(320, 240, Point(NAN, NAN, NAN));
+  const auto dense = sampleSurface(mesh, 400000, 5);
+  for (const auto& p : *dense.points) {
+    const Eigen::Vector3d q = T * p.getVector3fMap().cast<double>();
+    const int u = static_cast<int>(std::lround(k.fx * q.x() / q.z() + k.cx));
+    const int v = static_cast<int>(std::lround(k.fy * q.y() / q.z() + k.cy));
+    if (u < 0 || v < 0 || u >= 320 || v >= 240) continue;
+    auto& s = organized->at(u, v);
+    if (!std::isfinite(s.z) || q.z() < s.z) s = Point(q.x(), q.y(), q.z());
+  }
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u) {
+      auto& s = organized->at(u, v);
+      if (std::isfinite(s.z)) continue;
+      const double z = T.translation().z() + floor_mm;
+      s = Point(static_cast<float>((u - k.cx) / k.fx * z),
+                static_cast<float>((v - k.cy) / k.fy * z), static_cast<float>(z));
+    }
+  return organized;
+}
+}  // namespace
+
 TEST(Verification, AcceptsTruthRejectsShiftedPose) {
   const Mesh mesh = loadMesh(data("bracket.stl"));
   const auto sample = sampleSurface(mesh, 12000, 3);
@@ -342,6 +369,54 @@ TEST(Verification, AcceptsTruthRejectsShiftedPose) {
   EXPECT_FALSE(verifyHypothesis(model, turned, view, cfg.verify).accepted);
 }
 
+// A pose that puts the part's L-shaped side face into a larger flat face, the rest of it behind
+// that face, passes every other test: the side face is fully supported, and the rest is hidden.
+// The silhouette test sees the surface go on past the outline and rejects it; the part as it
+// lies on a floor still passes.
+TEST(Verification, SilhouetteTestRejectsAPoseInsideALargerFace) {
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 12000, 3);
+  LocalizeConfig cfg;
+  cfg.verify.min_coverage = 0.05;  // the side face is a tenth of the surface
+  cfg.verify.max_edge_continued = 0.2;
+  const Model model = prepareModel(sample.points, sample.normals, cfg, "bracket");
+  ASSERT_GT(model.edges.size(), 100u);  // 580 mm of convex edges, one point per 2 mm
+  Intrinsics k{700, 700, 159.5, 119.5, 320, 240};
+  // Model +y (the side face's normal) towards the camera, that face at z = 500: Rx(-90 deg)
+  // maps (x, y, z) to (x, z, -y).
+  Eigen::Isometry3d inside = Eigen::Isometry3d::Identity();
+  inside.linear() = Eigen::AngleAxisd(deg2rad(-90), Eigen::Vector3d::UnitX()).toRotationMatrix();
+  inside.translation() = Eigen::Vector3d(5, -3, 515);
+  auto wall = std::make_shared<Cloud>(320, 240);
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u)
+      wall->at(u, v) = Point(static_cast<float>((u - k.cx) / k.fx * 500),
+                             static_cast<float>((v - k.cy) / k.fy * 500), 500.0f);
+  const auto flat = makeSceneView(wall, wall, k);
+  ASSERT_TRUE(flat.organized);
+  VerifyConfig off = cfg.verify;
+  off.max_edge_continued = 1.0;
+  const auto without = verifyHypothesis(model, inside, flat, off);
+  EXPECT_TRUE(without.accepted) << without.reason;  // the case this test guards
+  EXPECT_GT(without.inlier_fraction, 0.95);
+  const auto with = verifyHypothesis(model, inside, flat, cfg.verify);
+  EXPECT_FALSE(with.accepted);
+  EXPECT_NE(with.reason.find("silhouette"), std::string::npos) << with.reason;
+  EXPECT_GT(with.edges_continued, with.edges_judged / 2);
+  // The part itself at that pose, in front of a floor 40 mm behind its origin: the surface
+  // ends at its outline.
+  const auto view =
+      makeSceneView(renderPart(mesh, inside, k, 40.0), renderPart(mesh, inside, k, 40.0), k);
+  const auto lying = verifyHypothesis(model, inside, view, cfg.verify);
+  EXPECT_TRUE(lying.accepted) << lying.reason;
+  EXPECT_GE(lying.edges_judged, 8);
+  EXPECT_LE(10 * lying.edges_continued, lying.edges_judged);
+  const auto truth = verifyHypothesis(
+      model, knownMotion(), makeSceneView(renderPart(mesh, knownMotion(), k, 40.0), nullptr, k),
+      cfg.verify);
+  EXPECT_TRUE(truth.accepted) << truth.reason;
+}
+
 TEST(Intrinsics, EstimatedFromAnOrganizedGrid) {
   Intrinsics k{525, 530, 319.5, 239.5, 640, 480};
   Cloud c(640, 480, Point(NAN, NAN, NAN));
@@ -379,4 +454,43 @@ TEST(Ranking, DuplicatesMergedBestFirst) {
   EXPECT_DOUBLE_EQ(acc[1].score, 0.4);
   ASSERT_EQ(rej.size(), 1u);
   EXPECT_DOUBLE_EQ(rej[0].score, 0.3);
+}
+
+// Two accepted detections whose parts would overlap (rigid parts cannot) lose the weaker one,
+// or both when they score alike; parts side by side, touching, are both kept.
+TEST(Ranking, OverlappingPartsLoseTheWeakerOrBoth) {
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 5000, 3);
+  LocalizeConfig cfg;
+  cfg.rank.max_interpenetration = 0.03;
+  const Model model = prepareModel(sample.points, sample.normals, cfg, "bracket");
+  const auto make = [](double score, const Eigen::Vector3d& t) {
+    Detection d;
+    d.score = score;
+    d.accepted = true;
+    d.T_cam_obj.translation() = t;
+    return d;
+  };
+  // 25 mm along the 60 mm arm: not a duplicate (merge: 0.3 x 78 mm), but the arms overlap.
+  // 31 mm across the 30 mm width: beside it.
+  std::vector<Detection> acc{make(0.5, {0, 0, 0}), make(0.3, {25, 0, 0}), make(0.45, {0, 31, 0})},
+      rej;
+  rankDetections(acc, rej, model, cfg.rank);
+  ASSERT_EQ(acc.size(), 2u);
+  EXPECT_DOUBLE_EQ(acc[0].score, 0.5);
+  EXPECT_DOUBLE_EQ(acc[1].score, 0.45);
+  ASSERT_EQ(rej.size(), 1u);
+  EXPECT_NE(rej[0].reason.find("overlap"), std::string::npos) << rej[0].reason;
+  // Nearly as good (0.45 >= 0.8 x 0.5): neither pose can be trusted.
+  acc = {make(0.5, {0, 0, 0}), make(0.45, {25, 0, 0})};
+  rej.clear();
+  rankDetections(acc, rej, model, cfg.rank);
+  EXPECT_TRUE(acc.empty());
+  EXPECT_EQ(rej.size(), 2u);
+  // The test off: all kept.
+  cfg.rank.max_interpenetration = 1.0;
+  acc = {make(0.5, {0, 0, 0}), make(0.3, {25, 0, 0})};
+  rej.clear();
+  rankDetections(acc, rej, model, cfg.rank);
+  EXPECT_EQ(acc.size(), 2u);
 }
