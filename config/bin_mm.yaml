@@ -62,10 +62,11 @@ localize:
     max_hypotheses: 20
     peaks_per_reference: 1           # Drost: the strongest peak of each reference point
     peak_ratio: 0.7
-    boundary_weight: 0.0             # surface-to-boundary pairs (Choi 2012), off: on 101/201/301 they
-                                     # gave hypotheses to parts lying on their side (misses with none
-                                     # within 20 deg: 27 -> 7), but found 420 parts, not 416, with 15 accepted poses
-                                     # > 1 mm / 1 deg off (5 without) and 4 > 5 mm (0); bench/RESULTS.md
+    boundary_regions: residual       # surface-to-boundary pairs (Choi 2012) in the residual search: a part
+                                     # on its side shows one flat face; 101/201/301: 416 -> 429 parts, the
+                                     # same 5 poses > 1 mm / 1 deg off. "all" (the clusters too): 426, and
+                                     # the demo scene and the full frame each lose a part (bench/RESULTS.md)
+    boundary_weight: 1.0             # a boundary pair's vote against a surface pair's (0.5, all: 423)
     edge_angle_deg: 60.0             # model edges: convex creases turning more than this
     boundary_jump_mm: 4.0            # scene outline: the raw scene 1 mm beside a point this much deeper
   match:
@@ -95,15 +96,19 @@ localize:
     max_incidence_deg: 80.0
     max_penetration: 0.02            # no part lies behind the bin floor
     precheck_inlier_fraction: 0.25   # before ICP, at the coarse distance (8 mm strips: 3 mm off loses 60 %)
-    max_edge_continued: 1.0          # silhouette test, off: with the boundary pairs, 0.2 (and the overlap
-                                     # test below) cut the poses > 5 mm off from 4 to 1; without, no effect
-    edge_offset_mm: 2.0              # the scene is looked at this far beyond an outline edge
+    max_edge_continued: 0.2          # silhouette test: with boundary pairs in the clusters, 15 poses > 1 mm
+                                     # / 1 deg off and 4 > 5 mm without it, 5 and 0 with it (0.3: 9 off);
+                                     # without boundary pairs 417 parts, 4 off (416, 5 without the tests)
+    edge_offset_mm: 1.0              # looked at this far beyond an outline edge (pairs in the clusters,
+                                     # 2: 12 off, 1 > 5 mm;
+                                     # 0.8: 425 parts, 5 off)
   rank:
     merge_fraction: 0.3
     max_detections: 50
     ambiguity_ratio: 0.8             # a rival pose this close in score ...
     ambiguity_deg: 10.0              # ... and this far in rotation: no pick
-    max_interpenetration: 1.0        # overlap test, off (see max_edge_continued); 0.03 with it
+    max_interpenetration: 0.03       # two accepted parts cannot overlap (pairs in the clusters, without
+                                     # it: 427 parts, 6 off)
     interpenetration_mm: 1.5         # a point deeper than this inside another part is inside it
   model:
     sample_spacing_mm: 1.0

@@ -129,6 +129,7 @@ void validate(const AppConfig& c) {
   positive(l.model.sample_spacing_mm, "localize.model.sample_spacing_mm");
   positive(l.model.verify_spacing_mm, "localize.model.verify_spacing_mm");
   atLeast(l.model.polish_spacing_mm, 0, "localize.model.polish_spacing_mm");
+  oneOf(l.ppf.boundary_regions, {"none", "residual", "all"}, "localize.ppf.boundary_regions");
   atLeast(l.ppf.boundary_weight, 0, "localize.ppf.boundary_weight");
   if (!(l.ppf.edge_angle_deg > 0 && l.ppf.edge_angle_deg < 180))
     throw ConfigError(

@@ -228,10 +228,14 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals, grid); });
   std::vector<Hypothesis> hypotheses;
   if (ppf) {
-    // The region's silhouette in the raw scene, for the surface-to-boundary pairs.
+    // The region's silhouette in the raw scene, for the surface-to-boundary pairs. Only in the
+    // residual by default (ppf.boundary_regions): in the clusters their votes also reorder the
+    // hypotheses of parts that the surface pairs alone find (bench/RESULTS.md).
     PpfLines boundary;
-    if (config.ppf.boundary_weight > 0 && !model.ppf->edge_entries.empty() && view.organized &&
-        view.intrinsics)
+    const bool boundary_here = config.ppf.boundary_regions == "all" ||
+                               (subset && config.ppf.boundary_regions == "residual");
+    if (boundary_here && config.ppf.boundary_weight > 0 && !model.ppf->edge_entries.empty() &&
+        view.organized && view.intrinsics)
       boundary = timings.run("boundary", [&] {
         return sceneBoundary(subset ? Cloud(*cluster, *subset) : *cluster, *view.organized,
                              *view.intrinsics, model.ppf->distance_step,

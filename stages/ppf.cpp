@@ -307,7 +307,7 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
       },
       [&](std::size_t r, std::size_t i) { return alphaOf(m->to_local[r], P[i]); }, m->first,
       m->entries);
-  if (config.boundary_weight > 0) {
+  if (config.boundary_regions != "none" && config.boundary_weight > 0) {
     m->edges = modelEdges(points, normals, m->distance_step, config.edge_angle_deg);
     fillTable(
         *m, n, m->edges.size(),

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "binpick/types.hpp"
@@ -28,7 +29,8 @@ struct PpfConfig {
   int peaks_per_reference = 1;  ///< accumulator peaks kept per scene reference point
   double peak_ratio = 0.7;      ///< a further peak needs this fraction of the first's votes
   bool sample_crowded = false;  ///< crowded cells: every k-th pair votes with weight 1
-  double boundary_weight = 0.0;   ///< weight of a surface-to-boundary pair's vote (0: none)
+  std::string boundary_regions = "none";  ///< surface-to-boundary pairs: "none", "residual", "all"
+  double boundary_weight = 1.0;           ///< weight of a surface-to-boundary pair's vote
   double edge_angle_deg = 60.0;   ///< model: a convex crease whose faces turn by more is an edge
   double boundary_jump_mm = 4.0;  ///< scene: a depth step this deep behind a point bounds it
 };
@@ -55,10 +57,14 @@ void describe(V& v, PpfConfig& c) {
     "a cell with more than max_bucket model pairs: every k-th of them votes with weight 1 (the "
     "same "
     "vote mass as weighting all of them, k times less work); false: all vote, weighted");
+  v("boundary_regions", c.boundary_regions, "",
+    "where surface-to-boundary pairs (Choi 2012) vote: a scene surface point and a point of the "
+    "region's silhouette vote for the model poses that put a model edge there (a part that shows "
+    "one flat face has no other pair that says how it is turned): \"none\", \"residual\" (only "
+    "in the second search of the points no detection explains, matcher.residual_hypotheses) or "
+    "\"all\" (the clusters too)");
   v("boundary_weight", c.boundary_weight, "",
-    "surface-to-boundary pairs (Choi 2012): a scene surface point and a point of the cluster's "
-    "silhouette vote with this weight for the model poses that put a model edge there (a part "
-    "that shows one flat face has no other pair that says how it is turned); 0: none");
+    "weight of a surface-to-boundary pair's vote, against 1 for a surface pair's; 0: none");
   v("edge_angle_deg", c.edge_angle_deg, "deg",
     "model edges for the boundary pairs and the silhouette test (verify.max_edge_continued): "
     "convex "

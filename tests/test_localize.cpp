@@ -277,7 +277,7 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
 
 // A part lying on its side shows one flat face: its point pairs all lie in the table's crowded
 // face-to-face cells, which do not vote, and nothing else says how the part is turned. The
-// surface-to-boundary pairs (ppf.boundary_weight) pair the face with its outline. Bin 316
+// surface-to-boundary pairs (ppf.boundary_regions: all) pair the face with its outline. Bin 316
 // (12 parts, 960x600): the parts lying on their side that are at least half visible, and how
 // many of them have a hypothesis within 5 mm and 10 deg, without and with the boundary pairs.
 TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
@@ -297,10 +297,10 @@ TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
       sideways.push_back(k);
   }
   ASSERT_GE(sideways.size(), 3u);
-  const auto covered = [&](double weight) {
-    cfg.localize.ppf.boundary_weight = weight;
+  const auto covered = [&](const char* regions) {
+    cfg.localize.ppf.boundary_regions = regions;
     const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
-    EXPECT_EQ(model.ppf->edge_entries.empty(), weight == 0);
+    EXPECT_EQ(model.ppf->edge_entries.empty(), std::string(regions) == "none");
     const auto r = localize(scene.cloud, model, cfg.localize);
     std::size_t n = 0;
     for (const std::size_t k : sideways) {
@@ -312,11 +312,11 @@ TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
         }
       n += near;
     }
-    std::printf("boundary weight %.1f: %zu of %zu parts on their side have a hypothesis\n", weight,
+    std::printf("boundary pairs in %s: %zu of %zu parts on their side have a hypothesis\n", regions,
                 n, sideways.size());
     return n;
   };
-  const std::size_t without = covered(0.0), with = covered(1.0);
+  const std::size_t without = covered("none"), with = covered("all");
   EXPECT_GE(with, without + 2);
   EXPECT_GE(with, sideways.size() - 1);
 }
