@@ -70,9 +70,10 @@ double LocalizeResult::total_ms() const {
 namespace {
 /// The fraction of the model's verification points, posed at T_b, that lie more than `depth`
 /// inside the part posed at T_a. Inside: below the nearest surface point of A, against its
-/// outward normal; a point more than half the diameter from A's centre, or with no surface
-/// point of A within 2 * depth + the sample spacing (the walls' own half thickness bounds
-/// it for thin parts), is outside.
+/// outward normal. A point more than half the diameter from A's centre, or with no surface
+/// point of A within 4 depth + 2 mm, counts as outside: the test sees the overlap near A's
+/// surface, where two crossing surfaces put it (the bracket's 8 mm walls hold no point deeper
+/// than 4 mm).
 double insideFraction(const Model& model, const Eigen::Isometry3d& T_a,
                       const Eigen::Isometry3d& T_b, double depth) {
   const Cloud& points = *model.verify_points;
