@@ -262,6 +262,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   VerifyConfig coarse = config.verify;
   coarse.inlier_mm = config.icp.coarse_distance_mm;
   coarse.depth_tolerance_mm = std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
+  coarse.max_edge_continued = 1.0;  // the check reads only the inlier fraction and the floor count
   const double max_penetrating = config.verify.max_penetration * static_cast<double>(model.verify_points->size());
   struct Candidate {
     const Hypothesis* h;
