@@ -81,6 +81,7 @@ localize:
     fine_iterations: 30              # fine pass of every hypothesis
     dense_fine_pass: true            # every hypothesis on the full surface (false: 2.5x faster ICP, recall 4 -> 3 on two of six seeds)
     polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
+    rescue_inlier_fraction: 0.85     # near misses polished too: 101/201/301 found 148/144/137 -> 151/148/144, off 5 -> 7
     coarse_distance_mm: 5.0
     fine_distance_mm: 1.5
     coarse_fit_fraction: 0.5         # after the coarse pass: no dense pass for a pose that half misses

@@ -144,6 +144,9 @@ void validate(const AppConfig& c) {
     throw ConfigError("config key 'localize.rank.max_interpenetration': expected 0 to 1, got " +
                       std::to_string(l.rank.max_interpenetration));
   atLeast(l.rank.interpenetration_mm, 0, "localize.rank.interpenetration_mm");
+  if (!(l.icp.rescue_inlier_fraction >= 0 && l.icp.rescue_inlier_fraction <= 1))
+    throw ConfigError("config key 'localize.icp.rescue_inlier_fraction': expected 0 to 1, got " +
+                      std::to_string(l.icp.rescue_inlier_fraction));
   validateCell(c);
 }
 

@@ -249,46 +249,63 @@ bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& 
 }
 }  // namespace
 
-IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config, const std::vector<Eigen::Isometry3d>& settled) {
+IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
+                    const IcpConfig& config) {
   IcpResult r;
   r.T = T_init;
-  if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) return r;
+  if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) {
+    r.reason = "ICP: no scene patch or no finite starting pose";
+    return r;
+  }
   const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
-  Eigen::Isometry3d T = T_init;
   // Coarse, point to point: the visible verification subsample (2 mm voxels) onto the scene,
   // which has the wider basin of convergence.
-  auto source = visibleModel(*model.verify_points, *model.verify_normals, model, T, cos_max,
+  auto source = visibleModel(*model.verify_points, *model.verify_normals, model, T_init, cos_max,
                              config.visibility_cell_mm);
-  if (source.size() < 10) return r;
-  const auto coarse = align(source, scene, T, config.coarse_distance_mm, config.max_iterations,
+  if (source.size() < 10) {
+    r.reason = "ICP: fewer than 10 model points face the camera at this pose";
+    return r;
+  }
+  const auto coarse = align(source, scene, T_init, config.coarse_distance_mm, config.max_iterations,
                             config, &r.fitness, model);
-  if (!coarse) return r;
-  T = *coarse;
+  if (!coarse) {
+    r.reason = "ICP: fewer than 10 pairs within the coarse distance";
+    return r;
+  }
+  r.T = *coarse;
   // Cheap rejection in the middle: a pose that the coarse pass could not bring onto the
   // surface would not pass verification, so it gets no dense pass.
   if (config.coarse_fit_fraction > 0) {
-    const double f = fitFraction(source, scene, T, config.fine_distance_mm);
-    if (f < config.coarse_fit_fraction) {
-      r.T = T;
+    const double f = fitFraction(source, scene, r.T, config.fine_distance_mm);
+    if (f < config.coarse_fit_fraction)
       r.reason = "after the coarse ICP pass only " + std::to_string(f) + " of the part fits";
-      return r;
-    }
   }
-  // Refined once is enough: from the same spot the dense passes end at the same pose.
-  if (config.settled_mm > 0 && config.settled_deg > 0) {
-    const Eigen::Vector3d centre = T * model.centroid;
-    for (const auto& S : settled) {
-      const double mm = (S * model.centroid - centre).norm();
-      const double deg = rad2deg(Eigen::AngleAxisd(S.linear().transpose() * T.linear()).angle());
-      if (mm < config.settled_mm && deg < config.settled_deg) {
-        r.T = T;
-        r.reason = "after the coarse ICP pass it lies " + std::to_string(mm) + " mm and " +
-                   std::to_string(deg) + " deg from where an earlier hypothesis ended";
-        return r;
-      }
-    }
+  return r;
+}
+
+std::optional<std::string> settledNear(const Model& model, const Eigen::Isometry3d& T,
+                                       const std::vector<Eigen::Isometry3d>& poses,
+                                       const IcpConfig& config, std::size_t* which) {
+  if (!(config.settled_mm > 0 && config.settled_deg > 0)) return std::nullopt;
+  const Eigen::Vector3d centre = T * model.centroid;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const auto& S = poses[k];
+    const double mm = (S * model.centroid - centre).norm();
+    if (!(mm < config.settled_mm)) continue;
+    const double deg = rad2deg(Eigen::AngleAxisd(S.linear().transpose() * T.linear()).angle());
+    if (!(deg < config.settled_deg)) continue;
+    if (which) *which = k;
+    return std::to_string(mm) + " mm and " + std::to_string(deg) + " deg";
   }
+  return std::nullopt;
+}
+
+IcpResult finishIcp(const Model& model, const ScenePatch& scene, const IcpResult& coarse,
+                    const Eigen::Isometry3d& T_init, const IcpConfig& config) {
+  IcpResult r = coarse;
+  r.converged = false;
+  if (!r.reason.empty()) return r;
+  Eigen::Isometry3d T = coarse.T;
   const bool dense = config.dense_fine_pass;
   if (!fineAndFinal(model, scene, config, config.fine_iterations,
                     dense ? *model.points : *model.verify_points,
@@ -298,6 +315,19 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   r.T = T;
   r.T_icp = T * T_init.inverse();  // eq. 18: T = T_icp * T_init
   return r;
+}
+
+IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
+                    const IcpConfig& config, const std::vector<Eigen::Isometry3d>& settled) {
+  IcpResult r = coarseIcp(model, scene, T_init, config);
+  if (!r.reason.empty()) return r;
+  // Refined once is enough: from the same spot the dense passes end at the same pose.
+  if (const auto near = settledNear(model, r.T, settled, config)) {
+    r.reason =
+        "after the coarse ICP pass it lies " + *near + " from where an earlier hypothesis ended";
+    return r;
+  }
+  return finishIcp(model, scene, r, T_init, config);
 }
 
 IcpResult polishIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,

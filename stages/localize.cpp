@@ -52,6 +52,8 @@ void setRefined(Detection& d, const IcpResult& icp, const Verification& ver) {
   d.occluded = ver.occluded;
   d.judged = ver.judged;
   d.accepted = ver.accepted && icp.converged;
+  d.refined = icp.converged;
+  d.verified = d.accepted;
   d.reason = icp.converged ? ver.reason : icp.reason.empty() ? "ICP did not converge" : icp.reason;
 }
 
@@ -310,17 +312,32 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   // The candidates are refined in order, as if one after another, but a batch at a time in
   // parallel: a batch takes the next candidates the cap does not skip now, and its results are
   // then applied in order, where a candidate that an earlier one of the same batch has capped is
-  // skipped after all (its refinement wasted, the result the same as the serial one's). A
-  // candidate's coarse pose is compared with where the rejected refinements of the earlier
-  // batches ended (icp.settled_mm), not with those of its own batch, which run beside it: the
-  // outcome does not depend on the threads.
+  // skipped after all (its refinement wasted, the result the same as the serial one's).
+  // A batch runs in two steps. First the coarse ICP pass of each member. Then, in order, a
+  // member whose coarse pose lies within icp.settled_mm / settled_deg of a pose this cluster has
+  // already refined gets no dense pass, for from there it would end in the same place:
+  //  - of a rejected refinement of an earlier batch: rejected (it would be rejected again);
+  //  - of an accepted one of an earlier batch: a duplicate of that detection;
+  //  - of the coarse pose of an earlier member of its own batch: a duplicate of that member
+  //    when its dense pass is accepted, else it gets its own after all.
+  // Such a duplicate still counts as a hypothesis refined on the part (matcher.max_icp_per_part)
+  // as its dense pass would have. The dense passes run in parallel. Every decision
+  // uses earlier batches and earlier members only: the outcome does not depend on the threads.
   struct Refined {
     IcpResult icp;
     Verification ver;
     double icp_ms = 0, verify_ms = 0;
+    bool capped = false;  // when the batch began
+    int leader = -1;      // the member of this batch whose outcome it shares
+    int done = -1;        // the accepted refinement (earlier batch) it duplicates
+    std::string settled;  // near a rejected refinement of an earlier batch: how near
   };
   const std::size_t batch_size = 4;
   std::vector<Eigen::Isometry3d> settled;  // where rejected refinements of earlier batches ended
+  std::vector<Eigen::Isometry3d> done;     // where accepted ones ended
+  const auto ms_since = [](Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  };
   std::size_t next = 0;
   while (next < candidates.size()) {
     std::vector<std::size_t> batch;
@@ -328,17 +345,56 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
       if (full_part(candidates[k]) == 0 || k == next) batch.push_back(k);
     const std::size_t batch_end = batch.back() + 1;
     std::vector<Refined> results(batch.size());
+    for (std::size_t b = 0; b < batch.size(); ++b)
+      results[b].capped = full_part(candidates[batch[b]]) > 0;  // only the first can be
     tbb::parallel_for(std::size_t{0}, batch.size(), [&](std::size_t b) {
-      const Candidate& c = candidates[batch[b]];
-      if (full_part(c) > 0) return;  // only the first of a batch can be capped already
-      Refined& r = results[b];
+      if (results[b].capped) return;
       const auto t0 = Clock::now();
-      r.icp = refineIcp(model, out.patch, c.h->T_init, config.icp, settled);
-      const auto t1 = Clock::now();
-      r.ver = verifyHypothesis(model, r.icp.T, view, config.verify);
-      r.icp_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-      r.verify_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
+      results[b].icp = coarseIcp(model, out.patch, candidates[batch[b]].h->T_init, config.icp);
+      results[b].icp_ms = ms_since(t0);
     });
+    std::vector<Eigen::Isometry3d> going_poses;
+    std::vector<std::size_t> going;
+    for (std::size_t b = 0; b < batch.size(); ++b) {
+      Refined& r = results[b];
+      if (r.capped || !r.icp.reason.empty()) continue;
+      std::size_t which = 0;
+      if (const auto near = settledNear(model, r.icp.T, settled, config.icp)) {
+        r.settled = *near;
+      } else if (settledNear(model, r.icp.T, done, config.icp, &which)) {
+        r.done = static_cast<int>(which);
+      } else if (settledNear(model, r.icp.T, going_poses, config.icp, &which)) {
+        r.leader = static_cast<int>(going[which]);
+      } else {
+        going_poses.push_back(r.icp.T);
+        going.push_back(b);
+      }
+    }
+    const auto finish = [&](const std::vector<std::size_t>& members) {
+      tbb::parallel_for(std::size_t{0}, members.size(), [&](std::size_t g) {
+        Refined& r = results[members[g]];
+        const auto t0 = Clock::now();
+        r.icp =
+            finishIcp(model, out.patch, r.icp, candidates[batch[members[g]]].h->T_init, config.icp);
+        const auto t1 = Clock::now();
+        r.ver = verifyHypothesis(model, r.icp.T, view, config.verify);
+        r.icp_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
+        r.verify_ms = ms_since(t1);
+      });
+    };
+    finish(going);
+    // A member whose leader was rejected gets its own dense pass after all: near a verdict's
+    // threshold, two starts 1 mm apart can end on either side of it (sharing the rejection lost
+    // 2 of 144 parts on 201-220).
+    std::vector<std::size_t> again;
+    for (std::size_t g = 0; g < batch.size(); ++g) {
+      Refined& r = results[g];
+      const Refined* l = r.leader < 0 ? nullptr : &results[static_cast<std::size_t>(r.leader)];
+      if (!l || (l->icp.converged && l->ver.accepted)) continue;
+      r.leader = -1;
+      again.push_back(g);
+    }
+    finish(again);
     std::size_t b = 0;
     for (std::size_t k = next; k < batch_end; ++k) {
       const Candidate& c = candidates[k];
@@ -354,17 +410,38 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
         b += in_batch;
         continue;
       }
-      const Refined& r = results[b++];  // not capped: it was in the batch and refined
+      const Refined& r = results[b++];  // not capped: it was in the batch
       timings.add("icp", r.icp_ms);
       timings.add("verify", r.verify_ms);
-      setRefined(d, r.icp, r.ver);
+      bool duplicate = false;
+      if (r.leader >= 0) {  // its leader was accepted
+        const Refined& l = results[static_cast<std::size_t>(r.leader)];
+        setRefined(d, l.icp, l.ver);
+        duplicate = true;
+      } else if (r.done >= 0) {
+        setRefined(d, r.icp, Verification{});
+        duplicate = true;
+      } else if (!r.settled.empty()) {
+        setRefined(d, r.icp, Verification{});
+        d.reason = "after the coarse ICP pass it lies " + r.settled +
+                   " from where an earlier hypothesis ended";
+      } else {
+        setRefined(d, r.icp, r.ver);
+      }
+      if (duplicate) {
+        d.accepted = d.refined = d.verified = false;
+        d.reason =
+            "duplicate: after the coarse ICP pass it lies where an accepted detection of this "
+            "part began or ended";
+      }
       const Eigen::Vector3d refined = d.T_cam_obj * model.centroid;
       auto part = std::find_if(parts.begin(), parts.end(),
                                [&](const auto& p) { return (p.first - refined).norm() < merge; });
       if (part != parts.end()) ++part->second;
       else if (d.accepted) parts.push_back({refined, 1});
       (d.accepted ? out.accepted : out.rejected).push_back(d);
-      if (r.icp.converged && !d.accepted) settled.push_back(r.icp.T);
+      const bool dense = r.leader < 0 && r.done < 0 && r.settled.empty() && r.icp.converged;
+      if (dense) (d.accepted ? done : settled).push_back(r.icp.T);
     }
     next = batch_end;
   }
@@ -426,11 +503,12 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     r.hypotheses += c.hypotheses;
     r.scene_keypoints += c.scene_keypoints;
     r.matches += c.matches;
-    for (auto& d : c.accepted) {
-      if (d.cluster >= 0 && static_cast<std::size_t>(d.cluster) < patch_of.size())
-        patch_of[static_cast<std::size_t>(d.cluster)] = &c.patch;
-      accepted.push_back(std::move(d));
-    }
+    for (auto* list : {&c.accepted, &c.rejected})
+      for (const auto& d : *list)
+        if (d.cluster >= 0 && static_cast<std::size_t>(d.cluster) < patch_of.size() &&
+            c.patch.cloud)
+          patch_of[static_cast<std::size_t>(d.cluster)] = &c.patch;
+    for (auto& d : c.accepted) accepted.push_back(std::move(d));
     for (auto& d : c.rejected) rejected.push_back(std::move(d));
   }
   // The residual: every point after plane removal that no accepted detection explains, the
@@ -461,11 +539,43 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
   rankDetections(accepted, rejected, model, config.rank);
   timings.add("rank", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   if (config.icp.polish_iterations > 0) {
-    // Each accepted detection is polished on its own: in parallel (the stage's time is its
-    // wall time, not a sum).
+    // Near misses: refined hypotheses that failed verification with at least
+    // rescue_inlier_fraction, on parts with no verified detection (accepted, or rejected by the
+    // ranking: ambiguous, overlapping or merged); the best of each part.
+    std::vector<std::size_t> rescue;  // into `rejected`
+    if (config.icp.rescue_inlier_fraction > 0) {
+      const double merge = config.rank.merge_fraction * model.diameter;
+      std::vector<Eigen::Vector3d> taken;
+      for (const auto& d : accepted) taken.push_back(d.T_cam_obj * model.centroid);
+      std::vector<std::size_t> near_misses;
+      for (std::size_t k = 0; k < rejected.size(); ++k) {
+        const Detection& d = rejected[k];
+        if (d.verified)
+          taken.push_back(d.T_cam_obj * model.centroid);
+        else if (d.refined && d.inlier_fraction >= config.icp.rescue_inlier_fraction)
+          near_misses.push_back(k);
+      }
+      std::stable_sort(near_misses.begin(), near_misses.end(), [&](std::size_t a, std::size_t b) {
+        return rejected[a].inlier_fraction > rejected[b].inlier_fraction;
+      });
+      for (const std::size_t k : near_misses) {
+        const Eigen::Vector3d c = rejected[k].T_cam_obj * model.centroid;
+        if (std::any_of(taken.begin(), taken.end(),
+                        [&](const Eigen::Vector3d& t) { return (t - c).norm() < merge; }))
+          continue;
+        rescue.push_back(k);
+        taken.push_back(c);
+      }
+    }
+    std::vector<Detection> rescued;
+    for (const std::size_t k : rescue) rescued.push_back(rejected[k]);
+    std::vector<char> passed(rescued.size(), 0);
+    // Each detection is polished on its own: in parallel (the stage's time is its wall time,
+    // not a sum).
     const auto p0 = Clock::now();
-    tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t k) {
-      Detection& d = accepted[k];
+    const std::size_t n_accepted = accepted.size();
+    tbb::parallel_for(std::size_t{0}, n_accepted + rescued.size(), [&](std::size_t k) {
+      Detection& d = k < n_accepted ? accepted[k] : rescued[k - n_accepted];
       const ScenePatch* patch = patch_of[static_cast<std::size_t>(d.cluster)];
       if (!patch) return;
       auto icp = polishIcp(model, *patch, d.T_cam_obj, config.icp);
@@ -473,10 +583,26 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       if (!icp.converged || !ver.accepted) return;  // keep the pose that passed
       icp.T_icp = icp.T * d.T_init.inverse();       // eq. 18 from the hypothesis
       setRefined(d, icp, ver);
+      if (k >= n_accepted) passed[k - n_accepted] = 1;
     });
     timings.add("polish", std::chrono::duration<double, std::milli>(Clock::now() - p0).count());
-    std::stable_sort(accepted.begin(), accepted.end(),
-                     [](const Detection& a, const Detection& b) { return a.score > b.score; });
+    std::vector<std::size_t> gone;  // rescued: out of `rejected`
+    for (std::size_t k = 0; k < rescued.size(); ++k) {
+      if (!passed[k]) continue;
+      rescued[k].rescued = true;
+      accepted.push_back(rescued[k]);
+      gone.push_back(rescue[k]);
+    }
+    std::sort(gone.rbegin(), gone.rend());
+    for (const std::size_t k : gone)
+      rejected.erase(rejected.begin() + static_cast<std::ptrdiff_t>(k));
+    if (!gone.empty()) {
+      // The rescued lie on parts without another detection, but may overlap one.
+      rankDetections(accepted, rejected, model, config.rank);
+    } else {
+      std::stable_sort(accepted.begin(), accepted.end(),
+                       [](const Detection& a, const Detection& b) { return a.score > b.score; });
+    }
   }
   r.detections = std::move(accepted);
   r.rejected = std::move(rejected);

@@ -128,6 +128,9 @@ struct Detection {
   int correspondences = 0;   ///< votes of the Hough bin
   int cluster = -1;
   bool accepted = false;
+  bool refined = false;      ///< its own ICP converged (not a duplicate of another's result)
+  bool verified = false;     ///< ... and passed verification (ranking may still reject it)
+  bool rescued = false;      ///< passed only after the polish (icp.rescue_inlier_fraction)
   std::string reason;        ///< why rejected / merged
 };
 
@@ -184,7 +187,9 @@ pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>&
 /// Step 14 and the polish: with matcher.residual_hypotheses, first searches the points the
 /// clusters' detections leave unexplained as one more region; then ranks and merges the
 /// detections of all regions, refines the accepted ones further (icp.polish_iterations) and
-/// re-verifies them.
+/// re-verifies them. With icp.rescue_inlier_fraction, the best near miss of each part that has
+/// no verified detection (refined, failed verification, inlier fraction at least that) is
+/// polished and verified too; those that pass are ranked with the others.
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config);
 

@@ -22,6 +22,7 @@ struct IcpConfig {
   double max_incidence_deg = 75.0;       ///< model points seen more obliquely are left out
   bool dense_fine_pass = true;      ///< fine pass on the full surface (false: on the subsample)
   int polish_iterations = 0;        ///< accepted detections: a longer fine pass (0: none)
+  double rescue_inlier_fraction = 0;  ///< rejected ones this close to passing get the polish too
   double visibility_cell_mm = 3.0;  ///< z-buffer cell for the model's self-occlusion
   double observed_fraction =
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
@@ -49,6 +50,10 @@ void describe(V& v, IcpConfig& c) {
   v("polish_iterations", c.polish_iterations, "",
     "after ranking, the accepted detections get a fine pass this long (in-plane convergence on "
     "flat faces is slow); 0 skips it");
+  v("rescue_inlier_fraction", c.rescue_inlier_fraction, "",
+    "a refined hypothesis that failed verification with at least this inlier fraction, on a "
+    "part without a verified detection, gets the polish as well and is verified again (a pose "
+    "near the part that the fine pass left short in the plane of a face); 0: none");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
     "z-buffer cell of the model's self-occlusion test; larger than the model's sample spacing");
   v("observed_fraction", c.observed_fraction, "",
@@ -100,6 +105,21 @@ ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normal
 /// every pair found so by a diagnostic run had had the same verdict.
 IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
                     const IcpConfig& config, const std::vector<Eigen::Isometry3d>& settled = {});
+
+/// The coarse pass of refineIcp alone: r.T the coarse pose, never converged. A non-empty
+/// r.reason says why the hypothesis stops here (too few points, or icp.coarse_fit_fraction not
+/// reached); otherwise finishIcp goes on from it.
+IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
+                    const IcpConfig& config);
+/// The fine and final passes of refineIcp from `coarse` (coarseIcp's result for T_init).
+IcpResult finishIcp(const Model& model, const ScenePatch& scene, const IcpResult& coarse,
+                    const Eigen::Isometry3d& T_init, const IcpConfig& config);
+/// Whether pose T lies within icp.settled_mm (part centre) and settled_deg of one of `poses`:
+/// then how far ("0.31 mm and 1.2 deg"), and its index in `which`; nullopt when none is, or
+/// when settled_mm or settled_deg is 0.
+std::optional<std::string> settledNear(const Model& model, const Eigen::Isometry3d& T,
+                                       const std::vector<Eigen::Isometry3d>& poses,
+                                       const IcpConfig& config, std::size_t* which = nullptr);
 
 /// The fine and final passes again from an accepted pose, with polish_iterations point-to-point
 /// iterations: only the few accepted detections pay for the slow in-plane convergence. The

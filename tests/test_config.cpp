@@ -61,6 +61,19 @@ TEST(Config, ValidateNamesBadValues) {
       EXPECT_NE(std::string(e.what()).find("localize.ppf."), std::string::npos) << e.what();
     }
   }
+  // a fraction outside [0, 1] is refused, named
+  for (const char* bad : {"localize: {icp: {rescue_inlier_fraction: 1.5}}",
+                          "localize: {icp: {rescue_inlier_fraction: -0.1}}"}) {
+    c = loadConfigString<AppConfig>(bad);
+    try {
+      validate(c);
+      ADD_FAILURE() << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("localize.icp.rescue_inlier_fraction"),
+                std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 TEST(Config, DumpedDefaultsLoadBackIdentically) {

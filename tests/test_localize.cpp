@@ -360,6 +360,117 @@ TEST(SyntheticBin, IcpStopsWhereAnEarlierHypothesisEnded) {
   }
 }
 
+// A hypothesis whose coarse pose lands on one that this cluster already refined gets no dense
+// pass: as a duplicate when that one was accepted. With the check off (icp.settled_mm: 0) every
+// hypothesis gets every pass; the accepted detections must be the same parts at the same poses.
+TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = 1;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const auto shared = localize(scene.cloud, model, cfg);
+  const auto duplicates =
+      std::count_if(shared.rejected.begin(), shared.rejected.end(), [](const Detection& d) {
+        return d.reason.rfind("duplicate: after the coarse ICP pass", 0) == 0;
+      });
+  EXPECT_GE(duplicates, 2);
+  cfg.icp.settled_mm = 0;
+  const auto every = localize(scene.cloud, model, cfg);
+  EXPECT_EQ(
+      std::count_if(every.rejected.begin(), every.rejected.end(),
+                    [](const Detection& d) { return d.reason.rfind("duplicate: after", 0) == 0; }),
+      0);
+  ASSERT_EQ(shared.detections.size(), every.detections.size());
+  ASSERT_GE(shared.detections.size(), 4u);
+  for (const auto& d : shared.detections) {
+    double best = INFINITY;
+    for (const auto& e : every.detections) {
+      const auto [t, rot] = poseError(model, d.T_cam_obj, e.T_cam_obj);
+      if (rot < deg2rad(0.5)) best = std::min(best, t);
+    }
+    EXPECT_LT(best, 0.5) << "a detection without its counterpart when every hypothesis is refined";
+  }
+}
+
+// The polish for near misses (icp.rescue_inlier_fraction): a part whose only refined pose was
+// left 1-2 mm and 1-2 deg off across the view ray (verification refuses it) is polished, then
+// verified and accepted near its true pose. Without it the part has no detection; a near miss on
+// a part that already has a verified detection is not polished (its verdict stands).
+TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = 1;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const PreparedScene prepared = prepareScene(scene.cloud, cfg);
+  std::vector<ClusterSearch> searches;
+  for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
+    searches.push_back(searchCluster(prepared, ci, model, cfg));
+  // The first accepted detection within 1 mm / 1 deg of a part becomes a near miss.
+  ClusterSearch* owner = nullptr;
+  std::size_t part = 0;
+  for (auto& s : searches)
+    for (std::size_t k = 0; k < scene.instances.size() && !owner && !s.accepted.empty(); ++k) {
+      const auto [t, rot] = poseError(model, s.accepted[0].T_cam_obj, scene.instances[k].T_cam_obj);
+      if (t <= 1.0 && rot <= deg2rad(1.0)) owner = &s, part = k;
+    }
+  ASSERT_NE(owner, nullptr);
+  // The smallest of these nudges that verification refuses: moved across the view ray by
+  // `step` mm and turned by `step` deg about it.
+  Detection miss = owner->accepted[0];
+  const Eigen::Isometry3d truth_pose = miss.T_cam_obj;
+  const Eigen::Vector3d c = truth_pose * model.centroid;
+  const Eigen::Vector3d ray = c.normalized();
+  const Eigen::Vector3d across = ray.cross(Eigen::Vector3d::UnitY()).normalized();
+  Verification before;
+  for (double step = 1.0; step <= 3.0 && !(before.inlier_fraction > 0 && !before.accepted);
+       step += 0.25) {
+    Eigen::Isometry3d nudge = Eigen::Isometry3d::Identity();
+    nudge.linear() = Eigen::AngleAxisd(deg2rad(step), ray).toRotationMatrix();
+    nudge.translation() = step * across;
+    miss.T_cam_obj = Eigen::Translation3d(c) * nudge * Eigen::Translation3d(-c) * truth_pose;
+    before = verifyHypothesis(model, miss.T_cam_obj, prepared.view, cfg.verify);
+  }
+  ASSERT_GT(cfg.icp.rescue_inlier_fraction, 0);
+  ASSERT_FALSE(before.accepted) << "every nudged pose passes as it is: no near miss";
+  ASSERT_GE(before.inlier_fraction, cfg.icp.rescue_inlier_fraction);
+  miss.accepted = miss.verified = false;
+  miss.inlier_fraction = before.inlier_fraction;
+  miss.reason = before.reason;
+  const Detection kept = owner->accepted[0];
+  owner->accepted.erase(owner->accepted.begin());
+  owner->rejected.push_back(miss);
+
+  const auto near_part = [&](const LocalizeResult& r) {
+    int n = 0;
+    for (const auto& d : r.detections) {
+      const auto [t, rot] = poseError(model, d.T_cam_obj, scene.instances[part].T_cam_obj);
+      if (t <= 5.0) {
+        ++n;
+        EXPECT_TRUE(d.rescued);
+        EXPECT_LE(t, 1.0);
+        EXPECT_LE(rot, deg2rad(1.0));
+      }
+    }
+    return n;
+  };
+  EXPECT_EQ(near_part(gatherDetections(prepared, searches, model, cfg)), 1);
+  LocalizeConfig off = cfg;
+  off.icp.rescue_inlier_fraction = 0;
+  EXPECT_EQ(near_part(gatherDetections(prepared, searches, model, off)), 0);
+  // With the verified detection back on the part, the near miss stays rejected.
+  owner->accepted.push_back(kept);
+  const auto both = gatherDetections(prepared, searches, model, cfg);
+  EXPECT_TRUE(std::none_of(both.detections.begin(), both.detections.end(),
+                           [](const Detection& d) { return d.rescued; }));
+}
+
 // The outlier filter's pixel windows must give the k-d tree's distances exactly: on a
 // synthetic bin cropped to a grid (with the bin walls' NaNs), on the same grid with flying
 // pixels that only the tree can serve, on PCL's Kinect scene, and on a grid that is no pinhole
