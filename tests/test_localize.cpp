@@ -360,17 +360,24 @@ TEST(SyntheticBin, IcpStopsWhereAnEarlierHypothesisEnded) {
   }
 }
 
+namespace {
+/// Bin 1 of five brackets at 960x600 (the first of runSeed's).
+SynthScene fiveBrackets() {
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = 1;
+  sc.downscale = 2;
+  return synthesizeScene(loadMesh(data("bracket.stl")), sc);
+}
+}  // namespace
+
 // A hypothesis whose coarse pose lands on one that this cluster already refined gets no dense
 // pass: as a duplicate when that one was accepted. With the check off (icp.settled_mm: 0) every
 // hypothesis gets every pass; the accepted detections must be the same parts at the same poses.
 TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
-  SynthConfig sc;
-  sc.count = 5;
-  sc.seed = 1;
-  sc.downscale = 2;
-  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const SynthScene scene = fiveBrackets();
   const auto shared = localize(scene.cloud, model, cfg);
   const auto duplicates =
       std::count_if(shared.rejected.begin(), shared.rejected.end(), [](const Detection& d) {
@@ -403,11 +410,7 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
-  SynthConfig sc;
-  sc.count = 5;
-  sc.seed = 1;
-  sc.downscale = 2;
-  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const SynthScene scene = fiveBrackets();
   const PreparedScene prepared = prepareScene(scene.cloud, cfg);
   std::vector<ClusterSearch> searches;
   for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
