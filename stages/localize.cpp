@@ -568,8 +568,7 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       }
     }
     std::vector<Detection> rescued;
-    for (const std::size_t k : rescue) rescued.push_back(rejected[k]);
-    std::vector<char> passed(rescued.size(), 0);
+    for (const std::size_t k : rescue) rescued.push_back(rejected[k]);  // none verified yet
     // Each detection is polished on its own: in parallel (the stage's time is its wall time,
     // not a sum).
     const auto p0 = Clock::now();
@@ -583,12 +582,11 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       if (!icp.converged || !ver.accepted) return;  // keep the pose that passed
       icp.T_icp = icp.T * d.T_init.inverse();       // eq. 18 from the hypothesis
       setRefined(d, icp, ver);
-      if (k >= n_accepted) passed[k - n_accepted] = 1;
     });
     timings.add("polish", std::chrono::duration<double, std::milli>(Clock::now() - p0).count());
     std::vector<std::size_t> gone;  // rescued: out of `rejected`
     for (std::size_t k = 0; k < rescued.size(); ++k) {
-      if (!passed[k]) continue;
+      if (!rescued[k].verified) continue;  // the polish did not make it pass
       rescued[k].rescued = true;
       accepted.push_back(rescued[k]);
       gone.push_back(rescue[k]);
