@@ -2,6 +2,7 @@ add_executable(binpick_bench bench_localize.cpp)
 target_link_libraries(binpick_bench PRIVATE binpick_app benchmark::benchmark)
 target_compile_definitions(binpick_bench PRIVATE BINPICK_TEST_DATA_DIR="${BINPICK_DATA_DIR}")
 binpick_warnings(binpick_bench)
+binpick_use_pch(binpick_bench)
 
 # Robot link round trips on loopback (robot_link/, against the in-process controller simulator).
 add_executable(binpick_bench_robot bench_robot_link.cpp)
@@ -13,3 +14,4 @@ binpick_warnings(binpick_bench_robot)
 add_executable(binpick_bench_cycle bench_cycle.cpp)
 target_link_libraries(binpick_bench_cycle PRIVATE binpick_cell benchmark::benchmark)
 binpick_warnings(binpick_bench_cycle)
+binpick_use_pch(binpick_bench_cycle)

@@ -26,6 +26,7 @@ if(Zivid_FOUND)
   target_link_libraries(binpick_cell PRIVATE Zivid::Core)
 endif()
 binpick_warnings(binpick_cell)
+binpick_use_pch(binpick_cell)
 
 target_sources(binpick PRIVATE tools/cmd_run.cpp)
 target_link_libraries(binpick PRIVATE binpick_cell)

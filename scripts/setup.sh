@@ -32,6 +32,9 @@ fi
 if [ "${BINPICK_SKIP_BUILD:-0}" = "1" ]; then exit 0; fi
 
 BUILD_DIR="${BINPICK_BUILD_DIR:-build}"
+# ccache caches files compiled with the precompiled header only when told to ignore the
+# header's macros and timestamps (its manual, "Precompiled headers").
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE="${BINPICK_BUILD_TYPE:-Release}" \
-  -DCMAKE_CXX_COMPILER_LAUNCHER=ccache ${BINPICK_CMAKE_ARGS:-}
+  "-DCMAKE_CXX_COMPILER_LAUNCHER=env;CCACHE_SLOPPINESS=pch_defines,time_macros;ccache" \
+  ${BINPICK_CMAKE_ARGS:-}
 cmake --build "$BUILD_DIR" -j "$(nproc)"

@@ -28,8 +28,10 @@ fi
 if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" \
     -DCMAKE_C_FLAGS_RELEASE="-O1 -g1 -DNDEBUG" -DBINPICK_SANITIZE=ON \
-    -DBINPICK_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null
-  cmake --build build-asan -j "$jobs" --target test_bad_input test_pose test_mesh binpick \
+    -DBINPICK_BUILD_BENCH=OFF "-DCMAKE_CXX_COMPILER_LAUNCHER=env;CCACHE_SLOPPINESS=pch_defines,time_macros;ccache" \
+    >/dev/null
+  # Not the CLI or the cell: the functions behind them are what these tests feed bad input.
+  cmake --build build-asan -j "$jobs" --target test_bad_input test_pose test_mesh \
     binpick_motoplus_tests binpick_robot_link_tests
   # PCL's STL reader frees with a mismatched operator (a PCL bug, not ours); OpenMP's and
   # VTK's one-time allocations are reported as leaks at exit.
@@ -37,7 +39,7 @@ if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   # Synth.FullResolutionRenderIsFast times the render of an optimized build; the sanitizers
   # make it 3-5x slower (2.6 s against its 2 s on a 2-core Xeon). It runs in the Release pass.
-  (cd build-asan && ctest --output-on-failure -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth|PoseFiles|motoplus\.|robot_link\.)' \
+  (cd build-asan && ctest --output-on-failure -j "$jobs" -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth|PoseFiles|motoplus\.|robot_link\.)' \
     -E '^Synth\.FullResolutionRenderIsFast$')
 fi
 

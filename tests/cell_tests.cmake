@@ -8,6 +8,7 @@ function(binpick_cell_test name)
     BINPICK_BINARY="$<TARGET_FILE:binpick>"
     BINPICK_SIM_BINARY="$<TARGET_FILE:binpick-controller-sim>")
   binpick_warnings(${name})
+  binpick_use_pch(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endfunction()
 
@@ -22,5 +23,6 @@ target_link_libraries(test_status_page PRIVATE binpick_app PkgConfig::HTTPLIB GT
   GTest::gtest_main)
 target_compile_definitions(test_status_page PRIVATE BINPICK_BINARY="$<TARGET_FILE:binpick>")
 binpick_warnings(test_status_page)
+binpick_use_pch(test_status_page)
 add_dependencies(test_status_page binpick)
 gtest_discover_tests(test_status_page DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 LABELS browser)

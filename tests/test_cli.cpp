@@ -1,0 +1,80 @@
+// The command line on bad input and the README's demo command: each test runs the built binary.
+// Kept apart from test_bad_input, whose functions the sanitizer pass checks without the CLI.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <tuple>
+#include <utility>
+
+#include "binpick/cloud_io.hpp"
+
+using namespace binpick;
+namespace fs = std::filesystem;
+
+namespace {
+std::string data(const std::string& f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
+
+fs::path tmp(const std::string& name) {
+  auto d = fs::temp_directory_path() / ("binpick_cli_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d / name;
+}
+
+/// Runs the CLI, returns (exit status, stdout+stderr).
+std::pair<int, std::string> run(const std::string& args) {
+  const auto out = tmp("cli_out.txt");
+  const int rc = std::system(
+      (std::string(BINPICK_BINARY) + " " + args + " > " + out.string() + " 2>&1").c_str());
+  std::ifstream in(out);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return {WEXITSTATUS(rc), text};
+}
+}  // namespace
+
+TEST(BadInput, CliNamesTheFileAndFails) {
+  auto [rc, out] = run("locate --model " + data("bracket.stl") + " --scene /nonexistent.pcd");
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("/nonexistent.pcd"), std::string::npos) << out;
+  std::tie(rc, out) = run("locate --model /nope.stl --scene " + data("bin_bracket.pcd"));
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("/nope.stl"), std::string::npos) << out;
+  const auto cfg = tmp("bad.yaml");
+  std::ofstream(cfg) << "localize:\n  hough:\n    treshold: 5\n";
+  std::tie(rc, out) = run("locate --config " + cfg.string() + " --model " + data("bracket.stl") +
+                          " --scene " + data("bin_bracket.pcd"));
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("localize.hough.treshold"), std::string::npos) << out;
+}
+
+TEST(BadInput, CliNoDetectionsIsStatusZeroWithAClearLine) {
+  const auto p = tmp("flat.pcd");
+  Cloud c;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) c.push_back(Point(i * 2.f, j * 2.f, 950.f));
+  saveCloud(c, p);
+  auto [rc, out] = run("locate --model " + data("bracket.stl") + " --scene " + p.string());
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("no detections"), std::string::npos) << out;
+}
+
+// README command (1): the demo runs on the embedded data, prints detections for both scenes and
+// writes both pictures.
+TEST(Demo, RunsOnTheEmbeddedScenes) {
+  const auto dir = tmp("demo");
+  fs::remove_all(dir);
+  auto [rc, out] = run("demo --out-dir " + dir.string());
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("synthetic bin"), std::string::npos) << out;
+  EXPECT_NE(out.find("PCL milk scene"), std::string::npos) << out;
+  EXPECT_NE(out.find("against the truth"), std::string::npos) << out;
+  for (const char* f : {"bin_bracket.png", "milk.png", "bin_bracket.json", "milk.json"})
+    EXPECT_GT(fs::file_size(dir / f), 1000u) << f;
+  std::ifstream in(dir / "milk.json");
+  const std::string milk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(milk.find("\"rank\": 1"), std::string::npos) << "the milk carton was not found";
+}
