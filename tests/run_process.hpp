@@ -1,7 +1,8 @@
 #pragma once
 /// \file run_process.hpp
-/// Test helper: `binpick run --config FILE` as a child process with its stderr on a pipe, for
-/// the tests that drive the service from outside (test_cell_run, test_status_page). Needs
+/// Test helpers that run the built binary: one command to its end (`runCli`, test_cli and
+/// test_teach), and `binpick run --config FILE` as a child process with its stderr on a pipe,
+/// for the tests that drive the service from outside (test_cell_run, test_status_page). Need
 /// BINPICK_BINARY defined to the binary's path.
 
 #include <fcntl.h>
@@ -11,12 +12,26 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <regex>
 #include <string>
 #include <thread>
+#include <utility>
 
 namespace binpick::testing {
+
+/// Runs `binpick ARGS` with stdout and stderr into `log`; returns (exit status, what it wrote).
+inline std::pair<int, std::string> runCli(const std::string& args,
+                                          const std::filesystem::path& log) {
+  const int rc = std::system(
+      (std::string(BINPICK_BINARY) + " " + args + " > " + log.string() + " 2>&1").c_str());
+  std::ifstream in(log);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return {WEXITSTATUS(rc), text};
+}
 
 struct RunProcess {
   using Clock = std::chrono::steady_clock;

@@ -1,10 +1,8 @@
 // The command line on bad input and the README's demo command: each test runs the built binary.
 // Kept apart from test_bad_input, whose functions the sanitizer pass checks without the CLI.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -12,6 +10,7 @@
 #include <utility>
 
 #include "binpick/cloud_io.hpp"
+#include "run_process.hpp"
 
 using namespace binpick;
 namespace fs = std::filesystem;
@@ -27,12 +26,7 @@ fs::path tmp(const std::string& name) {
 
 /// Runs the CLI, returns (exit status, stdout+stderr).
 std::pair<int, std::string> run(const std::string& args) {
-  const auto out = tmp("cli_out.txt");
-  const int rc = std::system(
-      (std::string(BINPICK_BINARY) + " " + args + " > " + out.string() + " 2>&1").c_str());
-  std::ifstream in(out);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return {WEXITSTATUS(rc), text};
+  return binpick::testing::runCli(args, tmp("cli_out.txt"));
 }
 }  // namespace
 

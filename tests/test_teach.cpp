@@ -15,6 +15,7 @@
 #include "binpick/mesh.hpp"
 #include "binpick/report.hpp"
 #include "binpick/teach.hpp"
+#include "run_process.hpp"
 #include "stages/synth.hpp"
 
 using namespace binpick;
@@ -29,13 +30,7 @@ fs::path tmpDir(const std::string& name) {
   return d;
 }
 
-std::pair<int, std::string> run(const std::string& args, const fs::path& log) {
-  const int rc = std::system(
-      (std::string(BINPICK_BINARY) + " " + args + " > " + log.string() + " 2>&1").c_str());
-  std::ifstream in(log);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return {WEXITSTATUS(rc), text};
-}
+using binpick::testing::runCli;
 
 LocalizeConfig binConfig() { return loadAppConfig(data("../../config/bin_mm.yaml")).localize; }
 
@@ -180,14 +175,14 @@ struct ChainErrors {
 ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
   ChainErrors e{};
   const auto log = dir / "log.txt";
-  auto [rc, out] = run("calibrate --synthetic 12 --noise 0.1 --seed 5 --downscale 2 --out " +
-                           (dir / "calib").string(),
-                       log);
+  auto [rc, out] = runCli("calibrate --synthetic 12 --noise 0.1 --seed 5 --downscale 2 --out " +
+                              (dir / "calib").string(),
+                          log);
   EXPECT_EQ(rc, 0) << out;
   std::tie(rc, out) =
-      run("calibrate --dataset " + (dir / "calib" / "dataset.yaml").string() + " --out " +
-              (dir / "hand_eye.yaml").string() + " --png-dir " + (dir / "png").string(),
-          log);
+      runCli("calibrate --dataset " + (dir / "calib" / "dataset.yaml").string() + " --out " +
+                 (dir / "hand_eye.yaml").string() + " --png-dir " + (dir / "png").string(),
+             log);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_TRUE(fs::exists(dir / "png" / "pos01.png"));
   const Eigen::Isometry3d T_rob_cam_true =
@@ -206,10 +201,10 @@ ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
   const PVar p = poseToPVar(T_rob_ref);
   std::ostringstream pv;
   pv << p.x << " " << p.y << " " << p.z << " " << p.rx << " " << p.ry << " " << p.rz;
-  std::tie(rc, out) = run("teach --capture " + (dir / "teach.pcd").string() + " --hand-eye " +
-                              (dir / "hand_eye.yaml").string() + " --pvar " + pv.str() +
-                              " --out-dir " + (dir / "taught").string(),
-                          log);
+  std::tie(rc, out) = runCli("teach --capture " + (dir / "teach.pcd").string() + " --hand-eye " +
+                                 (dir / "hand_eye.yaml").string() + " --pvar " + pv.str() +
+                                 " --out-dir " + (dir / "taught").string(),
+                             log);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_TRUE(fs::exists(dir / "taught" / "part_model.png"));
   const Eigen::Isometry3d truth = T_rob_cam_true * s.later.instances[0].T_cam_obj * G;
@@ -224,11 +219,11 @@ ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
   e.chain_deg = rad2deg(rotationDistance(chain, truth));
 
   std::tie(rc, out) =
-      run("locate --model " + (dir / "taught" / "part_model.pcd").string() + " --scene " +
-              (dir / "scene.pcd").string() + " --hand-eye " + (dir / "hand_eye.yaml").string() +
-              " --reference " + (dir / "taught" / "reference.yaml").string() + " --json " +
-              (dir / "found.json").string(),
-          log);
+      runCli("locate --model " + (dir / "taught" / "part_model.pcd").string() + " --scene " +
+                 (dir / "scene.pcd").string() + " --hand-eye " + (dir / "hand_eye.yaml").string() +
+                 " --reference " + (dir / "taught" / "reference.yaml").string() + " --json " +
+                 (dir / "found.json").string(),
+             log);
   EXPECT_EQ(rc, 0) << out;
   std::ifstream jf(dir / "found.json");
   const auto j = nlohmann::json::parse(jf);
@@ -296,7 +291,7 @@ TEST(EndToEnd, CalibrateRefusesABadDatasetWithAMessage) {
     ds << "  - {pose: pos0" << i << ".yaml, capture: img0" << i << ".pcd}\n";
   }
   ds.close();
-  const auto [rc, out] = run("calibrate --dataset " + (dir / "dataset.yaml").string(), log);
+  const auto [rc, out] = runCli("calibrate --dataset " + (dir / "dataset.yaml").string(), log);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("img01.pcd"), std::string::npos) << out;
   EXPECT_NE(out.find("no rgb or intensity"), std::string::npos) << out;
