@@ -41,8 +41,8 @@ endfunction()
 # <pcl/point_types.h> takes 14 s to compile, <pcl/search/kdtree.h> 7 s, CLI11 9 s. binpick_core
 # compiles the list below once and the C++ targets built on it reuse it (GCC takes it only
 # under the same -O/-f/-m flags, which the targets of one build tree share, and otherwise
-# falls back to the plain headers). A cold Release build there: 2,150 CPU-s without, 1,205
-# with (520 s on 2 cores). -DBINPICK_PCH=OFF checks that every file includes what it uses.
+# falls back to the plain headers). A cold Release build there: 2,150 CPU-s without,
+# 1,205-1,603 with (520-706 s on 2 cores). -DBINPICK_PCH=OFF checks that every file includes what it uses.
 option(BINPICK_PCH "Precompile the PCL, Eigen and standard headers the C++ targets share" ON)
 set(BINPICK_PCH_HEADERS
   <pcl/point_types.h> <pcl/point_cloud.h> <pcl/common/point_tests.h> <pcl/correspondence.h>
