@@ -1,5 +1,6 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 
@@ -15,6 +16,29 @@ ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normal
   if (normals && cloud && normals->size() == cloud->size()) p.normals = std::move(normals);
   p.index = PointIndex(cloud, grid);
   return p;
+}
+
+ScenePatch makeCoarsePatch(const ScenePatch& patch, const Intrinsics& grid, int step) {
+  if (!patch.cloud || step <= 1) return patch;
+  auto points = std::make_shared<Cloud>();
+  auto normals = patch.normals ? std::make_shared<NormalCloud>() : nullptr;
+  for (std::size_t i = 0; i < patch.cloud->size(); ++i) {
+    const Point& p = (*patch.cloud)[i];
+    if (!pcl::isFinite(p) || !(p.z > 0)) continue;
+    const long u = std::lround(grid.fx * p.x / p.z + grid.cx);
+    const long v = std::lround(grid.fy * p.y / p.z + grid.cy);
+    if (u % step != 0 || v % step != 0) continue;
+    points->push_back(p);
+    if (normals) normals->push_back((*patch.normals)[i]);
+  }
+  Intrinsics coarse = grid;
+  coarse.fx /= step;
+  coarse.fy /= step;
+  coarse.cx /= step;
+  coarse.cy /= step;
+  coarse.width = (grid.width + step - 1) / step;
+  coarse.height = (grid.height + step - 1) / step;
+  return makeScenePatch(points, normals, coarse);
 }
 
 namespace {
@@ -43,6 +67,25 @@ Oriented visibleModel(const Cloud& points, const NormalCloud& normals, const Mod
   return out;
 }
 
+/// The least-squares rigid motion (no scale) of `m` pairs (p, q) onto q, from their sums about
+/// `anchor`: sum (p - anchor), sum (q - anchor) and sum (q - anchor)(p - anchor)^T. Umeyama
+/// (1991) eq. 38-41, as Eigen::umeyama computes it (SVD of the cross-covariance, the last
+/// singular direction flipped for a reflection), without the 3 x m matrices it takes.
+Eigen::Isometry3d rigidStep(const Eigen::Vector3d& sum_p, const Eigen::Vector3d& sum_q,
+                            const Eigen::Matrix3d& sum_qp, Eigen::Index m,
+                            const Eigen::Vector3d& anchor) {
+  const double inv = 1.0 / static_cast<double>(m);
+  const Eigen::Vector3d mean_p = sum_p * inv, mean_q = sum_q * inv;
+  const Eigen::Matrix3d sigma = sum_qp * inv - mean_q * mean_p.transpose();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d s = Eigen::Vector3d::Ones();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) s(2) = -1;
+  Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+  step.linear() = svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
+  step.translation() = (mean_q + anchor) - step.linear() * (mean_p + anchor);
+  return step;
+}
+
 /// Point-to-point ICP (Besl & McKay 1992) of model points (model frame) onto the scene patch
 /// from T: nearest scene point within `distance`, and, when the patch has normals, only pairs
 /// whose normals agree within `normal_compat_deg` (the orientation test of Zhang 1994; a side
@@ -59,8 +102,6 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   const double cos_n = std::cos(deg2rad(std::min(config.normal_compat_deg, 180.0)));
   const double rot_eps = deg2rad(config.rotation_epsilon_deg);
   Eigen::Isometry3d T = T_init;
-  Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(source.size()));
-  Eigen::Matrix3Xd dst(3, static_cast<Eigen::Index>(source.size()));
   bool moved = false;
   using Vector6 = Eigen::Matrix<double, 6, 1>;
   Vector6 prev_twist = Vector6::Zero();
@@ -72,6 +113,11 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
     Eigen::Index m = 0;
     double sum = 0;
     const Eigen::Matrix3d R = T.linear();
+    // The pairs' sums, about the part's centre (small numbers, no cancellation): the means and
+    // the cross-covariance of Umeyama (1991) eq. 38-40 in one pass, with no copy of the pairs.
+    const Eigen::Vector3d anchor = T * model.centroid;
+    Eigen::Vector3d sum_p = Eigen::Vector3d::Zero(), sum_q = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d sum_qp = Eigen::Matrix3d::Zero();
     for (std::size_t i = 0; i < source.size(); ++i) {
       const Eigen::Vector3d p = T * source.p[i];
       std::size_t j = 0;
@@ -81,8 +127,11 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
         const Eigen::Vector3d ns = (*scene.normals)[j].getNormalVector3fMap().cast<double>();
         if (ns.allFinite() && (R * source.n[i]).dot(ns) < cos_n) continue;
       }
-      src.col(m) = p;
-      dst.col(m) = (*scene.cloud)[j].getVector3fMap().cast<double>();
+      const Eigen::Vector3d a = p - anchor;
+      const Eigen::Vector3d b = (*scene.cloud)[j].getVector3fMap().cast<double>() - anchor;
+      sum_p += a;
+      sum_q += b;
+      sum_qp.noalias() += b * a.transpose();
       sum += d2;
       ++m;
     }
@@ -91,8 +140,7 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
       break;
     }
     if (fitness) *fitness = sum / static_cast<double>(m);
-    const Eigen::Isometry3d step(
-        Eigen::Matrix4d(Eigen::umeyama(src.leftCols(m), dst.leftCols(m), false)));
+    const Eigen::Isometry3d step = rigidStep(sum_p, sum_q, sum_qp, m, anchor);
     if (!step.matrix().allFinite()) return std::nullopt;
     const Eigen::AngleAxisd aa(step.linear());
     // The step as a twist about the part's centre (rotation scaled by its radius), to compare
@@ -250,7 +298,7 @@ bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& 
 }  // namespace
 
 IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config) {
+                    const IcpConfig& config, const ScenePatch* fit_scene) {
   IcpResult r;
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) {
@@ -276,7 +324,8 @@ IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   // Cheap rejection in the middle: a pose that the coarse pass could not bring onto the
   // surface would not pass verification, so it gets no dense pass.
   if (config.coarse_fit_fraction > 0) {
-    const double f = fitFraction(source, scene, r.T, config.fine_distance_mm);
+    const double f =
+        fitFraction(source, fit_scene ? *fit_scene : scene, r.T, config.fine_distance_mm);
     if (f < config.coarse_fit_fraction)
       r.reason = "after the coarse ICP pass only " + std::to_string(f) + " of the part fits";
   }

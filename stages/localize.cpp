@@ -259,6 +259,11 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   }
   out.hypotheses = hypotheses.size();
   if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster, normals, grid); });
+  // The coarse pass searches every icp.coarse_scene_step-th pixel of the region only.
+  std::optional<ScenePatch> coarse_patch;
+  if (!hypotheses.empty() && grid && config.icp.coarse_scene_step > 1)
+    coarse_patch = timings.run(
+        "icp", [&] { return makeCoarsePatch(out.patch, *grid, config.icp.coarse_scene_step); });
   // Cheap rejection first: a hypothesis far from the surface or through the bin floor never
   // reaches ICP (checked at the coarse distance, with twice its depth tolerance).
   VerifyConfig coarse = config.verify;
@@ -350,7 +355,8 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
     tbb::parallel_for(std::size_t{0}, batch.size(), [&](std::size_t b) {
       if (results[b].capped) return;
       const auto t0 = Clock::now();
-      results[b].icp = coarseIcp(model, out.patch, candidates[batch[b]].h->T_init, config.icp);
+      results[b].icp = coarseIcp(model, coarse_patch ? *coarse_patch : out.patch,
+                                 candidates[batch[b]].h->T_init, config.icp, &out.patch);
       results[b].icp_ms = ms_since(t0);
     });
     std::vector<Eigen::Isometry3d> going_poses;

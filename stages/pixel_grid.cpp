@@ -39,6 +39,19 @@ PixelGrid::PixelGrid(const Cloud& cloud, const Intrinsics& K)
     cell = static_cast<int>(i);
   }
   margin_ = 2.0 * rounding_ + 1e-3;
+  block_w_ = (w_ + kBlock - 1) / kBlock;
+  const int block_h = (h_ + kBlock - 1) / kBlock;
+  block_depth_.assign(
+      static_cast<std::size_t>(block_w_) * static_cast<std::size_t>(block_h),
+      {std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity()});
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (pixel_[i][0] < 0) continue;
+    auto& b = block_depth_[static_cast<std::size_t>(pixel_[i][1] / kBlock) *
+                               static_cast<std::size_t>(block_w_) +
+                           static_cast<std::size_t>(pixel_[i][0] / kBlock)];
+    b[0] = std::min(b[0], cloud[i].z);
+    b[1] = std::max(b[1], cloud[i].z);
+  }
   ok_ = true;
 }
 
@@ -137,10 +150,38 @@ int PixelGrid::nearestKWithin(const Eigen::Vector3f& q, std::size_t k, double sq
   };
   // The centre is the pixel nearest q's projection (at most half a pixel from it), and each
   // point's pixel is within rounding() of its own projection.
-  return ringSearch<true>(*cloud_, K_, rounding_ + 0.5 + 1e-3, Point(q.x(), q.y(), q.z()),
-                          static_cast<int>(std::lround(pu)), static_cast<int>(std::lround(pv)), w_,
-                          h_, k, max_half, std::sqrt(squared_radius), at, indices,
-                          squared_distances, n);
+  const double margin = rounding_ + 0.5 + 1e-3, radius = std::sqrt(squared_radius);
+  const int u = static_cast<int>(std::lround(pu)), v = static_cast<int>(std::lround(pv));
+  const double z = q.z(), x = q.x(), y = q.y();
+  if (z - radius > 0) {
+    // The rings that hold every point within the radius (ringSearch's own bound), and whether
+    // any block they touch has a point at a depth within the radius of q's (with a slack for
+    // the float rounding of the distance test).
+    const double reach =
+        std::max(K_.fx * std::sqrt(x * x + z * z), K_.fy * std::sqrt(y * y + z * z)) / z;
+    const double rings = reach * radius / (z - radius) + margin;
+    if (rings <= max_half) {
+      const int r = std::max(1, static_cast<int>(std::ceil(rings)));
+      const int a0 = std::max(0, u - r), a1 = std::min(w_ - 1, u + r);
+      const int b0 = std::max(0, v - r), b1 = std::min(h_ - 1, v + r);
+      const float lo = static_cast<float>(z - radius - 1e-3),
+                  hi = static_cast<float>(z + radius + 1e-3);
+      bool any = false;
+      for (int b = b0 / kBlock; b <= b1 / kBlock && !any && a0 <= a1; ++b)
+        for (int a = a0 / kBlock; a <= a1 / kBlock; ++a) {
+          const auto& d =
+              block_depth_[static_cast<std::size_t>(b) * static_cast<std::size_t>(block_w_) +
+                           static_cast<std::size_t>(a)];
+          if (d[0] <= hi && d[1] >= lo) {
+            any = true;
+            break;
+          }
+        }
+      if (!any) return r;  // answered: nothing within the radius (n = 0)
+    }
+  }
+  return ringSearch<true>(*cloud_, K_, margin, Point(q.x(), q.y(), q.z()), u, v, w_, h_, k,
+                          max_half, radius, at, indices, squared_distances, n);
 }
 
 int nearestKOnOrganized(const Cloud& organized, const Intrinsics& K, double rounding, std::size_t i,

@@ -53,7 +53,8 @@ class PixelGrid {
   /// nearest first, as PointIndex::nearestKWithin gives them (ties in any order): rings around
   /// the pixel of q's projection until the bound of the k-th distance, or of the radius, fits.
   /// Indices into the cloud and squared distances go to caller buffers with room for k, their
-  /// number to n. Returns the rings visited, 0 when the grid cannot answer (q not in front of
+  /// number to n. Returns the rings visited (the window's rings when its blocks' depths show
+  /// that no point lies within the radius), 0 when the grid cannot answer (q not in front of
   /// the camera, or more than `max_half` rings needed): ask a k-d tree then.
   int nearestKWithin(const Eigen::Vector3f& q, std::size_t k, double squared_radius, int max_half,
                      std::size_t* indices, float* squared_distances, std::size_t& n) const;
@@ -77,6 +78,14 @@ class PixelGrid {
   int u0_ = 0, v0_ = 0, w_ = 0, h_ = 0;    ///< the occupied pixels' bounding box
   std::vector<int> image_;                 ///< point index per pixel of the box, -1 for none
   std::vector<std::array<int, 2>> pixel_;  ///< each point's pixel in the box (-1 when not finite)
+  /// Blocks of kBlock x kBlock pixels of the box: the nearest and farthest depth of their
+  /// points (+inf / -inf for none). A point within r of q has a depth within r of q's, so a
+  /// window whose blocks all lie deeper or nearer than that holds no such point: a search that
+  /// would find nothing (a model point over a hole or off the part) reads a few blocks, not
+  /// every pixel of its window.
+  static constexpr int kBlock = 8;
+  int block_w_ = 0;
+  std::vector<std::array<float, 2>> block_depth_;
   double rounding_ = 0;
   double margin_ = 1.001;  ///< 2 rounding() + 1e-3 (for the rounding of the bound itself)
   bool ok_ = false;

@@ -28,6 +28,7 @@ struct IcpConfig {
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
   double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
+  int coarse_scene_step = 1;         ///< coarse pass: every n-th pixel of the scene grid (1: all)
   double settled_mm = 1.0;           ///< after the coarse pass: this close to a rejected pose ...
   double settled_deg = 3.0;          ///< ... and this close in rotation: stop (0: never)
 };
@@ -66,6 +67,10 @@ void describe(V& v, IcpConfig& c) {
     "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
     "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
     "refines every one");
+  v("coarse_scene_step", c.coarse_scene_step, "",
+    "the coarse pass searches every n-th pixel of the scene grid along each axis (its 5 mm pairs "
+    "need no 0.7 mm surface; 2: four times fewer points to scan); the fine passes, the coarse "
+    "fit test and verification see every point; 1: every pixel, also for clouds without a grid");
   v("settled_mm", c.settled_mm, "mm",
     "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier, "
     "rejected hypothesis of the same cluster ended ...");
@@ -92,6 +97,11 @@ struct ScenePatch {
 /// intrinsics of the camera grid the points came from, for searches in pixel windows.
 ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normals = nullptr,
                           const std::optional<Intrinsics>& grid = std::nullopt);
+/// The points of `patch` (from the camera grid `grid`) on every `step`-th pixel of it along
+/// both axes, with their normals, searched through the intrinsics of that coarser grid (grid's
+/// scaled by 1 / step: pixel (s u, s v) becomes (u, v)). The coarse ICP pass, whose pairs
+/// reach 5 mm, scans a quarter of the points at step 2 and a quarter of the pixels per window.
+ScenePatch makeCoarsePatch(const ScenePatch& patch, const Intrinsics& grid, int step);
 
 /// Three ICP passes. Coarse and fine, point to point: the model points that face the camera at
 /// the current pose (2 mm subsample, then full surface) onto the scene patch; hidden faces would
@@ -108,9 +118,10 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
 
 /// The coarse pass of refineIcp alone: r.T the coarse pose, never converged. A non-empty
 /// r.reason says why the hypothesis stops here (too few points, or icp.coarse_fit_fraction not
-/// reached); otherwise finishIcp goes on from it.
+/// reached); otherwise finishIcp goes on from it. With `fit_scene` (the full patch when `scene`
+/// is its makeCoarsePatch), the fit test reads that one.
 IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config);
+                    const IcpConfig& config, const ScenePatch* fit_scene = nullptr);
 /// The fine and final passes of refineIcp from `coarse` (coarseIcp's result for T_init).
 IcpResult finishIcp(const Model& model, const ScenePatch& scene, const IcpResult& coarse,
                     const Eigen::Isometry3d& T_init, const IcpConfig& config);

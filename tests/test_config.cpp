@@ -74,6 +74,18 @@ TEST(Config, ValidateNamesBadValues) {
           << e.what();
     }
   }
+  // a coarse grid step of 0 (or a negative one) would divide the intrinsics by it
+  for (const char* bad :
+       {"localize: {icp: {coarse_scene_step: 0}}", "localize: {icp: {coarse_scene_step: -2}}"}) {
+    c = loadConfigString<AppConfig>(bad);
+    try {
+      validate(c);
+      ADD_FAILURE() << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("localize.icp.coarse_scene_step"), std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 TEST(Config, DumpedDefaultsLoadBackIdentically) {

@@ -12,6 +12,7 @@
 #include "binpick/pose.hpp"
 #include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
+#include "stages/refine.hpp"
 #include "stages/synth.hpp"
 
 using namespace binpick;
@@ -246,6 +247,9 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
   sc.downscale = 2;
   const SynthScene scene = synthesizeScene(mesh, sc);
   ASSERT_EQ(cfg.localize.model.polish_spacing_mm, 0.5);
+  // The case was found with the coarse pass on every pixel; on every second one (the profile's
+  // icp.coarse_scene_step) the sparse sample leaves one pose of this bin imprecise, not two.
+  cfg.localize.icp.coarse_scene_step = 1;
   struct Outcome {
     int accepted = 0, right = 0;
   };
@@ -409,6 +413,9 @@ TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
 TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
+  // On every pixel in the coarse pass, one refined pose of the chosen part is accepted; on every
+  // second one (the profile), two are, and the part keeps a detection when the test takes one.
+  cfg.icp.coarse_scene_step = 1;
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
   const SynthScene scene = fiveBrackets();
   const PreparedScene prepared = prepareScene(scene.cloud, cfg);
@@ -726,5 +733,56 @@ TEST(PointIndex, PixelWindowsGiveTheTreeNearestPoints) {
     EXPECT_GT(answered, queries * 3 / 4);     // the windows served most; the rest went to the tree
     EXPECT_LT(answered, queries);
     EXPECT_LT(ties, queries / 1000 + 1);
+  }
+}
+
+// The coarse ICP pass's patch (icp.coarse_scene_step: 2): a quarter of the region's points, each
+// one of the region's with its own normal, still a grid through the halved intrinsics (distinct
+// pixels), whose window searches give the k-d tree's answers over those points.
+TEST(ScenePatch, CoarsePatchIsEverySecondPixelAndSearchesLikeItsTree) {
+  for (const GridCase& c : gridCases()) {
+    ASSERT_TRUE(c.K);
+    const auto clusters = clusterEuclidean(*c.rest, c.config.clusters);
+    ASSERT_FALSE(clusters.empty());
+    const CloudPtr cluster = clusters[0];
+    auto normals = std::make_shared<NormalCloud>();
+    normals->resize(cluster->size());
+    for (std::size_t i = 0; i < cluster->size(); ++i)
+      normals->at(i).normal_x = static_cast<float>(i);
+    const ScenePatch patch = makeScenePatch(cluster, normals, c.K);
+    const ScenePatch coarse = makeCoarsePatch(patch, *c.K, 2);
+    ASSERT_TRUE(coarse.cloud && coarse.normals);
+    ASSERT_EQ(coarse.normals->size(), coarse.cloud->size());
+    const double fraction =
+        static_cast<double>(coarse.cloud->size()) / static_cast<double>(cluster->size());
+    EXPECT_GT(fraction, 0.18);
+    EXPECT_LT(fraction, 0.32);
+    for (std::size_t j = 0; j < coarse.cloud->size(); ++j) {
+      const auto i = static_cast<std::size_t>(coarse.normals->at(j).normal_x);  // its source
+      ASSERT_LT(i, cluster->size());
+      ASSERT_EQ(coarse.cloud->at(j).getVector3fMap(), cluster->at(i).getVector3fMap());
+    }
+    Intrinsics half = *c.K;
+    half.fx /= 2, half.fy /= 2, half.cx /= 2, half.cy /= 2;
+    half.width = (half.width + 1) / 2, half.height = (half.height + 1) / 2;
+    EXPECT_TRUE(PixelGrid(*coarse.cloud, half).ok());  // no two points on one coarse pixel
+    const PointIndex tree(coarse.cloud);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<float> g(0.f, 3.f);
+    std::uniform_int_distribution<std::size_t> pick(0, cluster->size() - 1);
+    for (int q = 0; q < 500; ++q) {
+      const Eigen::Vector3d p =
+          (cluster->at(pick(rng)).getVector3fMap() + Eigen::Vector3f(g(rng), g(rng), g(rng)))
+              .cast<double>();
+      std::size_t gi = 0, ti = 0;
+      double gd = 0, td = 0;
+      const bool found = coarse.index.nearestWithin(p, 25.0, gi, gd);
+      ASSERT_EQ(found, tree.nearestWithin(p, 25.0, ti, td)) << q;
+      if (found) {
+        EXPECT_EQ(gd, td) << q;
+      }
+    }
+    // Step 1 is the patch itself.
+    EXPECT_EQ(makeCoarsePatch(patch, *c.K, 1).cloud, patch.cloud);
   }
 }
