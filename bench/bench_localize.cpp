@@ -56,7 +56,7 @@ Case binModel(bool reference) {
     c.config.hough.threshold = 5;
     c.config.icp.polish_iterations = 0;
     c.config.icp.settled_mm = 0;               // every hypothesis gets every pass
-    c.config.icp.coarse_scene_step = 1;        // on every point
+    c.config.icp.coarse_scene_spacing_mm = 0;  // on every point
     c.config.plane.sample_points = 0;          // RANSAC scores every point, as PCL's does
     c.config.subsample.target_spacing_mm = 0;  // every pixel, as the thesis
   }

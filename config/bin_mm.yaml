@@ -83,7 +83,7 @@ localize:
     polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
     rescue_inlier_fraction: 0.85     # near misses polished too: 101/201/301 found 148/144/137 -> 151/148/144, off 5 -> 7
     coarse_distance_mm: 5.0
-    coarse_scene_step: 2             # coarse pass on every 2nd pixel (1.4 mm): found 592 -> 591 on 4 suites, off 8 -> 7
+    coarse_scene_spacing_mm: 1.4     # coarse pass on every 2nd pixel at 0.7 mm: found 592 -> 591 on 4 suites, off 8 -> 7
     fine_distance_mm: 1.5
     coarse_fit_fraction: 0.5         # after the coarse pass: no dense pass for a pose that half misses
     settled_mm: 1.0                  # after the coarse pass, this close to where an earlier hypothesis

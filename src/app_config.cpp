@@ -116,9 +116,9 @@ void validate(const AppConfig& c) {
   if (l.ppf.max_cell_pairs < 0)
     throw ConfigError("config key 'localize.ppf.max_cell_pairs': expected 0 (no limit) or more, got " +
                       std::to_string(l.ppf.max_cell_pairs));
-  if (l.icp.coarse_scene_step < 1 || l.icp.coarse_scene_step > 8)
-    throw ConfigError("config key 'localize.icp.coarse_scene_step': expected 1 to 8, got " +
-                      std::to_string(l.icp.coarse_scene_step));
+  if (!(l.icp.coarse_scene_spacing_mm >= 0 && l.icp.coarse_scene_spacing_mm <= 10))
+    throw ConfigError("config key 'localize.icp.coarse_scene_spacing_mm': expected 0 to 10, got " +
+                      std::to_string(l.icp.coarse_scene_spacing_mm));
   positive(l.plane.distance_mm, "localize.plane.distance_mm");
   positive(l.clusters.tolerance_mm, "localize.clusters.tolerance_mm");
   if (l.normals.k_neighbors <= 0) positive(l.normals.radius_mm, "localize.normals.radius_mm");

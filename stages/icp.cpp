@@ -41,6 +41,19 @@ ScenePatch makeCoarsePatch(const ScenePatch& patch, const Intrinsics& grid, int 
   return makeScenePatch(points, normals, coarse);
 }
 
+int coarseStep(const Cloud& cloud, const Intrinsics& grid, double spacing_mm) {
+  if (!(spacing_mm > 0) || !(grid.fx > 0)) return 1;
+  std::vector<float> depth;
+  depth.reserve(cloud.size());
+  for (const Point& p : cloud)
+    if (pcl::isFinite(p) && p.z > 0) depth.push_back(p.z);
+  if (depth.empty()) return 1;
+  const auto mid = depth.begin() + static_cast<std::ptrdiff_t>(depth.size() / 2);
+  std::nth_element(depth.begin(), mid, depth.end());
+  const double spacing = static_cast<double>(*mid) / grid.fx;
+  return static_cast<int>(std::clamp(std::lround(spacing_mm / spacing), 1L, 16L));
+}
+
 namespace {
 /// Model points the camera (at the origin) sees when the model is at T, with their normals, in
 /// the model frame: front-facing, not seen more obliquely than acos(cos_max), and not hidden

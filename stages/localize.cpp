@@ -259,11 +259,13 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
   }
   out.hypotheses = hypotheses.size();
   if (!hypotheses.empty()) out.patch = timings.run("icp", [&] { return makeScenePatch(cluster, normals, grid); });
-  // The coarse pass searches every icp.coarse_scene_step-th pixel of the region only.
+  // The coarse pass searches the region's grid thinned to icp.coarse_scene_spacing_mm.
   std::optional<ScenePatch> coarse_patch;
-  if (!hypotheses.empty() && grid && config.icp.coarse_scene_step > 1)
-    coarse_patch = timings.run(
-        "icp", [&] { return makeCoarsePatch(out.patch, *grid, config.icp.coarse_scene_step); });
+  if (!hypotheses.empty() && grid && config.icp.coarse_scene_spacing_mm > 0)
+    coarse_patch = timings.run("icp", [&] {
+      return makeCoarsePatch(out.patch, *grid,
+                             coarseStep(*cluster, *grid, config.icp.coarse_scene_spacing_mm));
+    });
   // Cheap rejection first: a hypothesis far from the surface or through the bin floor never
   // reaches ICP (checked at the coarse distance, with twice its depth tolerance).
   VerifyConfig coarse = config.verify;

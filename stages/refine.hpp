@@ -28,7 +28,7 @@ struct IcpConfig {
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
   double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
-  int coarse_scene_step = 1;         ///< coarse pass: every n-th pixel of the scene grid (1: all)
+  double coarse_scene_spacing_mm = 0;  ///< coarse pass: the scene grid thinned to this (0: all)
   double settled_mm = 1.0;           ///< after the coarse pass: this close to a rejected pose ...
   double settled_deg = 3.0;          ///< ... and this close in rotation: stop (0: never)
 };
@@ -67,10 +67,12 @@ void describe(V& v, IcpConfig& c) {
     "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
     "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
     "refines every one");
-  v("coarse_scene_step", c.coarse_scene_step, "",
-    "the coarse pass searches every n-th pixel of the scene grid along each axis (its 5 mm pairs "
-    "need no 0.7 mm surface; 2: four times fewer points to scan); the fine passes, the coarse "
-    "fit test and verification see every point; 1: every pixel, also for clouds without a grid");
+  v("coarse_scene_spacing_mm", c.coarse_scene_spacing_mm, "mm",
+    "the coarse pass searches every n-th pixel of the scene grid along each axis, n the nearest "
+    "whole multiple of the grid's spacing (at the region's median depth) to this: its 5 mm "
+    "pairs need no 0.7 mm surface (1.4 mm there: four times fewer points to scan). The fine "
+    "passes, the coarse fit test and verification see every point; 0: every pixel, as for "
+    "clouds without a grid");
   v("settled_mm", c.settled_mm, "mm",
     "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier, "
     "rejected hypothesis of the same cluster ended ...");
@@ -102,6 +104,10 @@ ScenePatch makeScenePatch(const CloudConstPtr& cloud, NormalCloudConstPtr normal
 /// scaled by 1 / step: pixel (s u, s v) becomes (u, v)). The coarse ICP pass, whose pairs
 /// reach 5 mm, scans a quarter of the points at step 2 and a quarter of the pixels per window.
 ScenePatch makeCoarsePatch(const ScenePatch& patch, const Intrinsics& grid, int step);
+/// The step of makeCoarsePatch for a point spacing of about `spacing_mm` on `cloud` (from the
+/// grid `grid`): spacing_mm over the grid's spacing at the cloud's median depth (depth / fx),
+/// rounded, at least 1 (also for no finite point, or a spacing of 0).
+int coarseStep(const Cloud& cloud, const Intrinsics& grid, double spacing_mm);
 
 /// Three ICP passes. Coarse and fine, point to point: the model points that face the camera at
 /// the current pose (2 mm subsample, then full surface) onto the scene patch; hidden faces would

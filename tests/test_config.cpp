@@ -74,15 +74,16 @@ TEST(Config, ValidateNamesBadValues) {
           << e.what();
     }
   }
-  // a coarse grid step of 0 (or a negative one) would divide the intrinsics by it
-  for (const char* bad :
-       {"localize: {icp: {coarse_scene_step: 0}}", "localize: {icp: {coarse_scene_step: -2}}"}) {
+  // a negative spacing for the coarse pass's grid, or one wider than the part's features
+  for (const char* bad : {"localize: {icp: {coarse_scene_spacing_mm: -1}}",
+                          "localize: {icp: {coarse_scene_spacing_mm: 50}}"}) {
     c = loadConfigString<AppConfig>(bad);
     try {
       validate(c);
       ADD_FAILURE() << bad;
     } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("localize.icp.coarse_scene_step"), std::string::npos)
+      EXPECT_NE(std::string(e.what()).find("localize.icp.coarse_scene_spacing_mm"),
+                std::string::npos)
           << e.what();
     }
   }

@@ -248,8 +248,8 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
   const SynthScene scene = synthesizeScene(mesh, sc);
   ASSERT_EQ(cfg.localize.model.polish_spacing_mm, 0.5);
   // The case was found with the coarse pass on every pixel; on every second one (the profile's
-  // icp.coarse_scene_step) the sparse sample leaves one pose of this bin imprecise, not two.
-  cfg.localize.icp.coarse_scene_step = 1;
+  // icp.coarse_scene_spacing_mm) the sparse sample leaves one pose of this bin imprecise, not two.
+  cfg.localize.icp.coarse_scene_spacing_mm = 0;
   struct Outcome {
     int accepted = 0, right = 0;
   };
@@ -415,7 +415,7 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
   // On every pixel in the coarse pass, one refined pose of the chosen part is accepted; on every
   // second one (the profile), two are, and the part keeps a detection when the test takes one.
-  cfg.icp.coarse_scene_step = 1;
+  cfg.icp.coarse_scene_spacing_mm = 0;
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
   const SynthScene scene = fiveBrackets();
   const PreparedScene prepared = prepareScene(scene.cloud, cfg);
@@ -736,7 +736,8 @@ TEST(PointIndex, PixelWindowsGiveTheTreeNearestPoints) {
   }
 }
 
-// The coarse ICP pass's patch (icp.coarse_scene_step: 2): a quarter of the region's points, each
+// The coarse ICP pass's patch (icp.coarse_scene_spacing_mm: 1.4, step 2 on the 0.7 mm bin and
+// 1 on the Kinect's 2 mm grid): a quarter of the region's points, each
 // one of the region's with its own normal, still a grid through the halved intrinsics (distinct
 // pixels), whose window searches give the k-d tree's answers over those points.
 TEST(ScenePatch, CoarsePatchIsEverySecondPixelAndSearchesLikeItsTree) {
@@ -784,5 +785,9 @@ TEST(ScenePatch, CoarsePatchIsEverySecondPixelAndSearchesLikeItsTree) {
     }
     // Step 1 is the patch itself.
     EXPECT_EQ(makeCoarsePatch(patch, *c.K, 1).cloud, patch.cloud);
+    const bool bin = c.config.matcher.method == "ppf";
+    EXPECT_EQ(coarseStep(*cluster, *c.K, 1.4), bin ? 2 : 1);
+    EXPECT_EQ(coarseStep(*cluster, *c.K, 0.0), 1);
+    EXPECT_EQ(coarseStep(Cloud(), *c.K, 1.4), 1);
   }
 }
