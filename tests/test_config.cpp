@@ -1,9 +1,10 @@
 // The YAML configuration: defaults, unknown keys, wrong types, shipped profiles.
-#include "binpick/app_config.hpp"
-
 #include <gtest/gtest.h>
 
+#include <initializer_list>
 #include <sstream>
+
+#include "binpick/app_config.hpp"
 
 using namespace binpick;
 
@@ -50,43 +51,30 @@ TEST(Config, ValidateNamesBadValues) {
   }
   c = loadConfigString<AppConfig>("scene: {units: cm}");
   EXPECT_THROW(validate(c), ConfigError);
+  // Each of `bad` is refused by validate(), with `key` in the message.
+  const auto refusedNaming = [](std::initializer_list<const char*> bad, const std::string& key) {
+    for (const char* yaml : bad) {
+      const auto config = loadConfigString<AppConfig>(yaml);
+      try {
+        validate(config);
+        ADD_FAILURE() << yaml;
+      } catch (const ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      }
+    }
+  };
   // a PPF table with no angle steps, or one too fine to build, is refused before it is built
-  for (const char* bad : {"localize: {ppf: {angle_bins: 0}}", "localize: {ppf: {sampling_fraction: 0}}",
-                          "localize: {ppf: {max_cell_pairs: -1}}"}) {
-    c = loadConfigString<AppConfig>(bad);
-    try {
-      validate(c);
-      ADD_FAILURE() << bad;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("localize.ppf."), std::string::npos) << e.what();
-    }
-  }
+  refusedNaming({"localize: {ppf: {angle_bins: 0}}", "localize: {ppf: {sampling_fraction: 0}}",
+                 "localize: {ppf: {max_cell_pairs: -1}}"},
+                "localize.ppf.");
   // a fraction outside [0, 1] is refused, named
-  for (const char* bad : {"localize: {icp: {rescue_inlier_fraction: 1.5}}",
-                          "localize: {icp: {rescue_inlier_fraction: -0.1}}"}) {
-    c = loadConfigString<AppConfig>(bad);
-    try {
-      validate(c);
-      ADD_FAILURE() << bad;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("localize.icp.rescue_inlier_fraction"),
-                std::string::npos)
-          << e.what();
-    }
-  }
+  refusedNaming({"localize: {icp: {rescue_inlier_fraction: 1.5}}",
+                 "localize: {icp: {rescue_inlier_fraction: -0.1}}"},
+                "localize.icp.rescue_inlier_fraction");
   // a negative spacing for the coarse pass's grid, or one wider than the part's features
-  for (const char* bad : {"localize: {icp: {coarse_scene_spacing_mm: -1}}",
-                          "localize: {icp: {coarse_scene_spacing_mm: 50}}"}) {
-    c = loadConfigString<AppConfig>(bad);
-    try {
-      validate(c);
-      ADD_FAILURE() << bad;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("localize.icp.coarse_scene_spacing_mm"),
-                std::string::npos)
-          << e.what();
-    }
-  }
+  refusedNaming({"localize: {icp: {coarse_scene_spacing_mm: -1}}",
+                 "localize: {icp: {coarse_scene_spacing_mm: 50}}"},
+                "localize.icp.coarse_scene_spacing_mm");
 }
 
 TEST(Config, DumpedDefaultsLoadBackIdentically) {
