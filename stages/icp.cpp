@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "binpick/pose.hpp"
 #include "stages/refine.hpp"
@@ -103,9 +104,15 @@ Eigen::Isometry3d rigidStep(const Eigen::Vector3d& sum_p, const Eigen::Vector3d&
 /// from T: nearest scene point within `distance`, and, when the patch has normals, only pairs
 /// whose normals agree within `normal_compat_deg` (the orientation test of Zhang 1994; a side
 /// face that only one of the two views shows would otherwise drag the edge of the face next to
-/// it). Each step is the closed-form least-squares rigid motion (Umeyama 1991, no scale). The
-/// nearest points come from a MovingNearest: the same as a fresh search every iteration, but
-/// once the pose settles most points need none.
+/// it). Each step is the closed-form least-squares rigid motion (Umeyama 1991, no scale).
+///
+/// A pair changes only when its model point has moved far enough: every check of a point
+/// records how far it may move before its nearest scene point, its being within `distance`, or
+/// its normal test could change (MovingNearest's margin, and the angle to the normal test's
+/// limit), and each step adds a bound on how far any point moved and turned. A point is checked
+/// again only when the motion since its last check could exceed its margin; the pairs' sums are
+/// kept in the model and scene frames, so a pair that stays costs nothing. The pairs are those a
+/// fresh search every iteration would give; as the pose settles, few points need a look.
 /// Returns the refined pose, or nullopt when fewer than 10 pairs remain at the start.
 std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch& scene,
                                        const Eigen::Isometry3d& T_init, double distance,
@@ -114,6 +121,35 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   const bool check_normals = scene.normals && config.normal_compat_deg < 180.0;
   const double cos_n = std::cos(deg2rad(std::min(config.normal_compat_deg, 180.0)));
   const double rot_eps = deg2rad(config.rotation_epsilon_deg);
+  constexpr double cos_slack = 1e-6;  // the normals are floats
+  const std::size_t n = source.size();
+  // The sums of the pairs, about fixed anchors (small numbers, no cancellation): model points
+  // about the model's centroid, scene points about the part's centre at T_init. Umeyama (1991)
+  // eq. 38-40 needs only these.
+  const Eigen::Vector3d cm = model.centroid;
+  const Eigen::Vector3d c0 = T_init * model.centroid;
+  std::vector<Eigen::Vector3d> rel(n);
+  double reach = 0;  // the farthest model point from the centroid
+  for (std::size_t i = 0; i < n; ++i) {
+    rel[i] = source.p[i] - cm;
+    reach = std::max(reach, rel[i].norm());
+  }
+  Eigen::Index m = 0;
+  Eigen::Vector3d sum_p = Eigen::Vector3d::Zero(), sum_q = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sum_qp = Eigen::Matrix3d::Zero();
+  std::vector<long> pair(n, -1);  // the scene point of each model point, -1: none
+  // Each point is checked again once the path bound `moved_mm` (or the turn `turned`) passes
+  // these.
+  std::vector<double> due_mm(n, -1.0), due_rad(n, -1.0);
+  double moved_mm = 0, turned = 0;
+  const auto add = [&](std::size_t i, long j, double sign) {
+    const Eigen::Vector3d q =
+        (*scene.cloud)[static_cast<std::size_t>(j)].getVector3fMap().cast<double>() - c0;
+    sum_p += sign * rel[i];
+    sum_q += sign * q;
+    sum_qp.noalias() += (sign * q) * rel[i].transpose();
+    m += sign > 0 ? 1 : -1;
+  };
   Eigen::Isometry3d T = T_init;
   bool moved = false;
   using Vector6 = Eigen::Matrix<double, 6, 1>;
@@ -121,39 +157,45 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   double prev_norm = 0;
   int boost = 1;
   const double length = std::max(0.5 * model.diameter, 1.0);
-  MovingNearest nearest(scene.index, source.size(), distance);
+  MovingNearest nearest(scene.index, n, distance);
+  Eigen::Isometry3d T_pairs = T;  // where the pairs were last made
   for (int it = 0; it < iterations; ++it) {
-    Eigen::Index m = 0;
-    double sum = 0;
     const Eigen::Matrix3d R = T.linear();
-    // The pairs' sums, about the part's centre (small numbers, no cancellation): the means and
-    // the cross-covariance of Umeyama (1991) eq. 38-40 in one pass, with no copy of the pairs.
-    const Eigen::Vector3d anchor = T * model.centroid;
-    Eigen::Vector3d sum_p = Eigen::Vector3d::Zero(), sum_q = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d sum_qp = Eigen::Matrix3d::Zero();
-    for (std::size_t i = 0; i < source.size(); ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (moved_mm < due_mm[i] && turned < due_rad[i]) continue;  // its pair cannot have changed
       const Eigen::Vector3d p = T * source.p[i];
       std::size_t j = 0;
-      double d2 = 0;
-      if (!nearest.find(i, p, j, d2)) continue;
-      if (check_normals) {
-        const Eigen::Vector3d ns = (*scene.normals)[j].getNormalVector3fMap().cast<double>();
-        if (ns.allFinite() && (R * source.n[i]).dot(ns) < cos_n) continue;
+      double d2 = 0, margin = 0, room = std::numeric_limits<double>::infinity();
+      long now = -1;
+      if (nearest.find(i, p, j, d2, margin)) {
+        now = static_cast<long>(j);
+        if (check_normals) {
+          const Eigen::Vector3d ns = (*scene.normals)[j].getNormalVector3fMap().cast<double>();
+          if (ns.allFinite()) {
+            const double c = (R * source.n[i]).dot(ns);
+            if (c < cos_n) now = -1;
+            // A turn by less than the gap to the test's limit cannot change its verdict; the gap
+            // in cosine is smaller than the gap in angle (|d cos / d angle| <= 1).
+            room = std::abs(c - cos_n) - cos_slack;
+          }
+        }
       }
-      const Eigen::Vector3d a = p - anchor;
-      const Eigen::Vector3d b = (*scene.cloud)[j].getVector3fMap().cast<double>() - anchor;
-      sum_p += a;
-      sum_q += b;
-      sum_qp.noalias() += b * a.transpose();
-      sum += d2;
-      ++m;
+      if (now != pair[i]) {
+        if (pair[i] >= 0) add(i, pair[i], -1.0);
+        if (now >= 0) add(i, now, 1.0);
+        pair[i] = now;
+      }
+      due_mm[i] = moved_mm + margin;
+      due_rad[i] = turned + room;
     }
+    T_pairs = T;
     if (m < 10) {
       if (!moved) return std::nullopt;
       break;
     }
-    if (fitness) *fitness = sum / static_cast<double>(m);
-    const Eigen::Isometry3d step = rigidStep(sum_p, sum_q, sum_qp, m, anchor);
+    const Eigen::Isometry3d fit = rigidStep(sum_p, sum_q, sum_qp, m, Eigen::Vector3d::Zero());
+    const Eigen::Isometry3d T_fit = Eigen::Translation3d(c0) * fit * Eigen::Translation3d(-cm);
+    const Eigen::Isometry3d step = T_fit * T.inverse();
     if (!step.matrix().allFinite()) return std::nullopt;
     const Eigen::AngleAxisd aa(step.linear());
     // The step as a twist about the part's centre (rotation scaled by its radius), to compare
@@ -175,9 +217,22 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
     scaled.linear() = Eigen::AngleAxisd(boost * aa.angle(), aa.axis()).toRotationMatrix();
     scaled.translation() = c + boost * (step * c - c) - scaled.linear() * c;
     T = scaled * T;
+    // No point moved farther than the turn times its distance from the centre plus the
+    // centre's own move.
+    moved_mm += boost * aa.angle() * reach + boost * (step * c - c).norm();
+    turned += boost * aa.angle();
     moved = true;
     if (step.translation().squaredNorm() < config.transformation_epsilon && aa.angle() < rot_eps)
       break;
+  }
+  if (fitness && m > 0) {
+    double sum = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (pair[i] >= 0)
+        sum += (T_pairs * source.p[i] -
+                (*scene.cloud)[static_cast<std::size_t>(pair[i])].getVector3fMap().cast<double>())
+                   .squaredNorm();
+    *fitness = sum / static_cast<double>(m);
   }
   T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
   return T;

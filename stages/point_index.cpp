@@ -279,6 +279,12 @@ MovingNearest::MovingNearest(const PointIndex& index, std::size_t n, double radi
 
 bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index,
                          double& squared_distance) {
+  double margin = 0;
+  return find(i, p, index, squared_distance, margin);
+}
+
+bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index,
+                         double& squared_distance, double& margin) {
   // Slack for float rounding: the tree's distances are in float, on coordinates up to 2 m.
   constexpr double slack = 1e-3;
   State& s = state_[i];
@@ -286,24 +292,44 @@ bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& i
   std::size_t* ci = &cached_index_[i * kCached];
   const double r2 = radius_ * radius_;
   const Eigen::Vector3f pf = p.cast<float>();
+  // The margin from the nearest distance d1 (of all points) and a lower bound `rest` on the
+  // distance of every other point: the answer holds while p moves less than half the gap to
+  // the next point and, with a pair, less than its room inside the radius; without one, while
+  // the nearest stays outside.
+  const auto paired = [&](double d1, double rest) {
+    margin = std::min(0.5 * (rest - d1), radius_ - d1) - slack;
+  };
+  const auto unpaired = [&](double d1) { margin = d1 - radius_ - slack; };
   float best = std::numeric_limits<float>::infinity();
+  float second = std::numeric_limits<float>::infinity();
   std::size_t best_j = 0;
   if (s.known) {
     // Every point not cached was at least `others` from the search origin, so it is at least
     // others - |p - origin| from p (triangle inequality).
     const double others = s.others - (p - s.origin).norm();
     if (s.count == 0) {
-      if (others - slack > radius_) return false;  // still nothing within the radius
+      if (others - slack > radius_) {  // still nothing within the radius
+        unpaired(others);
+        return false;
+      }
     } else {
       for (std::size_t j = 0; j < s.count; ++j) {
         const float d2 = (pf - c[j]).squaredNorm();  // in float, as the tree
         if (d2 < best) {
+          second = best;
           best = d2;
           best_j = j;
+        } else if (d2 < second) {
+          second = d2;
         }
       }
-      if (std::sqrt(best) + slack < others) {  // the nearest cached one is the nearest
-        if (best > r2) return false;
+      const double d1 = std::sqrt(static_cast<double>(best));
+      if (d1 + slack < others) {  // the nearest cached one is the nearest
+        if (best > r2) {
+          unpaired(d1);
+          return false;
+        }
+        paired(d1, std::min(std::sqrt(static_cast<double>(second)), others));
         index = ci[best_j];
         squared_distance = best;
         return true;
@@ -330,7 +356,16 @@ bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& i
     c[j] = found_point[j];
     ci[j] = found_index[j];
   }
-  if (n == 0 || found_d2[0] > r2) return false;
+  if (n == 0) {
+    unpaired(bound);
+    return false;
+  }
+  const double d1 = std::sqrt(static_cast<double>(found_d2[0]));
+  if (found_d2[0] > r2) {
+    unpaired(d1);
+    return false;
+  }
+  paired(d1, n > 1 ? std::sqrt(static_cast<double>(found_d2[1])) : s.others);
   index = found_index[0];
   squared_distance = found_d2[0];
   return true;

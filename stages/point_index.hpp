@@ -87,6 +87,11 @@ class MovingNearest {
   /// The nearest point of the index to p (point i of the set) when it is within the radius:
   /// its index and squared distance. False when there is none within the radius.
   bool find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index, double& squared_distance);
+  /// As find(), and `margin`: how far p may move, in any direction, before the answer might
+  /// change (another point becomes the nearest, or one enters or leaves the radius). It may be
+  /// negative: no distance is safe.
+  bool find(std::size_t i, const Eigen::Vector3d& p, std::size_t& index, double& squared_distance,
+            double& margin);
   /// Tree searches so far (for tests and profiling).
   std::size_t searches() const { return searches_; }
 

@@ -195,6 +195,47 @@ TEST(MovingNearest, SameAnswersAsAFreshSearchEveryRoundWithFewerSearches) {
   EXPECT_LT(moving.searches(), start.size() * rounds * 45 / 100);
 }
 
+TEST(MovingNearest, NoMoveWithinTheMarginChangesTheAnswer) {
+  // The margin lets the ICP leave a point alone while the pose moves less than it: any move
+  // shorter than the margin, in any direction, must give the same answer as before.
+  const auto cloud = sheet(5);
+  const PointIndex index(cloud);
+  const auto start = queries(800, 6);
+  const double radius = 1.5;
+  MovingNearest moving(index, start.size(), radius);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int paired = 0, unpaired = 0, positive = 0;
+  for (int round = 0; round < 3; ++round) {  // fresh searches, then remembered answers
+    for (std::size_t i = 0; i < start.size(); ++i) {
+      const Eigen::Vector3d p = start[i] + 0.05 * round * Eigen::Vector3d(1, 0.5, 0);
+      std::size_t j = 0;
+      double d2 = 0, margin = 0;
+      const bool found = moving.find(i, p, j, d2, margin);
+      (found ? paired : unpaired) += round == 2;
+      if (!(margin > 0)) continue;
+      positive += round == 2;
+      for (int t = 0; t < 20; ++t) {
+        const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+        // Most moves near the full margin, where a wrong bound would show.
+        const Eigen::Vector3d q = p + margin * (t < 10 ? 0.999 : u(rng)) * dir;
+        std::size_t k = 0;
+        double e2 = 0;
+        const bool now = index.nearestWithin(q, radius * radius, k, e2);
+        ASSERT_EQ(now, found) << "point " << i << " moved " << margin;
+        if (found) {
+          EXPECT_EQ(k, j) << "point " << i;
+        }
+      }
+    }
+  }
+  // Both kinds occur, and most points have room to move.
+  EXPECT_GT(paired, 100);
+  EXPECT_GT(unpaired, 100);
+  EXPECT_GT(positive, static_cast<int>(start.size()) / 2);
+}
+
 TEST(Memory, KeepFreedMemoryKeepsAFramesBlockForTheNextFrame) {
 #if defined(__GLIBC__)
   keepFreedMemory();
