@@ -57,6 +57,7 @@ localize:
     reference_stride: 2
     max_bucket: 400                  # cells with more model pairs vote with weight 400/size
     max_cell_pairs: 1500             # ... and with more than 1500 not at all: recall 0.68 -> 0.76 / 0.71
+    spread_angles: false             # border pairs spread along the distance only: 4 suites 591 -> 596 parts, 7 off either way
     cluster_translation_fraction: 0.1
     cluster_rotation_deg: 12.0
     max_hypotheses: 20

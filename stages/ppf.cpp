@@ -91,9 +91,11 @@ int alphaStep(double alpha, int steps) {
   return a;
 }
 
-/// The feature's own cell, plus the nearer neighbour along each dimension whose value lies
-/// within a third of a step of the border (Vidal et al. 2018, sec. 3.2): up to 16 cells.
-int neighbourCells(const PpfModel& m, const Eigen::Vector4d& f, double astep, long* cells) {
+/// The feature's own cell, plus the nearer neighbour along the distance, and with `angles`
+/// along each angle too, whose value lies within a third of a step of the border (Vidal et al.
+/// 2018, sec. 3.2): up to 2 cells, or 16.
+int neighbourCells(const PpfModel& m, const Eigen::Vector4d& f, double astep, bool angles,
+                   long* cells) {
   int idx[4][2];
   int count[4];
   const double v[4] = {f[0] / m.distance_step, f[1] / astep, f[2] / astep, f[3] / astep};
@@ -102,6 +104,7 @@ int neighbourCells(const PpfModel& m, const Eigen::Vector4d& f, double astep, lo
     const double frac = v[k] - fl;
     idx[k][0] = static_cast<int>(fl);
     count[k] = 1;
+    if (k > 0 && !angles) continue;
     if (frac < 1.0 / 3.0 && idx[k][0] > 0)
       idx[k][count[k]++] = idx[k][0] - 1;
     else if (frac > 2.0 / 3.0)
@@ -380,7 +383,7 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
                                 const std::vector<PpfModel::Entry>& entries, float pair_weight,
                                 std::size_t salt) {
             long keys[16];
-            const int nk = neighbourCells(model, f, astep, keys);
+            const int nk = neighbourCells(model, f, astep, config.spread_angles, keys);
             const int alpha_s = alphaStep(alphaOf(Ts, second), steps);
             ++pair_id;
             for (int k = 0; k < nk; ++k) {

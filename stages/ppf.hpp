@@ -23,6 +23,7 @@ struct PpfConfig {
   int reference_stride = 2;         ///< every n-th sampled scene point is a reference point
   int max_bucket = 400;             ///< hash cells with more model pairs vote with weight max/size
   int max_cell_pairs = 1500;        ///< cells with more model pairs do not vote at all (0: all vote)
+  bool spread_angles = false;  ///< a pair near a cell border votes in the angles' neighbours too
   double cluster_translation_fraction = 0.1;  ///< pose clustering: translation, x diameter
   double cluster_rotation_deg = 12.0;         ///< pose clustering: rotation
   int max_hypotheses = 20;
@@ -45,6 +46,10 @@ void describe(V& v, PpfConfig& c) {
   v("max_cell_pairs", c.max_cell_pairs, "",
     "feature cells with more model pairs than this do not vote (0: every cell votes); they hold "
     "the face-to-face pairs of flat faces, which fit every face point at every angle");
+  v("spread_angles", c.spread_angles, "",
+    "a scene pair whose feature lies within a third of a step of a cell border also votes in the "
+    "neighbouring cell (Vidal et al. 2018): always along the distance; true: along the three "
+    "angles too (up to 16 cells instead of 2)");
   v("cluster_translation_fraction", c.cluster_translation_fraction, "",
     "pose clustering: same pose within this fraction of the diameter");
   v("cluster_rotation_deg", c.cluster_rotation_deg, "deg",
