@@ -81,13 +81,12 @@ Oriented visibleModel(const Cloud& points, const NormalCloud& normals, const Mod
   return out;
 }
 
-/// The least-squares rigid motion (no scale) of `m` pairs (p, q) onto q, from their sums about
-/// `anchor`: sum (p - anchor), sum (q - anchor) and sum (q - anchor)(p - anchor)^T. Umeyama
-/// (1991) eq. 38-41, as Eigen::umeyama computes it (SVD of the cross-covariance, the last
-/// singular direction flipped for a reflection), without the 3 x m matrices it takes.
+/// The least-squares rigid motion X (no scale) of `m` pairs (p, q), q ~ X p, from their sums:
+/// sum p, sum q and sum q p^T. Umeyama (1991) eq. 38-41, as Eigen::umeyama computes it (SVD of
+/// the cross-covariance, the last singular direction flipped for a reflection), without the
+/// 3 x m matrices it takes.
 Eigen::Isometry3d rigidStep(const Eigen::Vector3d& sum_p, const Eigen::Vector3d& sum_q,
-                            const Eigen::Matrix3d& sum_qp, Eigen::Index m,
-                            const Eigen::Vector3d& anchor) {
+                            const Eigen::Matrix3d& sum_qp, Eigen::Index m) {
   const double inv = 1.0 / static_cast<double>(m);
   const Eigen::Vector3d mean_p = sum_p * inv, mean_q = sum_q * inv;
   const Eigen::Matrix3d sigma = sum_qp * inv - mean_q * mean_p.transpose();
@@ -96,7 +95,7 @@ Eigen::Isometry3d rigidStep(const Eigen::Vector3d& sum_p, const Eigen::Vector3d&
   if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) s(2) = -1;
   Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
   step.linear() = svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
-  step.translation() = (mean_q + anchor) - step.linear() * (mean_p + anchor);
+  step.translation() = mean_q - step.linear() * mean_p;
   return step;
 }
 
@@ -193,7 +192,7 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
       if (!moved) return std::nullopt;
       break;
     }
-    const Eigen::Isometry3d fit = rigidStep(sum_p, sum_q, sum_qp, m, Eigen::Vector3d::Zero());
+    const Eigen::Isometry3d fit = rigidStep(sum_p, sum_q, sum_qp, m);
     const Eigen::Isometry3d T_fit = Eigen::Translation3d(c0) * fit * Eigen::Translation3d(-cm);
     const Eigen::Isometry3d step = T_fit * T.inverse();
     if (!step.matrix().allFinite()) return std::nullopt;
