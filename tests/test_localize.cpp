@@ -325,6 +325,36 @@ TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
   EXPECT_GE(with, sideways.size() - 1);
 }
 
+// ppf.spread_angles: a scene pair near a cell border also votes in the neighbouring cell along
+// the distance (the profile's false), or along the three angles too (true, as before e97f898;
+// up to 16 cells instead of 2). Either way the bin's parts are found and nothing wrong is
+// accepted, and the two vote differently (the setting reaches the voting: seed 3's hypotheses
+// hold 3,859 votes in all without the angle spreading, 2,184 with it; their sum need not grow,
+// for each reference point keeps only its strongest peak).
+TEST(SyntheticBin, PpfSpreadingAlongTheAnglesOrNotFindsTheParts) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  ASSERT_FALSE(cfg.localize.ppf.spread_angles);
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = 3;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  long votes[2] = {0, 0};
+  for (const bool spread : {false, true}) {
+    cfg.localize.ppf.spread_angles = spread;
+    const auto r = localize(scene.cloud, model, cfg.localize);
+    const Match m = compare(r, scene, model.symmetry);
+    for (const auto* list : {&r.detections, &r.rejected})
+      for (const auto& d : *list) votes[spread] += d.correspondences;
+    std::printf("spread_angles %d: %d of 5 within 1 mm / 1 deg, worst %.3f mm, %ld votes\n",
+                static_cast<int>(spread), m.found, m.worst_false, votes[spread]);
+    EXPECT_GE(m.found, 4);
+    EXPECT_LT(m.worst_false, 1.0);
+  }
+  EXPECT_NE(votes[1], votes[0]);
+}
+
 // A hypothesis whose coarse pose lands where an earlier one ended gets no dense pass
 // (icp.settled_mm / settled_deg), and only then: a settled pose 10 mm away, or the check turned
 // off, leaves the refinement as it was, to the bit.
