@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <numeric>
 
 #include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
@@ -88,13 +89,21 @@ bool joinOnGrid(const Cloud& in, const Intrinsics& K, double tolerance, Concurre
 }  // namespace
 
 std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config,
-                                       const std::optional<Intrinsics>& grid, bool* on_grid) {
+                                       const std::optional<Intrinsics>& grid, bool* on_grid,
+                                       std::vector<pcl::Indices>* indices) {
   if (on_grid) *on_grid = false;
+  if (indices) indices->clear();
   std::vector<CloudPtr> clusters;
   if (in.empty()) return clusters;
   auto input = std::make_shared<Cloud>(in);
   if (!config.enabled) {
-    if (in.size() >= static_cast<std::size_t>(config.min_points)) clusters.push_back(input);
+    if (in.size() >= static_cast<std::size_t>(config.min_points)) {
+      clusters.push_back(input);
+      if (indices) {
+        indices->emplace_back(in.size());
+        std::iota(indices->back().begin(), indices->back().end(), 0);
+      }
+    }
     return clusters;
   }
   ConcurrentSets sets(in.size());
@@ -136,6 +145,8 @@ std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& con
   std::stable_sort(kept.begin(), kept.end(),
                    [](const auto& a, const auto& b) { return a.size() > b.size(); });
   for (const auto& idx : kept) clusters.push_back(std::make_shared<Cloud>(*input, idx));
+  if (indices)
+    for (auto& idx : kept) indices->emplace_back(idx.begin(), idx.end());
   return clusters;
 }
 

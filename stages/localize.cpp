@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "binpick/pose.hpp"
 #include "stages/point_index.hpp"
@@ -198,8 +199,9 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   // The grid's intrinsics (of the subsampled grid, not the camera's): clustering and normals
   // search pixel windows.
   if (keep_grid) p.grid = estimateIntrinsics(*sampled);
-  p.clusters = timings.run(
-      "clusters", [&] { return clusterEuclidean(*planes.cloud, config.clusters, p.grid); });
+  p.clusters = timings.run("clusters", [&] {
+    return clusterEuclidean(*planes.cloud, config.clusters, p.grid, nullptr, &p.cluster_indices);
+  });
   if (config.matcher.residual_hypotheses > 0) p.searched = planes.cloud;
   p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {
@@ -221,14 +223,19 @@ namespace {
 ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
                            const std::optional<Intrinsics>& grid, std::size_t ci,
                            const Model& model, const LocalizeConfig& config,
-                           const pcl::Indices* subset = nullptr) {
+                           const pcl::Indices* subset = nullptr,
+                           NormalCloudPtr given_normals = nullptr) {
   ClusterSearch out;
   Timings timings;
   const bool ppf = config.matcher.method == "ppf";
   if (!cluster || cluster->empty() ||
       (ppf ? !model.ppf : (!model.index || model.features.size() == 0)))
     return out;
-  auto normals = timings.run("normals", [&] { return estimateNormals(*cluster, config.normals, grid); });
+  const NormalCloudPtr normals =
+      given_normals && given_normals->size() == cluster->size()
+          ? given_normals
+          : timings.run("normals", [&] { return estimateNormals(*cluster, config.normals, grid); });
+  out.normals = normals;
   std::vector<Hypothesis> hypotheses;
   if (ppf) {
     // The region's silhouette in the raw scene, for the surface-to-boundary pairs. Only in the
@@ -495,6 +502,41 @@ pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>&
   return out;
 }
 
+NormalCloudPtr searchedNormals(const PreparedScene& scene,
+                               const std::vector<ClusterSearch>& searches,
+                               const LocalizeConfig& config) {
+  const Cloud* all = scene.searched.get();
+  if (!all || !config.clusters.enabled || config.normals.k_neighbors > 0 ||
+      !(config.normals.radius_mm > 0) ||
+      !(static_cast<float>(config.normals.radius_mm * config.normals.radius_mm) <=
+        static_cast<float>(config.clusters.tolerance_mm * config.clusters.tolerance_mm)) ||
+      scene.cluster_indices.size() != searches.size())
+    return nullptr;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  auto out = std::make_shared<NormalCloud>();
+  out->resize(all->size(), pcl::Normal(nan, nan, nan, nan));
+  std::vector<char> covered(all->size(), 0);
+  for (std::size_t c = 0; c < searches.size(); ++c) {
+    const pcl::Indices& idx = scene.cluster_indices[c];
+    const NormalCloudPtr& n = searches[c].normals;
+    if (!n || n->size() != idx.size()) return nullptr;
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const auto i = static_cast<std::size_t>(idx[k]);
+      (*out)[i] = (*n)[k];
+      covered[i] = 1;
+    }
+  }
+  pcl::Indices rest;
+  for (std::size_t i = 0; i < all->size(); ++i)
+    if (!covered[i] && pcl::isFinite((*all)[i])) rest.push_back(static_cast<pcl::index_t>(i));
+  if (!rest.empty()) {
+    const NormalCloudPtr n = estimateNormals(Cloud(*all, rest), config.normals, scene.grid);
+    for (std::size_t k = 0; k < rest.size(); ++k)
+      (*out)[static_cast<std::size_t>(rest[k])] = (*n)[k];
+  }
+  return out;
+}
+
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config) {
   LocalizeResult r;
@@ -533,9 +575,13 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     if (residual.size() >= static_cast<std::size_t>(std::max(1, config.clusters.min_points))) {
       LocalizeConfig rc = config;
       rc.ppf.max_hypotheses = config.matcher.residual_hypotheses;
-      residual_search =
-          searchRegion(scene.searched, scene.view, scene.grid, scene.clusters.size(), model, rc,
-                       &residual);
+      const auto n0 = Clock::now();
+      const NormalCloudPtr normals = searchedNormals(scene, searches, config);
+      if (normals)
+        timings.add("normals",
+                    std::chrono::duration<double, std::milli>(Clock::now() - n0).count());
+      residual_search = searchRegion(scene.searched, scene.view, scene.grid, scene.clusters.size(),
+                                     model, rc, &residual, normals);
       for (const auto& t : residual_search.timings) timings.add(t.stage, t.ms);
       r.hypotheses += residual_search.hypotheses;
       patch_of.push_back(&residual_search.patch);

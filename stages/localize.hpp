@@ -156,6 +156,7 @@ struct PreparedScene {
   std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
   SceneView view;                   ///< for verification (whole filtered scene)
   CloudPtr searched;                ///< after plane removal (clusters' source), for the residual
+  std::vector<pcl::Indices> cluster_indices;  ///< each cluster's points in `searched`
   std::optional<Intrinsics> grid;   ///< of the camera grid the points came from (subsampled):
                                     ///< clusters and normals search its pixel windows
   std::vector<StageTiming> timings;
@@ -172,11 +173,21 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
 struct ClusterSearch {
   std::vector<Detection> accepted, rejected;
   ScenePatch patch;                 ///< the cluster's kd-tree, reused by the polish
+  NormalCloudPtr normals;           ///< the cluster's normals, reused by the residual search
   std::vector<StageTiming> timings;
   std::size_t hypotheses = 0, scene_keypoints = 0, matches = 0;
 };
 ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, const Model& model,
                             const LocalizeConfig& config);
+/// The normals of every point of `scene.searched` (the residual search's region) from those the
+/// cluster searches computed, the points in no cluster (fragments, parts too large) estimated on
+/// their own; nullptr when that would not give the normals of the whole cloud. It does when the
+/// normals' neighbourhood (a radius) is no wider than the clusters' tolerance: a point's
+/// neighbours then lie in its own cluster, are summed in the same (index) order, and so give
+/// the same normal.
+NormalCloudPtr searchedNormals(const PreparedScene& scene,
+                               const std::vector<ClusterSearch>& searches,
+                               const LocalizeConfig& config);
 
 /// The indices of the points of `scene` farther than radius_mm from the model surface
 /// (model.verify_points) of every detection in `accepted`: what they leave unexplained, in

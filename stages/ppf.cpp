@@ -126,7 +126,7 @@ int neighbourCells(const PpfModel& m, const Eigen::Vector4d& f, double astep, bo
 template <class Feature, class Alpha>
 void fillTable(const PpfModel& m, std::size_t refs, std::size_t seconds, const Feature& feature,
                const Alpha& alpha, std::vector<std::uint32_t>& first,
-               std::vector<PpfModel::Entry>& entries) {
+               std::vector<PpfModel::Entry>& entries, std::vector<std::uint32_t>& pairs) {
   const double astep = kTwoPi / m.angle_bins;
   const std::size_t cells = static_cast<std::size_t>(m.distance_cells) *
                             static_cast<std::size_t>(m.angle_cells * m.angle_cells * m.angle_cells);
@@ -153,6 +153,33 @@ void fillTable(const PpfModel& m, std::size_t refs, std::size_t seconds, const F
           static_cast<std::uint32_t>(r * static_cast<std::size_t>(m.angle_bins)),
           static_cast<std::uint16_t>(alphaStep(alpha(r, i), m.alpha_steps))};
     }
+  // Pairs of one reference point in one cell whose alphas share a bin vote into the same
+  // accumulator cell, or into two neighbouring ones when a scene pair's alpha puts a bin border
+  // between them: those of the smallest and the largest alpha of the run. The voting counts one
+  // vote per scene pair and accumulator cell, so those two cast exactly the votes of them all.
+  pairs.assign(cells, 0);
+  std::size_t kept = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    const std::uint32_t b = first[c], e = first[c + 1];
+    pairs[c] = e - b;
+    first[c] = static_cast<std::uint32_t>(kept);
+    std::sort(entries.begin() + b, entries.begin() + e,
+              [](const PpfModel::Entry& x, const PpfModel::Entry& y) {
+                return x.cell != y.cell ? x.cell < y.cell : x.alpha < y.alpha;
+              });
+    for (std::uint32_t g = b; g < e;) {
+      std::uint32_t h = g + 1;
+      while (h < e && entries[h].cell == entries[g].cell &&
+             (entries[h].alpha >> m.alpha_shift) == (entries[g].alpha >> m.alpha_shift))
+        ++h;
+      entries[kept++] = entries[g];
+      if (h - g > 1) entries[kept++] = entries[h - 1];
+      g = h;
+    }
+  }
+  first[cells] = static_cast<std::uint32_t>(kept);
+  entries.resize(kept);
+  entries.shrink_to_fit();
 }
 
 /// `lines` thinned to one per voxel of `step` (the one nearest the voxel's centre).
@@ -309,7 +336,7 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
         return feature(P[r], N[r], P[i], N[i]);
       },
       [&](std::size_t r, std::size_t i) { return alphaOf(m->to_local[r], P[i]); }, m->first,
-      m->entries);
+      m->entries, m->pairs);
   if (config.boundary_regions != "none" && config.boundary_weight > 0) {
     m->edges = modelEdges(points, normals, m->distance_step, config.edge_angle_deg);
     fillTable(
@@ -318,7 +345,7 @@ std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalC
           return boundaryFeature(P[r], N[r], m->edges.points[i], m->edges.directions[i]);
         },
         [&](std::size_t r, std::size_t i) { return alphaOf(m->to_local[r], m->edges.points[i]); },
-        m->edge_first, m->edge_entries);
+        m->edge_first, m->edge_entries, m->edge_pairs);
   }
   return m;
 }
@@ -380,15 +407,17 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
           // One scene pair's votes: its feature's cells in one table, at its angle alpha_s.
           const auto vote = [&](const Eigen::Vector4d& f, const Eigen::Vector3d& second,
                                 const std::vector<std::uint32_t>& firsts,
-                                const std::vector<PpfModel::Entry>& entries, float pair_weight,
+                                const std::vector<PpfModel::Entry>& entries,
+                                const std::vector<std::uint32_t>& pairs, float pair_weight,
                                 std::size_t salt) {
             long keys[16];
             const int nk = neighbourCells(model, f, astep, config.spread_angles, keys);
             const int alpha_s = alphaStep(alphaOf(Ts, second), steps);
             ++pair_id;
             for (int k = 0; k < nk; ++k) {
-              const std::uint32_t first = firsts[static_cast<std::size_t>(keys[k])];
-              const std::uint32_t count = firsts[static_cast<std::size_t>(keys[k]) + 1] - first;
+              const auto key = static_cast<std::size_t>(keys[k]);
+              const std::uint32_t first = firsts[key], end = firsts[key + 1];
+              const std::uint32_t count = pairs[key];
               if (count == 0 || count > max_cell) continue;
               // Cells crowded by flat-face pairs (but not beyond max_cell) say little: their
               // votes are weighted down in inverse proportion to their size.
@@ -399,8 +428,9 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
               weight *= pair_weight;
               std::uint32_t begin = first, step = 1;
               if (crowded && config.sample_crowded) {
-                // Every step-th pair, from an offset that depends on the scene pair only (not on
-                // the schedule), each with the weight the whole cell would have had per pair.
+                // Every step-th stored pair, from an offset that depends on the scene pair only
+                // (not on the schedule), each with the weight the whole cell would have had per
+                // pair.
                 step = (count + static_cast<std::uint32_t>(config.max_bucket) - 1) /
                        static_cast<std::uint32_t>(config.max_bucket);
                 begin = first + static_cast<std::uint32_t>(salt % step);
@@ -409,7 +439,7 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
               // alpha = alpha_s - alpha_m, in fine steps; shifted by half a turn so that bin 0
               // starts at -pi as the peak's angle below expects.
               const int shift = alpha_s + steps + half;
-              for (std::uint32_t q = begin; q < first + count; q += step) {
+              for (std::uint32_t q = begin; q < end; q += step) {
                 const PpfModel::Entry e = entries[q];
                 int a = shift - e.alpha;
                 if (a >= steps) a -= steps;
@@ -423,15 +453,15 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
           };
           for (std::size_t i = 0; i < n; ++i) {
             if (i == r || (P[i] - P[r]).squaredNorm() > d2max) continue;
-            vote(feature(P[r], N[r], P[i], N[i]), P[i], model.first, model.entries, 1.0f,
-                 r * 31 + i);
+            vote(feature(P[r], N[r], P[i], N[i]), P[i], model.first, model.entries, model.pairs,
+                 1.0f, r * 31 + i);
           }
           // Surface to boundary: the silhouette points against the model's edges.
           for (std::size_t b = 0; b < nb; ++b) {
             const Eigen::Vector3d& q = boundary->points[b];
             if ((q - P[r]).squaredNorm() > d2max) continue;
             vote(boundaryFeature(P[r], N[r], q, boundary->directions[b]), q, model.edge_first,
-                 model.edge_entries, boundary_weight, r * 31 + n + b);
+                 model.edge_entries, model.edge_pairs, boundary_weight, r * 31 + n + b);
           }
           // The strongest peaks of this reference point (Drost: one; more keep the right pose when
           // a mirrored one wins the first place on a flat face).

@@ -99,14 +99,21 @@ struct PpfModel {
   CloudPtr points;  ///< sampled model points
   NormalCloudPtr normals;
   std::vector<Eigen::Isometry3d> to_local;  ///< per point: moves it to the origin, normal to +x
-  /// Cell c's pairs are entries[first[c]] .. entries[first[c + 1]] (in the order they were made).
+  /// Cell c's pairs are entries[first[c]] .. entries[first[c + 1]], by reference point and alpha;
+  /// of a run with one reference point and one alpha bin only the first and the last are stored
+  /// (they cast the votes of the whole run, fillTable in ppf.cpp).
   std::vector<std::uint32_t> first;
   std::vector<Entry> entries;
+  /// Cell c's model pairs before those that repeat one (same reference point, same alpha bin)
+  /// were merged: the count that weights and limits its votes (PpfConfig::max_bucket,
+  /// max_cell_pairs).
+  std::vector<std::uint32_t> pairs;
   /// Surface-to-boundary pairs (reference: a sampled point, second: a point of `edges`), in the
   /// same layout; their features have unsigned line angles (boundaryFeature).
   PpfLines edges;
   std::vector<std::uint32_t> edge_first;
   std::vector<Entry> edge_entries;
+  std::vector<std::uint32_t> edge_pairs;
   double distance_step = 1;  ///< mm
   double diameter = 0;
   int angle_bins = 30;

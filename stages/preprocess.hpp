@@ -144,9 +144,11 @@ void describe(V& v, ClusterConfig& c) {
 /// (any points, in any order), the neighbours come from pixel windows (PixelGrid) instead of a
 /// k-d tree, with the same clusters. Two points on one pixel, a depth not above the tolerance
 /// or a window wider than 2 * 48 + 1 pixels: the k-d tree after all. `on_grid` (when given)
-/// says which ran.
+/// says which ran. `indices` (when given) receives each cluster's points as indices into `in`,
+/// ascending.
 std::vector<CloudPtr> clusterEuclidean(const Cloud& in, const ClusterConfig& config,
                                        const std::optional<Intrinsics>& grid = std::nullopt,
-                                       bool* on_grid = nullptr);
+                                       bool* on_grid = nullptr,
+                                       std::vector<pcl::Indices>* indices = nullptr);
 
 }  // namespace binpick

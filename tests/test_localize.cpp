@@ -10,8 +10,11 @@
 #include "binpick/mesh.hpp"
 #include "binpick/model_io.hpp"
 #include "binpick/pose.hpp"
+#include "stages/features.hpp"
+#include "stages/localize.hpp"
 #include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
+#include "stages/ppf.hpp"
 #include "stages/refine.hpp"
 #include "stages/synth.hpp"
 
@@ -353,6 +356,135 @@ TEST(SyntheticBin, PpfSpreadingAlongTheAnglesOrNotFindsTheParts) {
     EXPECT_LT(m.worst_false, 1.0);
   }
   EXPECT_NE(votes[1], votes[0]);
+}
+
+// The point pair table stores, of the model pairs with one reference point and one alpha bin in
+// a cell, only the first and the last by alpha: whatever a scene pair's alpha, the run's votes
+// land in the bins of those two (at most two neighbouring bins), and a scene pair votes once per
+// bin. Putting the pairs between them back changes no hypothesis, to the bit; leaving out the last
+// of each run does (so the comparison can tell).
+TEST(SyntheticBin, PpfTableKeepsTheEndsOfEachAlphaRunAndVotesTheSame) {
+  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  const PpfModel& m = *model.ppf;
+  ASSERT_EQ(m.pairs.size() + 1, m.first.size());
+  std::size_t pairs = 0, runs_of_two = 0;
+  for (std::size_t c = 0; c < m.pairs.size(); ++c) {
+    pairs += m.pairs[c];
+    ASSERT_LE(m.first[c + 1] - m.first[c], m.pairs[c]);
+    for (std::uint32_t q = m.first[c] + 1; q < m.first[c + 1]; ++q) {
+      const auto& a = m.entries[q - 1];
+      const auto& b = m.entries[q];
+      ASSERT_TRUE(a.cell < b.cell || (a.cell == b.cell && a.alpha <= b.alpha));
+      const bool same =
+          a.cell == b.cell && (a.alpha >> m.alpha_shift) == (b.alpha >> m.alpha_shift);
+      if (same && q + 1 < m.first[c + 1]) {  // never three of one run
+        const auto& n = m.entries[q + 1];
+        ASSERT_FALSE(n.cell == b.cell && (n.alpha >> m.alpha_shift) == (b.alpha >> m.alpha_shift));
+      }
+      runs_of_two += same && b.alpha > a.alpha + 1;
+    }
+  }
+  std::printf("%zu model pairs stored as %zu entries (%zu runs with room between their ends)\n",
+              pairs, m.entries.size(), runs_of_two);
+  ASSERT_LT(m.entries.size(), pairs);
+  ASSERT_GT(runs_of_two, 100u);
+
+  // Each cell's entries rebuilt: `middle` puts a pair between the ends of every run back,
+  // `drop_last` leaves out the last entry of every run of two.
+  const auto rebuilt = [&](bool middle, bool drop_last) {
+    PpfModel r = m;
+    r.entries.clear();
+    for (std::size_t c = 0; c < m.pairs.size(); ++c) {
+      r.first[c] = static_cast<std::uint32_t>(r.entries.size());
+      for (std::uint32_t q = m.first[c]; q < m.first[c + 1]; ++q) {
+        const auto& b = m.entries[q];
+        const bool second = q > m.first[c] && m.entries[q - 1].cell == b.cell &&
+                            (m.entries[q - 1].alpha >> m.alpha_shift) == (b.alpha >> m.alpha_shift);
+        if (second && drop_last) continue;
+        if (second && middle && b.alpha > m.entries[q - 1].alpha + 1)
+          r.entries.push_back(
+              {b.cell, static_cast<std::uint16_t>((m.entries[q - 1].alpha + b.alpha) / 2)});
+        r.entries.push_back(b);
+      }
+    }
+    r.first.back() = static_cast<std::uint32_t>(r.entries.size());
+    return r;
+  };
+  const PpfModel with_middle = rebuilt(true, false), without_last = rebuilt(false, true);
+  EXPECT_GT(with_middle.entries.size(), m.entries.size());
+  EXPECT_LT(without_last.entries.size(), m.entries.size());
+
+  SynthConfig sc;
+  sc.count = 5;
+  sc.seed = 3;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const PreparedScene p = prepareScene(scene.cloud, cfg.localize);
+  ASSERT_FALSE(p.clusters.empty());
+  const auto normals = estimateNormals(*p.clusters[0], cfg.localize.normals, p.grid);
+  const auto stored = matchPpf(m, *p.clusters[0], *normals, cfg.localize.ppf);
+  const auto full = matchPpf(with_middle, *p.clusters[0], *normals, cfg.localize.ppf);
+  const auto fewer = matchPpf(without_last, *p.clusters[0], *normals, cfg.localize.ppf);
+  ASSERT_FALSE(stored.empty());
+  ASSERT_EQ(full.size(), stored.size());
+  for (std::size_t k = 0; k < stored.size(); ++k) {
+    EXPECT_EQ(full[k].votes, stored[k].votes);
+    EXPECT_TRUE(full[k].T_init.isApprox(stored[k].T_init, 0.0));
+  }
+  const auto total = [](const std::vector<Hypothesis>& h) {
+    long v = 0;
+    for (const auto& x : h) v += x.votes;
+    return v;
+  };
+  std::printf("votes: stored %ld, with the middles %ld, without the last %ld\n", total(stored),
+              total(full), total(fewer));
+  EXPECT_NE(total(fewer), total(stored));
+}
+
+// The residual search's normals come from the clusters' (plus the fragments'), not a second
+// estimate over the whole cloud, and are that estimate to the bit; with a normal radius wider
+// than the clusters' tolerance they cannot be, and are not offered.
+TEST(SyntheticBin, ResidualNormalsFromTheClustersAreTheWholeCloudsNormals) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 7;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const PreparedScene p = prepareScene(scene.cloud, cfg.localize);
+  ASSERT_GE(p.clusters.size(), 2u);
+  ASSERT_TRUE(p.searched);
+  std::vector<ClusterSearch> searches;
+  std::size_t in_clusters = 0;
+  for (std::size_t c = 0; c < p.clusters.size(); ++c) {
+    searches.push_back(searchCluster(p, c, model, cfg.localize));
+    in_clusters += p.clusters[c]->size();
+  }
+  const auto assembled = searchedNormals(p, searches, cfg.localize);
+  ASSERT_TRUE(assembled);
+  const auto direct = estimateNormals(*p.searched, cfg.localize.normals, p.grid);
+  ASSERT_EQ(assembled->size(), direct->size());
+  std::size_t finite = 0, differ = 0;
+  for (std::size_t i = 0; i < direct->size(); ++i) {
+    const auto& a = (*assembled)[i];
+    const auto& b = (*direct)[i];
+    const bool fa = std::isfinite(a.normal_x), fb = std::isfinite(b.normal_x);
+    finite += fb;
+    differ += fa != fb || (fb && (a.normal_x != b.normal_x || a.normal_y != b.normal_y ||
+                                  a.normal_z != b.normal_z || a.curvature != b.curvature));
+  }
+  std::printf("%zu points, %zu in clusters, %zu finite normals, %zu differ\n", direct->size(),
+              in_clusters, finite, differ);
+  EXPECT_GT(finite, in_clusters / 2);
+  std::size_t points = 0;
+  for (const auto& q : *p.searched) points += pcl::isFinite(q);
+  EXPECT_LT(in_clusters, points);  // there are fragments, estimated on their own
+  EXPECT_EQ(differ, 0u);
+
+  cfg.localize.normals.radius_mm = cfg.localize.clusters.tolerance_mm + 0.5;
+  EXPECT_FALSE(searchedNormals(p, searches, cfg.localize));
 }
 
 // A hypothesis whose coarse pose lands where an earlier one ended gets no dense pass
