@@ -1,12 +1,17 @@
 #include "stages/model.hpp"
 
-#include "stages/localize.hpp"
-
 #include <pcl/common/common.h>
 #include <pcl/filters/voxel_grid.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <unordered_map>
+#include <vector>
+
+#include "stages/localize.hpp"
 
 namespace binpick {
 
@@ -119,33 +124,59 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
                          const Eigen::Vector3d& view, double cell_mm) {
   // An orthographic camera looking along `view`: image axes a, b perpendicular to it.
   const Eigen::Vector3d a = view.unitOrthogonal(), b = view.cross(a);
-  struct Cell {
+  struct Projected {
+    std::int64_t u, v;
     double depth;
     int index;
   };
-  std::unordered_map<std::uint64_t, Cell> zbuf;
-  zbuf.reserve(points.size());
+  std::vector<Projected> front;  // the front-facing points, in order
+  front.reserve(points.size());
+  std::int64_t u0 = std::numeric_limits<std::int64_t>::max(), v0 = u0;
+  std::int64_t u1 = std::numeric_limits<std::int64_t>::min(), v1 = u1;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
     if (normals[i].getNormalVector3fMap().cast<double>().dot(view) >= -0.05) continue;  // back face
-    const auto u = static_cast<std::int64_t>(std::floor(p.dot(a) / cell_mm));
-    const auto v = static_cast<std::int64_t>(std::floor(p.dot(b) / cell_mm));
-    const std::uint64_t key = (static_cast<std::uint64_t>(u) << 32) ^ (static_cast<std::uint64_t>(v) & 0xffffffffu);
-    const double depth = p.dot(view);
-    auto [it, inserted] = zbuf.try_emplace(key, Cell{depth, static_cast<int>(i)});
-    if (!inserted && depth < it->second.depth) it->second = Cell{depth, static_cast<int>(i)};
+    const double fu = std::floor(p.dot(a) / cell_mm), fv = std::floor(p.dot(b) / cell_mm);
+    if (!(std::abs(fu) < 1e15 && std::abs(fv) < 1e15)) continue;  // NaN or beyond any image
+    const Projected q{static_cast<std::int64_t>(fu), static_cast<std::int64_t>(fv), p.dot(view),
+                      static_cast<int>(i)};
+    u0 = std::min(u0, q.u);
+    u1 = std::max(u1, q.u);
+    v0 = std::min(v0, q.v);
+    v1 = std::max(v1, q.v);
+    front.push_back(q);
   }
-  // Keep every front-facing point within one cell of the nearest surface in its cell, so that
-  // a view stays as dense as the sample.
   pcl::Indices out;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
-    if (normals[i].getNormalVector3fMap().cast<double>().dot(view) >= -0.05) continue;
-    const auto u = static_cast<std::int64_t>(std::floor(p.dot(a) / cell_mm));
-    const auto v = static_cast<std::int64_t>(std::floor(p.dot(b) / cell_mm));
-    const auto it = zbuf.find((static_cast<std::uint64_t>(u) << 32) ^ (static_cast<std::uint64_t>(v) & 0xffffffffu));
-    if (it != zbuf.end() && p.dot(view) <= it->second.depth + cell_mm) out.push_back(static_cast<int>(i));
+  if (front.empty()) return out;
+  // The nearest depth of each cell (the first point of the smallest depth), in an image over
+  // the points' extent: a part sample spans (diameter / cell)^2 cells. Keep every
+  // front-facing point within one cell of the nearest surface in its cell, so that a view
+  // stays as dense as the sample.
+  const std::uint64_t width = static_cast<std::uint64_t>(u1 - u0) + 1;
+  const std::uint64_t height = static_cast<std::uint64_t>(v1 - v0) + 1;
+  if (width <= (1u << 20) && height <= (1u << 20) && width * height <= 16 * front.size() + 4096) {
+    std::vector<double> nearest(width * height, std::numeric_limits<double>::infinity());
+    const auto cell = [&](const Projected& q) {
+      return static_cast<std::size_t>(static_cast<std::uint64_t>(q.v - v0) * width +
+                                      static_cast<std::uint64_t>(q.u - u0));
+    };
+    for (const auto& q : front) nearest[cell(q)] = std::min(nearest[cell(q)], q.depth);
+    for (const auto& q : front)
+      if (q.depth <= nearest[cell(q)] + cell_mm) out.push_back(q.index);
+    return out;
   }
+  std::unordered_map<std::uint64_t, double> zbuf;  // sparse points far apart: cells by hash
+  zbuf.reserve(front.size());
+  const auto key = [](const Projected& q) {
+    return (static_cast<std::uint64_t>(q.u) << 32) ^
+           (static_cast<std::uint64_t>(q.v) & 0xffffffffu);
+  };
+  for (const auto& q : front) {
+    auto [it, inserted] = zbuf.try_emplace(key(q), q.depth);
+    if (!inserted) it->second = std::min(it->second, q.depth);
+  }
+  for (const auto& q : front)
+    if (q.depth <= zbuf.at(key(q)) + cell_mm) out.push_back(q.index);
   return out;
 }
 

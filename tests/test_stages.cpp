@@ -1,13 +1,14 @@
 // Each stage on small generated inputs with known answers.
-#include "binpick/mesh.hpp"
-#include "binpick/pose.hpp"
-#include "stages/localize.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <limits>
+#include <map>
 #include <random>
+
+#include "binpick/mesh.hpp"
+#include "binpick/pose.hpp"
+#include "stages/localize.hpp"
 
 using namespace binpick;
 
@@ -493,4 +494,53 @@ TEST(Ranking, OverlappingPartsLoseTheWeakerOrBoth) {
   rej.clear();
   rankDetections(acc, rej, model, cfg.rank);
   EXPECT_EQ(acc.size(), 2u);
+}
+
+// visibleFrom's z-buffer (an image over the sample's extent, or a hash of cells when the points
+// lie too far apart for one) against the definition, point by point: the front-facing points
+// within one cell of the nearest front-facing depth in their cell.
+TEST(Visibility, ZBufferKeepsTheFrontFacingPointsNearTheNearestDepthOfTheirCell) {
+  const auto mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 8000, 3);
+  Cloud points = *sample.points;
+  NormalCloud normals = *sample.normals;
+  ASSERT_GT(points.size(), 1000u);
+  const auto reference = [&](const Eigen::Vector3d& view, double cell) {
+    const Eigen::Vector3d a = view.unitOrthogonal(), b = view.cross(a);
+    std::map<std::pair<long, long>, double> nearest;
+    std::vector<std::pair<long, long>> cell_of(points.size());
+    std::vector<char> front(points.size(), 0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d p = points[i].getVector3fMap().cast<double>();
+      front[i] = normals[i].getNormalVector3fMap().cast<double>().dot(view) < -0.05;
+      if (!front[i]) continue;
+      cell_of[i] = {static_cast<long>(std::floor(p.dot(a) / cell)),
+                    static_cast<long>(std::floor(p.dot(b) / cell))};
+      auto [it, inserted] = nearest.try_emplace(cell_of[i], p.dot(view));
+      if (!inserted) it->second = std::min(it->second, p.dot(view));
+    }
+    pcl::Indices out;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (front[i] &&
+          points[i].getVector3fMap().cast<double>().dot(view) <= nearest[cell_of[i]] + cell)
+        out.push_back(static_cast<int>(i));
+    return out;
+  };
+  std::mt19937 rng(4);
+  std::normal_distribution<double> g;
+  for (const bool spread : {false, true}) {
+    if (spread)  // a few points 50 m away: too wide an extent for an image of cells
+      for (std::size_t i = 0; i < points.size(); i += 500) points[i].x += 50000.0f;
+    std::size_t kept = 0;
+    for (int k = 0; k < 20; ++k) {
+      const Eigen::Vector3d view = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+      for (const double cell : {1.0, 3.0}) {
+        const auto got = visibleFrom(points, normals, view, cell);
+        EXPECT_EQ(got, reference(view, cell)) << "spread " << spread << " cell " << cell;
+        kept += got.size();
+      }
+    }
+    EXPECT_GT(kept, 40 * points.size() / 5);  // about a third is in view
+    EXPECT_LT(kept, 40 * points.size());
+  }
 }
