@@ -148,8 +148,8 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
   }
   pcl::Indices out;
   if (front.empty()) return out;
-  // The nearest depth of each cell (the first point of the smallest depth), in an image over
-  // the points' extent: a part sample spans (diameter / cell)^2 cells. Keep every
+  // The nearest depth of each cell, in an image over the points' extent: a part sample spans
+  // (diameter / cell)^2 cells. Keep every
   // front-facing point within one cell of the nearest surface in its cell, so that a view
   // stays as dense as the sample.
   const std::uint64_t width = static_cast<std::uint64_t>(u1 - u0) + 1;
