@@ -83,10 +83,15 @@ localize:
     dense_fine_pass: true            # every hypothesis on the full surface (false: 2.5x faster ICP, recall 4 -> 3 on two of six seeds)
     polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
     rescue_inlier_fraction: 0.85     # near misses polished too: 101/201/301 found 148/144/137 -> 151/148/144, off 5 -> 7
+    rival_coverage_ratio: 1.0        # rivals of an accepted pose polished too (a pose flipped onto one face
+    rival_inlier_fraction: 0.85      # can pass), and one that fails this close but covers more: no pick.
+                                     # With coarse_fit_hidden_mm: 4 suites 599 parts, 7 off, 0 > 5 mm
+                                     # (without the two: 599, 8, one 46 mm / 114 deg off)
     coarse_distance_mm: 5.0
     coarse_scene_spacing_mm: 1.4     # coarse pass on every 2nd pixel at 0.7 mm: found 592 -> 591 on 4 suites, off 8 -> 7
     fine_distance_mm: 1.5
     coarse_fit_fraction: 0.5         # after the coarse pass: no dense pass for a pose that half misses
+    coarse_fit_hidden_mm: 3.0        # ... of what the camera can see of it: found 596 -> 599 on 4 suites
     settled_mm: 1.0                  # after the coarse pass, this close to where an earlier hypothesis
     settled_deg: 3.0                 # ended: no dense pass (it would end there; same recall on 4 suites)
     transformation_epsilon: 1.0e-6

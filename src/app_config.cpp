@@ -150,6 +150,11 @@ void validate(const AppConfig& c) {
   if (!(l.icp.rescue_inlier_fraction >= 0 && l.icp.rescue_inlier_fraction <= 1))
     throw ConfigError("config key 'localize.icp.rescue_inlier_fraction': expected 0 to 1, got " +
                       std::to_string(l.icp.rescue_inlier_fraction));
+  atLeast(l.icp.rival_coverage_ratio, 0, "localize.icp.rival_coverage_ratio");
+  atLeast(l.icp.coarse_fit_hidden_mm, 0, "localize.icp.coarse_fit_hidden_mm");
+  if (!(l.icp.rival_inlier_fraction >= 0 && l.icp.rival_inlier_fraction <= 1))
+    throw ConfigError("config key 'localize.icp.rival_inlier_fraction': expected 0 to 1, got " +
+                      std::to_string(l.icp.rival_inlier_fraction));
   validateCell(c);
 }
 

@@ -236,18 +236,36 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
   return T;
 }
-/// The fraction of `source` (model frame) that lies within `distance` of the scene at T.
+/// The fraction of `source` (model frame) that lies within `distance` of the scene at T; with
+/// `view` and hidden_mm > 0, of those points that the camera could see there.
 double fitFraction(const Oriented& source, const ScenePatch& scene, const Eigen::Isometry3d& T,
-                   double distance) {
+                   double distance, const SceneView* view, double hidden_mm) {
   if (source.size() == 0) return 0;
   const double r2 = distance * distance;
-  std::size_t near = 0;
+  const bool judge = view && view->organized && view->intrinsics && hidden_mm > 0;
+  std::size_t near = 0, seen = 0;
   for (const auto& q : source.p) {
+    const Eigen::Vector3d p = T * q;
     std::size_t j = 0;
     double d2 = 0;
-    near += scene.index.nearestWithin(T * q, r2, j, d2);
+    if (scene.index.nearestWithin(p, r2, j, d2)) {
+      ++near;
+      ++seen;
+      continue;
+    }
+    if (judge && p.z() > 0) {
+      // As verification judges a point: hidden behind the scene, or no return, is no evidence.
+      const auto& k = *view->intrinsics;
+      const long u = std::lround(k.fx * p.x() / p.z() + k.cx);
+      const long v = std::lround(k.fy * p.y() / p.z() + k.cy);
+      if (u >= 0 && v >= 0 && u < k.width && v < k.height) {
+        const Point& s = view->organized->at(static_cast<int>(u), static_cast<int>(v));
+        if (!pcl::isFinite(s) || s.z < p.z() - hidden_mm) continue;
+      }
+    }
+    ++seen;
   }
-  return static_cast<double>(near) / static_cast<double>(source.size());
+  return seen ? static_cast<double>(near) / static_cast<double>(seen) : 0.0;
 }
 
 /// The scene points within `distance` of the model posed at T, brought into the model frame.
@@ -365,7 +383,7 @@ bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& 
 }  // namespace
 
 IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config, const ScenePatch* fit_scene) {
+                    const IcpConfig& config, const ScenePatch* fit_scene, const SceneView* view) {
   IcpResult r;
   r.T = T_init;
   if (!scene.cloud || scene.cloud->size() < 10 || !T_init.matrix().allFinite()) {
@@ -391,8 +409,9 @@ IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   // Cheap rejection in the middle: a pose that the coarse pass could not bring onto the
   // surface would not pass verification, so it gets no dense pass.
   if (config.coarse_fit_fraction > 0) {
-    const double f =
-        fitFraction(source, fit_scene ? *fit_scene : scene, r.T, config.fine_distance_mm);
+    const double f = r.fit =
+        fitFraction(source, fit_scene ? *fit_scene : scene, r.T, config.fine_distance_mm, view,
+                    config.coarse_fit_hidden_mm);
     if (f < config.coarse_fit_fraction)
       r.reason = "after the coarse ICP pass only " + std::to_string(f) + " of the part fits";
   }

@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -365,7 +366,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
       if (results[b].capped) return;
       const auto t0 = Clock::now();
       results[b].icp = coarseIcp(model, coarse_patch ? *coarse_patch : out.patch,
-                                 candidates[batch[b]].h->T_init, config.icp, &out.patch);
+                                 candidates[batch[b]].h->T_init, config.icp, &out.patch, &view);
       results[b].icp_ms = ms_since(t0);
     });
     std::vector<Eigen::Isometry3d> going_poses;
@@ -442,6 +443,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
                    " from where an earlier hypothesis ended";
       } else {
         setRefined(d, r.icp, r.ver);
+        d.coarse_only = !r.icp.converged;
       }
       if (duplicate) {
         d.accepted = d.refined = d.verified = false;
@@ -621,23 +623,102 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
         taken.push_back(c);
       }
     }
+    std::vector<int> rival_of;  // per entry of `rescue`: the accepted detection it rivals, or -1
+    // Rivals: a pose flipped onto one face of a part can pass verification while the part's
+    // true pose failed short of the polish: refined and rejected, or stopped after the coarse
+    // pass. The best rival of each accepted detection is polished too; the ranking keeps the
+    // better. A refined rival competes with its coverage; one stopped after the coarse pass,
+    // with its support at the coarse pass's distance against the detection's at the same.
+    if (config.icp.rival_coverage_ratio > 0) {
+      const auto v0 = Clock::now();
+      const double merge = config.rank.merge_fraction * model.diameter;
+      const double turned = deg2rad(config.rank.ambiguity_deg);
+      VerifyConfig loose = config.verify;  // as the check before ICP
+      loose.inlier_mm = config.icp.coarse_distance_mm;
+      loose.depth_tolerance_mm =
+          std::max(loose.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
+      loose.max_edge_continued = 1.0;  // only the support counts here
+      const auto rivals_a = [&](const Detection& a, const Detection& d) {
+        return !d.verified && (d.refined || d.coarse_only) &&
+               (d.T_cam_obj * model.centroid - a.T_cam_obj * model.centroid).norm() < merge &&
+               poseError(model, a.T_cam_obj, d.T_cam_obj).second > turned;
+      };
+      // Of each accepted detection: the best refined rival, and the best stopped after the coarse
+      // pass (the two scores do not compare).
+      std::vector<std::array<std::size_t, 2>> rivals(accepted.size(),
+                                                     {rejected.size(), rejected.size()});
+      tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t i) {
+        const Detection& a = accepted[i];
+        std::size_t& refined = rivals[i][0];
+        for (std::size_t k = 0; k < rejected.size(); ++k) {
+          const Detection& d = rejected[k];
+          if (d.refined && rivals_a(a, d) &&
+              d.coverage >= config.icp.rival_coverage_ratio * a.coverage &&
+              (refined == rejected.size() || d.coverage > rejected[refined].coverage))
+            refined = k;
+        }
+        std::size_t& coarse = rivals[i][1];
+        int a_support = -1, best_support = 0;
+        for (std::size_t k = 0; k < rejected.size(); ++k) {
+          const Detection& d = rejected[k];
+          if (!d.coarse_only || !rivals_a(a, d)) continue;
+          if (a_support < 0)
+            a_support = verifyHypothesis(model, a.T_cam_obj, scene.view, loose).supported;
+          const int support = verifyHypothesis(model, d.T_cam_obj, scene.view, loose).supported;
+          if (support >= config.icp.rival_coverage_ratio * a_support && support > best_support) {
+            coarse = k;
+            best_support = support;
+          }
+        }
+      });
+      rival_of.assign(rescue.size(), -1);
+      for (std::size_t i = 0; i < rivals.size(); ++i)
+        for (const std::size_t best : rivals[i])
+          if (best < rejected.size() &&
+              std::find(rescue.begin(), rescue.end(), best) == rescue.end()) {
+            rescue.push_back(best);
+            rival_of.push_back(static_cast<int>(i));
+          }
+      timings.add("rivals", std::chrono::duration<double, std::milli>(Clock::now() - v0).count());
+    }
     std::vector<Detection> rescued;
     for (const std::size_t k : rescue) rescued.push_back(rejected[k]);  // none verified yet
     // Each detection is polished on its own: in parallel (the stage's time is its wall time,
     // not a sum).
     const auto p0 = Clock::now();
     const std::size_t n_accepted = accepted.size();
+    std::vector<Verification> failed(rescued.size());  // of a rescue the polish did not pass
     tbb::parallel_for(std::size_t{0}, n_accepted + rescued.size(), [&](std::size_t k) {
       Detection& d = k < n_accepted ? accepted[k] : rescued[k - n_accepted];
       const ScenePatch* patch = patch_of[static_cast<std::size_t>(d.cluster)];
       if (!patch) return;
       auto icp = polishIcp(model, *patch, d.T_cam_obj, config.icp);
       const auto ver = verifyHypothesis(model, icp.T, scene.view, config.verify);
-      if (!icp.converged || !ver.accepted) return;  // keep the pose that passed
+      if (!icp.converged || !ver.accepted) {  // keep the pose that passed
+        if (k >= n_accepted && icp.converged) failed[k - n_accepted] = ver;
+        return;
+      }
       icp.T_icp = icp.T * d.T_init.inverse();       // eq. 18 from the hypothesis
       setRefined(d, icp, ver);
     });
     timings.add("polish", std::chrono::duration<double, std::milli>(Clock::now() - p0).count());
+    // A rival that still fails, but comes within icp.rival_inlier_fraction of passing and
+    // covers more of the scene than the detection it rivals, leaves that part ambiguous.
+    std::vector<std::string> vetoed(n_accepted);
+    for (std::size_t k = 0; k < rival_of.size() && k < rescued.size(); ++k) {
+      if (rival_of[k] < 0 || rescued[k].verified) continue;
+      const Verification& v = failed[k];
+      const auto i = static_cast<std::size_t>(rival_of[k]);
+      if (v.judged == 0 || v.inlier_fraction < config.icp.rival_inlier_fraction ||
+          !(v.coverage > accepted[i].coverage))
+        continue;
+      char why[200];
+      std::snprintf(why, sizeof why,
+                    "ambiguous: a rival pose on the same part covers more of the scene (%.3f > "
+                    "%.3f) at inlier fraction %.3f",
+                    v.coverage, accepted[i].coverage, v.inlier_fraction);
+      vetoed[i] = why;
+    }
     std::vector<std::size_t> gone;  // rescued: out of `rejected`
     for (std::size_t k = 0; k < rescued.size(); ++k) {
       if (!rescued[k].verified) continue;  // the polish did not make it pass
@@ -648,7 +729,16 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     std::sort(gone.rbegin(), gone.rend());
     for (const std::size_t k : gone)
       rejected.erase(rejected.begin() + static_cast<std::ptrdiff_t>(k));
-    if (!gone.empty()) {
+    bool any_vetoed = false;
+    for (std::size_t i = n_accepted; i-- > 0;) {
+      if (vetoed[i].empty()) continue;
+      accepted[i].accepted = false;
+      accepted[i].reason = vetoed[i];
+      rejected.push_back(accepted[i]);
+      accepted.erase(accepted.begin() + static_cast<std::ptrdiff_t>(i));
+      any_vetoed = true;
+    }
+    if (!gone.empty() || any_vetoed) {
       // The rescued lie on parts without another detection, but may overlap one.
       rankDetections(accepted, rejected, model, config.rank);
     } else {

@@ -130,7 +130,8 @@ struct Detection {
   bool accepted = false;
   bool refined = false;      ///< its own ICP converged (not a duplicate of another's result)
   bool verified = false;     ///< ... and passed verification (ranking may still reject it)
-  bool rescued = false;      ///< passed only after the polish (icp.rescue_inlier_fraction)
+  bool rescued = false;      ///< passed only after the polish (a near miss or a rival)
+  bool coarse_only = false;  ///< stopped after the coarse ICP pass (T_cam_obj: where it ended)
   std::string reason;        ///< why rejected / merged
 };
 
@@ -200,7 +201,10 @@ pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>&
 /// detections of all regions, refines the accepted ones further (icp.polish_iterations) and
 /// re-verifies them. With icp.rescue_inlier_fraction, the best near miss of each part that has
 /// no verified detection (refined, failed verification, inlier fraction at least that) is
-/// polished and verified too; those that pass are ranked with the others.
+/// polished and verified too; with icp.rival_coverage_ratio, so is the best rival of each
+/// accepted detection (on the same part, turned more than rank.ambiguity_deg, failed
+/// verification, covering at least that ratio of the detection's coverage). Those that pass are
+/// ranked with the others, so the better of a detection and its rival is kept.
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config);
 

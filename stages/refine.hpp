@@ -8,6 +8,7 @@
 
 #include "stages/model.hpp"
 #include "stages/point_index.hpp"
+#include "stages/verify.hpp"
 
 namespace binpick {
 
@@ -23,11 +24,15 @@ struct IcpConfig {
   bool dense_fine_pass = true;      ///< fine pass on the full surface (false: on the subsample)
   int polish_iterations = 0;        ///< accepted detections: a longer fine pass (0: none)
   double rescue_inlier_fraction = 0;  ///< rejected ones this close to passing get the polish too
+  double rival_coverage_ratio = 0;  ///< a rejected rival this close in coverage gets it too (0: no)
+  double rival_inlier_fraction = 1;  ///< a polished rival failing this little, covering more: veto
   double visibility_cell_mm = 3.0;  ///< z-buffer cell for the model's self-occlusion
   double observed_fraction =
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
   double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
+  double coarse_fit_hidden_mm =
+      0;  ///< ... of the points not hidden this deep in the scene (0: all)
   double coarse_scene_spacing_mm = 0;  ///< coarse pass: the scene grid thinned to this (0: all)
   double settled_mm = 1.0;           ///< after the coarse pass: this close to a rejected pose ...
   double settled_deg = 3.0;          ///< ... and this close in rotation: stop (0: never)
@@ -55,6 +60,17 @@ void describe(V& v, IcpConfig& c) {
     "a refined hypothesis that failed verification with at least this inlier fraction, on a "
     "part without a verified detection, gets the polish as well and is verified again (a pose "
     "near the part that the fine pass left short in the plane of a face); 0: none");
+  v("rival_coverage_ratio", c.rival_coverage_ratio, "",
+    "the rivals of an accepted detection: hypotheses on the same part (centres within "
+    "rank.merge_fraction of the diameter), turned more than rank.ambiguity_deg from it, that "
+    "failed verification (refined: covering at least this fraction of the detection's coverage) "
+    "or stopped after the coarse pass (supported at the coarse distance at least this fraction "
+    "of the detection's support there); the best of each kind gets the polish and is verified "
+    "again, and the ranking then keeps the better of the detection and a rival that passes (a "
+    "pose flipped onto one face of the part can pass verification); 0: none");
+  v("rival_inlier_fraction", c.rival_inlier_fraction, "",
+    "a polished rival that still fails verification, but with at least this inlier fraction and "
+    "more coverage than the detection it rivals, makes that part ambiguous: no pick (1: never)");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
     "z-buffer cell of the model's self-occlusion test; larger than the model's sample spacing");
   v("observed_fraction", c.observed_fraction, "",
@@ -67,6 +83,10 @@ void describe(V& v, IcpConfig& c) {
     "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
     "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
     "refines every one");
+  v("coarse_fit_hidden_mm", c.coarse_fit_hidden_mm, "mm",
+    "the fit test leaves out the model points that the scene hides (a scene point in front of "
+    "them by more than this, on their pixel of the camera's grid) or has no return for: a part "
+    "half under another one fits on what the camera sees of it; 0 counts every point");
   v("coarse_scene_spacing_mm", c.coarse_scene_spacing_mm, "mm",
     "the coarse pass searches every n-th pixel of the scene grid along each axis, n the nearest "
     "whole multiple of the grid's spacing (at the region's median depth) to this: its 5 mm "
@@ -88,6 +108,7 @@ struct IcpResult {
   std::string reason;    ///< why not, when not
   double fitness = 0;    ///< mean squared correspondence distance, mm^2
   int scene_points = 0;  ///< scene points used
+  double fit = -1;  ///< coarse pass: the fraction that fits (icp.coarse_fit_fraction; -1: none)
 };
 /// A scene cluster with its kd-tree, built once and shared by every hypothesis on it.
 struct ScenePatch {
@@ -126,8 +147,11 @@ IcpResult refineIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
 /// r.reason says why the hypothesis stops here (too few points, or icp.coarse_fit_fraction not
 /// reached); otherwise finishIcp goes on from it. With `fit_scene` (the full patch when `scene`
 /// is its makeCoarsePatch), the fit test reads that one.
+/// With `view` (an organized one) and icp.coarse_fit_hidden_mm, the fit is over the points the
+/// camera could see.
 IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Isometry3d& T_init,
-                    const IcpConfig& config, const ScenePatch* fit_scene = nullptr);
+                    const IcpConfig& config, const ScenePatch* fit_scene = nullptr,
+                    const SceneView* view = nullptr);
 /// The fine and final passes of refineIcp from `coarse` (coarseIcp's result for T_init).
 IcpResult finishIcp(const Model& model, const ScenePatch& scene, const IcpResult& coarse,
                     const Eigen::Isometry3d& T_init, const IcpConfig& config);

@@ -71,6 +71,13 @@ TEST(Config, ValidateNamesBadValues) {
   refusedNaming({"localize: {icp: {rescue_inlier_fraction: 1.5}}",
                  "localize: {icp: {rescue_inlier_fraction: -0.1}}"},
                 "localize.icp.rescue_inlier_fraction");
+  refusedNaming({"localize: {icp: {rival_coverage_ratio: -0.5}}",
+                 "localize: {icp: {rival_coverage_ratio: .nan}}"},
+                "localize.icp.rival_coverage_ratio");
+  refusedNaming({"localize: {icp: {rival_inlier_fraction: 1.5}}"},
+                "localize.icp.rival_inlier_fraction");
+  refusedNaming({"localize: {icp: {coarse_fit_hidden_mm: -1}}"},
+                "localize.icp.coarse_fit_hidden_mm");
   // a negative spacing for the coarse pass's grid, or one wider than the part's features
   refusedNaming({"localize: {icp: {coarse_scene_spacing_mm: -1}}",
                  "localize: {icp: {coarse_scene_spacing_mm: 50}}"},

@@ -643,6 +643,139 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
                            [](const Detection& d) { return d.rescued; }));
 }
 
+// The coarse pass's fit test with icp.coarse_fit_hidden_mm: at the true poses of the parts of
+// a bin, the model points that other parts hide, or that the camera has no return for, leave
+// the fraction. A part under others then fits on what the camera sees of it (the test
+// without it stopped such parts: bench/RESULTS.md); a part in full view fits the same.
+TEST(SyntheticBin, CoarseFitLeavesOutWhatTheSceneHides) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  SynthConfig sc;
+  sc.count = 12;
+  sc.seed = 11;
+  sc.downscale = 2;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const PreparedScene prepared = prepareScene(scene.cloud, cfg);
+  ASSERT_TRUE(prepared.searched && prepared.grid);
+  const ScenePatch patch = makeScenePatch(
+      prepared.searched, estimateNormals(*prepared.searched, cfg.normals, prepared.grid),
+      prepared.grid);
+  IcpConfig all = cfg.icp, seen = cfg.icp;
+  all.coarse_fit_hidden_mm = 0;
+  seen.coarse_fit_hidden_mm = 3.0;
+  ASSERT_GT(all.coarse_fit_fraction, 0);
+  int hidden_parts = 0, open_parts = 0;
+  for (const auto& part : scene.instances) {
+    if (part.visible_fraction < 0.3) continue;
+    const IcpResult a = coarseIcp(model, patch, part.T_cam_obj, all, nullptr, &prepared.view);
+    const IcpResult b = coarseIcp(model, patch, part.T_cam_obj, seen, nullptr, &prepared.view);
+    ASSERT_GE(a.fit, 0);
+    ASSERT_GE(b.fit, 0);
+    EXPECT_GE(b.fit, a.fit - 1e-9) << "leaving out hidden points lowered the fit";
+    if (part.visible_fraction < 0.8) {
+      ++hidden_parts;
+      EXPECT_GT(b.fit, a.fit + 0.1) << "visible " << part.visible_fraction;
+      EXPECT_GE(b.fit, 0.8) << "visible " << part.visible_fraction;
+    } else if (part.visible_fraction > 0.99) {
+      ++open_parts;
+      EXPECT_NEAR(b.fit, a.fit, 0.05) << "a part in full view";
+    }
+  }
+  EXPECT_GT(hidden_parts, 0);
+  EXPECT_GT(open_parts, 0);
+}
+
+// The rival polish (icp.rival_coverage_ratio). The fault it answers (bench/RESULTS.md): a pose
+// flipped onto one face of a part passed verification, and the part's true pose, refined from
+// another hypothesis, had failed it short of the polish. Staged here on one part: the accepted
+// detection turned 180 deg about the view ray through its centre, and the true pose rejected.
+// With the rival polish the true pose is polished, verified and kept; without it the flipped
+// pose is what the part gets; and if the polished true pose still fails verification close to
+// passing, the part gets no pick at all. The other way round (true pose accepted, the flipped one a
+// rejected rival covering as much) the true pose stays.
+TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
+  cfg.icp.rival_coverage_ratio = 0.8;
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  const SynthScene scene = fiveBrackets();
+  const PreparedScene prepared = prepareScene(scene.cloud, cfg);
+  std::vector<ClusterSearch> searches;
+  for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
+    searches.push_back(searchCluster(prepared, ci, model, cfg));
+  ClusterSearch* owner = nullptr;
+  std::size_t part = 0;
+  for (auto& s : searches)
+    for (std::size_t k = 0; k < scene.instances.size() && !owner && !s.accepted.empty(); ++k) {
+      const auto [t, rot] = poseError(model, s.accepted[0].T_cam_obj, scene.instances[k].T_cam_obj);
+      if (t <= 1.0 && rot <= deg2rad(1.0)) owner = &s, part = k;
+    }
+  ASSERT_NE(owner, nullptr);
+  const Detection right = owner->accepted[0];
+  ASSERT_GT(right.coverage, 0);
+  const Eigen::Vector3d c = right.T_cam_obj * model.centroid;
+  Detection flipped = right;
+  flipped.T_cam_obj = Eigen::Translation3d(c) * Eigen::AngleAxisd(M_PI, c.normalized()) *
+                      Eigen::Translation3d(-c) * right.T_cam_obj;
+  const auto what_the_part_gets = [&](const LocalizeConfig& config, int& wrong) {
+    const auto r = gatherDetections(prepared, searches, model, config);
+    int good = 0;
+    wrong = 0;
+    for (const auto& d : r.detections) {
+      if ((d.T_cam_obj * model.centroid - c).norm() > 0.3 * model.diameter) continue;
+      const auto [t, rot] = poseError(model, d.T_cam_obj, scene.instances[part].T_cam_obj);
+      (t <= 1.0 && rot <= deg2rad(1.0) ? good : wrong) += 1;
+    }
+    return good;
+  };
+  LocalizeConfig off = cfg;
+  off.icp.rival_coverage_ratio = 0;
+  int wrong = 0;
+
+  // The fault: the flipped pose accepted (at half the true coverage), the true one rejected
+  // with an inlier fraction far below the near-miss rescue.
+  Detection lost = right;
+  lost.accepted = lost.verified = false;
+  lost.inlier_fraction = 0.5;
+  lost.reason = "inlier fraction 0.500 < 0.950";
+  ASSERT_LT(lost.inlier_fraction, cfg.icp.rescue_inlier_fraction);
+  flipped.score = flipped.coverage = 0.5 * right.coverage;
+  // Every other accepted detection of the part goes: the flipped pose is the part's only one.
+  for (auto& s : searches)
+    s.accepted.erase(std::remove_if(s.accepted.begin(), s.accepted.end(),
+                                    [&](const Detection& d) {
+                                      return (d.T_cam_obj * model.centroid - c).norm() <=
+                                             0.3 * model.diameter;
+                                    }),
+                     s.accepted.end());
+  owner->accepted.push_back(flipped);
+  owner->rejected.push_back(lost);
+  EXPECT_EQ(what_the_part_gets(off, wrong), 0);
+  EXPECT_EQ(wrong, 1) << "without the rival polish the flipped pose stands";
+  EXPECT_EQ(what_the_part_gets(cfg, wrong), 1);
+  EXPECT_EQ(wrong, 0);
+
+  // The veto (icp.rival_inlier_fraction): when the polished true pose still fails (here under a
+  // stricter inlier fraction) but covers more than the flipped one, the part gets no pick.
+  LocalizeConfig strict = cfg;
+  strict.verify.min_inlier_fraction = 0.9999;
+  strict.icp.rival_inlier_fraction = 0.85;
+  EXPECT_EQ(what_the_part_gets(strict, wrong), 0);
+  EXPECT_EQ(wrong, 0) << "the flipped pose stands against a rival covering more";
+  strict.icp.rival_inlier_fraction = 1.0;
+  EXPECT_EQ(what_the_part_gets(strict, wrong), 0);
+  EXPECT_EQ(wrong, 1) << "without the veto the flipped pose stands";
+
+  // The other way round: the true pose accepted, the flipped one rejected with as much coverage.
+  flipped.accepted = flipped.verified = false;
+  flipped.coverage = right.coverage;
+  flipped.reason = "inlier fraction 0.500 < 0.950";
+  owner->accepted.back() = right;
+  owner->rejected.back() = flipped;
+  EXPECT_EQ(what_the_part_gets(cfg, wrong), 1);
+  EXPECT_EQ(wrong, 0);
+}
+
 // The outlier filter's pixel windows must give the k-d tree's distances exactly: on a
 // synthetic bin cropped to a grid (with the bin walls' NaNs), on the same grid with flying
 // pixels that only the tree can serve, on PCL's Kinect scene, and on a grid that is no pinhole
