@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -86,6 +87,21 @@ void localizeCase(benchmark::State& state, const Case& c) {
   state.counters["detections"] = static_cast<double>(r.detections.size());
   for (const auto& t : r.timings) state.counters[t.stage + "_ms"] = t.ms;  // last iteration
 }
+/// localizeCase in a task arena of `threads` threads, inside the run's pool: the scaling figures
+/// (issue 6: 2 threads at least 1.7x of 1). With --benchmark_enable_random_interleaving the
+/// repetitions of each arena size alternate in random order, so the host's drift in speed falls
+/// on every size alike, which separate runs at --threads=1 and 2 do not give.
+void scalingCase(benchmark::State& state, const Case& c, int threads) {
+  tbb::task_arena arena(threads);
+  LocalizeResult r;
+  for (auto _ : state) {
+    arena.execute([&] { r = localize(c.scene, *c.model, c.config); });
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["threads"] = threads;
+  state.counters["detections"] = static_cast<double>(r.detections.size());
+}
+
 constexpr int kSuiteScenes = 20;
 
 /// The synthetic suites (issue 6): 20 bins of 5-12 brackets (drop seeds first_seed ..
@@ -204,6 +220,17 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond)
         ->Iterations(1);
   }
+  // scaling/: 1 thread and the pool's size on the same frames (run them interleaved, above).
+  if (threads >= 2)
+    for (const char* name : {"milk", "bin12_480x300", "bin12_960x600", "bin12_1920x1200"})
+      for (const int t : {1, static_cast<int>(threads)}) {
+        const Case* pc = &cases.at(name);
+        benchmark::RegisterBenchmark(
+            ("scaling/" + std::string(name) + "/threads:" + std::to_string(t)).c_str(),
+            [pc, t](benchmark::State& s) { scalingCase(s, *pc, t); })
+            ->Unit(benchmark::kMillisecond)
+            ->Iterations(std::string(name).find("1920") != std::string::npos ? 1 : 2);
+      }
   // The two preprocessing stages that search the camera's grid, against their k-d tree path on
   // the same points (the same results: tests OutlierRemoval.GridWindowsGiveTheTreeDistancesExactly
   // and Clustering.PixelWindowsGiveTheTreeClustersExactly).
