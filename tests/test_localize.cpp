@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <memory>
 #include <optional>
 #include <random>
 #include <utility>
@@ -535,6 +536,33 @@ SynthScene fiveBrackets() {
   sc.downscale = 2;
   return synthesizeScene(loadMesh(data("bracket.stl")), sc);
 }
+
+/// fiveBrackets searched cluster by cluster with `cfg` (gatherDetections not yet run), and the
+/// first accepted detection that lies within 1 mm / 1 deg of a part: its search and that part.
+struct SearchedBrackets {
+  Model model;
+  SynthScene scene;
+  PreparedScene prepared;
+  std::vector<ClusterSearch> searches;
+  ClusterSearch* owner = nullptr;  ///< into `searches`; null: no such detection
+  std::size_t part = 0;
+};
+std::unique_ptr<SearchedBrackets> searchFiveBrackets(const LocalizeConfig& cfg) {
+  auto b = std::make_unique<SearchedBrackets>();
+  b->model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  b->scene = fiveBrackets();
+  b->prepared = prepareScene(b->scene.cloud, cfg);
+  for (std::size_t ci = 0; ci < b->prepared.clusters.size(); ++ci)
+    b->searches.push_back(searchCluster(b->prepared, ci, b->model, cfg));
+  for (auto& s : b->searches)
+    for (std::size_t k = 0; k < b->scene.instances.size() && !b->owner && !s.accepted.empty();
+         ++k) {
+      const auto [t, rot] =
+          poseError(b->model, s.accepted[0].T_cam_obj, b->scene.instances[k].T_cam_obj);
+      if (t <= 1.0 && rot <= deg2rad(1.0)) b->owner = &s, b->part = k;
+    }
+  return b;
+}
 }  // namespace
 
 // A hypothesis whose coarse pose lands on one that this cluster already refined gets no dense
@@ -578,20 +606,14 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   // On every pixel in the coarse pass, one refined pose of the chosen part is accepted; on every
   // second one (the profile), two are, and the part keeps a detection when the test takes one.
   cfg.icp.coarse_scene_spacing_mm = 0;
-  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
-  const SynthScene scene = fiveBrackets();
-  const PreparedScene prepared = prepareScene(scene.cloud, cfg);
-  std::vector<ClusterSearch> searches;
-  for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
-    searches.push_back(searchCluster(prepared, ci, model, cfg));
+  const auto bin = searchFiveBrackets(cfg);
+  const Model& model = bin->model;
+  const SynthScene& scene = bin->scene;
+  const PreparedScene& prepared = bin->prepared;
+  std::vector<ClusterSearch>& searches = bin->searches;
   // The first accepted detection within 1 mm / 1 deg of a part becomes a near miss.
-  ClusterSearch* owner = nullptr;
-  std::size_t part = 0;
-  for (auto& s : searches)
-    for (std::size_t k = 0; k < scene.instances.size() && !owner && !s.accepted.empty(); ++k) {
-      const auto [t, rot] = poseError(model, s.accepted[0].T_cam_obj, scene.instances[k].T_cam_obj);
-      if (t <= 1.0 && rot <= deg2rad(1.0)) owner = &s, part = k;
-    }
+  ClusterSearch* const owner = bin->owner;
+  const std::size_t part = bin->part;
   ASSERT_NE(owner, nullptr);
   // The smallest of these nudges that verification refuses: moved across the view ray by
   // `step` mm and turned by `step` deg about it.
@@ -696,20 +718,16 @@ TEST(SyntheticBin, CoarseFitLeavesOutWhatTheSceneHides) {
 TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
-  cfg.icp.rival_coverage_ratio = 0.8;
-  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
-  const SynthScene scene = fiveBrackets();
-  const PreparedScene prepared = prepareScene(scene.cloud, cfg);
-  std::vector<ClusterSearch> searches;
-  for (std::size_t ci = 0; ci < prepared.clusters.size(); ++ci)
-    searches.push_back(searchCluster(prepared, ci, model, cfg));
-  ClusterSearch* owner = nullptr;
-  std::size_t part = 0;
-  for (auto& s : searches)
-    for (std::size_t k = 0; k < scene.instances.size() && !owner && !s.accepted.empty(); ++k) {
-      const auto [t, rot] = poseError(model, s.accepted[0].T_cam_obj, scene.instances[k].T_cam_obj);
-      if (t <= 1.0 && rot <= deg2rad(1.0)) owner = &s, part = k;
-    }
+  ASSERT_GT(cfg.icp.rival_coverage_ratio, 0);
+  ASSERT_LE(cfg.icp.rival_coverage_ratio, 1.0);  // the staged rivals cover at least as much
+  ASSERT_LT(cfg.icp.rival_inlier_fraction, 1.0);
+  const auto bin = searchFiveBrackets(cfg);
+  const Model& model = bin->model;
+  const SynthScene& scene = bin->scene;
+  const PreparedScene& prepared = bin->prepared;
+  std::vector<ClusterSearch>& searches = bin->searches;
+  ClusterSearch* const owner = bin->owner;
+  const std::size_t part = bin->part;
   ASSERT_NE(owner, nullptr);
   const Detection right = owner->accepted[0];
   ASSERT_GT(right.coverage, 0);
@@ -759,7 +777,6 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
   // stricter inlier fraction) but covers more than the flipped one, the part gets no pick.
   LocalizeConfig strict = cfg;
   strict.verify.min_inlier_fraction = 0.9999;
-  strict.icp.rival_inlier_fraction = 0.85;
   EXPECT_EQ(what_the_part_gets(strict, wrong), 0);
   EXPECT_EQ(wrong, 0) << "the flipped pose stands against a rival covering more";
   strict.icp.rival_inlier_fraction = 1.0;
