@@ -82,7 +82,8 @@ localize:
     fine_iterations: 30              # fine pass of every hypothesis
     dense_fine_pass: true            # every hypothesis on the full surface (false: 2.5x faster ICP, recall 4 -> 3 on two of six seeds)
     polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
-    rescue_inlier_fraction: 0.85     # near misses polished too: 101/201/301 found 148/144/137 -> 151/148/144, off 5 -> 7
+    rescue_inlier_fraction: 0.7      # near misses polished too: 101/201/301 found 148/144/137 -> 151/148/144, off 5 -> 7;
+                                     # 0.85 -> 0.7 (with the rivals): 599 -> 600 parts on 4 suites, 7 off (0.5: the same)
     rival_coverage_ratio: 1.0        # rivals of an accepted pose polished too (a pose flipped onto one face
     rival_inlier_fraction: 0.85      # can pass), and one that fails this close but covers more: no pick.
                                      # With coarse_fit_hidden_mm: 4 suites 599 parts, 7 off, 0 > 5 mm
