@@ -218,6 +218,17 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
 }
 
 namespace {
+/// Verification at the coarse ICP distance, with twice its depth tolerance and no silhouette
+/// test: the check before ICP, and the rivals' support. Only its counts are read.
+VerifyConfig coarseVerifyConfig(const LocalizeConfig& config) {
+  VerifyConfig coarse = config.verify;
+  coarse.inlier_mm = config.icp.coarse_distance_mm;
+  coarse.depth_tolerance_mm =
+      std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
+  coarse.max_edge_continued = 1.0;
+  return coarse;
+}
+
 /// Steps 7-13 on one region of the scene (a cluster, or the residual), `ci` its number. With
 /// `subset`, the hypotheses come from those points of `cluster` only, and ICP still sees all of
 /// it (the residual: a part's points next to a found one are explained, but still its surface).
@@ -276,10 +287,7 @@ ClusterSearch searchRegion(const CloudPtr& cluster, const SceneView& view,
     });
   // Cheap rejection first: a hypothesis far from the surface or through the bin floor never
   // reaches ICP (checked at the coarse distance, with twice its depth tolerance).
-  VerifyConfig coarse = config.verify;
-  coarse.inlier_mm = config.icp.coarse_distance_mm;
-  coarse.depth_tolerance_mm = std::max(coarse.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
-  coarse.max_edge_continued = 1.0;  // the check reads only the inlier fraction and the floor count
+  const VerifyConfig coarse = coarseVerifyConfig(config);
   const double max_penetrating = config.verify.max_penetration * static_cast<double>(model.verify_points->size());
   struct Candidate {
     const Hypothesis* h;
@@ -633,11 +641,7 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       const auto v0 = Clock::now();
       const double merge = config.rank.merge_fraction * model.diameter;
       const double turned = deg2rad(config.rank.ambiguity_deg);
-      VerifyConfig loose = config.verify;  // as the check before ICP
-      loose.inlier_mm = config.icp.coarse_distance_mm;
-      loose.depth_tolerance_mm =
-          std::max(loose.depth_tolerance_mm, 2.0 * config.icp.coarse_distance_mm);
-      loose.max_edge_continued = 1.0;  // only the support counts here
+      const VerifyConfig loose = coarseVerifyConfig(config);  // as the check before ICP
       const auto rivals_a = [&](const Detection& a, const Detection& d) {
         return !d.verified && (d.refined || d.coarse_only) &&
                (d.T_cam_obj * model.centroid - a.T_cam_obj * model.centroid).norm() < merge &&
