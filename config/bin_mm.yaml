@@ -88,6 +88,9 @@ localize:
     rival_inlier_fraction: 0.85      # can pass), and one that fails this close but covers more: no pick.
                                      # With coarse_fit_hidden_mm: 4 suites 599 parts, 7 off, 0 > 5 mm
                                      # (without the two: 599, 8, one 46 mm / 114 deg off)
+    near_miss_rivals: true           # the near misses' rivals too (the polish can make a flipped pose pass):
+                                     # 4 suites 601 parts, 7 off either way; under three of four perturbed
+                                     # profiles one pose 17 mm / 180 deg off without it, none with it
     coarse_distance_mm: 5.0
     coarse_scene_spacing_mm: 1.4     # coarse pass on every 2nd pixel at 0.7 mm: found 592 -> 591 on 4 suites, off 8 -> 7
     fine_distance_mm: 1.5

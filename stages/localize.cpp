@@ -631,12 +631,15 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
         taken.push_back(c);
       }
     }
-    std::vector<int> rival_of;  // per entry of `rescue`: the accepted detection it rivals, or -1
+    // Per entry of `rescue`: what it rivals, -1 for none: an accepted detection (its index), or
+    // a near miss (the number of accepted detections plus its index in `rescue`).
+    std::vector<int> rival_of;
     // Rivals: a pose flipped onto one face of a part can pass verification while the part's
     // true pose failed short of the polish: refined and rejected, or stopped after the coarse
-    // pass. The best rival of each accepted detection is polished too; the ranking keeps the
-    // better. A refined rival competes with its coverage; one stopped after the coarse pass,
-    // with its support at the coarse pass's distance against the detection's at the same.
+    // pass. The best rivals of each accepted detection, and of each near miss (which the polish
+    // can make pass), are polished too; the ranking keeps the better. A refined rival competes
+    // with its coverage, or with its support at the coarse pass's distance against the
+    // detection's at the same; one stopped after the coarse pass with that support.
     if (config.icp.rival_coverage_ratio > 0) {
       const auto v0 = Clock::now();
       const double merge = config.rank.merge_fraction * model.diameter;
@@ -647,31 +650,43 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
                (d.T_cam_obj * model.centroid - a.T_cam_obj * model.centroid).norm() < merge &&
                poseError(model, a.T_cam_obj, d.T_cam_obj).second > turned;
       };
-      // Of each accepted detection: the best refined rival, and the best stopped after the coarse
-      // pass (the two scores do not compare).
-      std::vector<std::array<std::size_t, 2>> rivals(accepted.size(),
-                                                     {rejected.size(), rejected.size()});
-      tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t i) {
-        const Detection& a = accepted[i];
+      // Of each accepted detection (and each near miss: the polish can make a flipped pose pass
+      // as well): the best refined rival by coverage, the best refined one by support at the
+      // coarse distance (a refinement that ended a little off covers little, but its support
+      // there is the part's), and the best stopped after the coarse pass by that support
+      // (coverage and support do not compare).
+      const std::size_t near_misses = config.icp.near_miss_rivals ? rescue.size() : 0;
+      const std::size_t targets = accepted.size() + near_misses;
+      std::vector<std::array<std::size_t, 3>> rivals(
+          targets, {rejected.size(), rejected.size(), rejected.size()});
+      tbb::parallel_for(std::size_t{0}, targets, [&](std::size_t i) {
+        const Detection& a =
+            i < accepted.size() ? accepted[i] : rejected[rescue[i - accepted.size()]];
         std::size_t& refined = rivals[i][0];
         for (std::size_t k = 0; k < rejected.size(); ++k) {
           const Detection& d = rejected[k];
+          if (&d == &a) continue;
           if (d.refined && rivals_a(a, d) &&
               d.coverage >= config.icp.rival_coverage_ratio * a.coverage &&
               (refined == rejected.size() || d.coverage > rejected[refined].coverage))
             refined = k;
         }
         std::size_t& coarse = rivals[i][1];
-        int a_support = -1, best_support = 0;
+        std::size_t& supported = rivals[i][2];
+        int a_support = -1, best_support = 0, best_refined_support = 0;
         for (std::size_t k = 0; k < rejected.size(); ++k) {
           const Detection& d = rejected[k];
-          if (!d.coarse_only || !rivals_a(a, d)) continue;
+          if (&d == &a || !(d.coarse_only || d.refined) || !rivals_a(a, d)) continue;
           if (a_support < 0)
             a_support = verifyHypothesis(model, a.T_cam_obj, scene.view, loose).supported;
           const int support = verifyHypothesis(model, d.T_cam_obj, scene.view, loose).supported;
-          if (support >= config.icp.rival_coverage_ratio * a_support && support > best_support) {
+          if (support < config.icp.rival_coverage_ratio * a_support) continue;
+          if (d.coarse_only && support > best_support) {
             coarse = k;
             best_support = support;
+          } else if (d.refined && support > best_refined_support) {
+            supported = k;
+            best_refined_support = support;
           }
         }
       });
@@ -692,6 +707,7 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     const auto p0 = Clock::now();
     const std::size_t n_accepted = accepted.size();
     std::vector<Verification> failed(rescued.size());  // of a rescue the polish did not pass
+    std::vector<std::optional<Eigen::Isometry3d>> failed_pose(rescued.size());  // ... its pose
     tbb::parallel_for(std::size_t{0}, n_accepted + rescued.size(), [&](std::size_t k) {
       Detection& d = k < n_accepted ? accepted[k] : rescued[k - n_accepted];
       const ScenePatch* patch = patch_of[static_cast<std::size_t>(d.cluster)];
@@ -699,7 +715,10 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       auto icp = polishIcp(model, *patch, d.T_cam_obj, config.icp);
       const auto ver = verifyHypothesis(model, icp.T, scene.view, config.verify);
       if (!icp.converged || !ver.accepted) {  // keep the pose that passed
-        if (k >= n_accepted && icp.converged) failed[k - n_accepted] = ver;
+        if (k >= n_accepted && icp.converged) {
+          failed[k - n_accepted] = ver;
+          failed_pose[k - n_accepted] = icp.T;
+        }
         return;
       }
       icp.T_icp = icp.T * d.T_init.inverse();       // eq. 18 from the hypothesis
@@ -709,22 +728,52 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     // A rival that still fails, but comes within icp.rival_inlier_fraction of passing and
     // covers more of the scene than the detection it rivals, leaves that part ambiguous.
     std::vector<std::string> vetoed(n_accepted);
+    std::vector<std::string> vetoed_rescue(rescued.size());
+    const auto crowds = [&](std::size_t k, std::size_t target) {
+      if (!(config.rank.max_interpenetration < 1.0) || !failed_pose[k]) return false;
+      const Eigen::Isometry3d& T = *failed_pose[k];
+      for (std::size_t o = 0; o < n_accepted; ++o) {
+        if (o == target || !vetoed[o].empty() ||
+            (accepted[o].T_cam_obj * model.centroid - T * model.centroid).norm() > model.diameter)
+          continue;
+        const double mm = config.rank.interpenetration_mm;
+        if (std::max(insideFraction(model, T, accepted[o].T_cam_obj, mm),
+                     insideFraction(model, accepted[o].T_cam_obj, T, mm)) >
+            config.rank.max_interpenetration)
+          return true;
+      }
+      return false;
+    };
     for (std::size_t k = 0; k < rival_of.size() && k < rescued.size(); ++k) {
       if (rival_of[k] < 0 || rescued[k].verified) continue;
       const Verification& v = failed[k];
       const auto i = static_cast<std::size_t>(rival_of[k]);
+      // The rival of a near miss (its index past the accepted ones): the near miss, rescued
+      // by the polish, is what it would leave ambiguous.
+      const Detection& target = i < n_accepted ? accepted[i] : rescued[i - n_accepted];
       if (v.judged == 0 || v.inlier_fraction < config.icp.rival_inlier_fraction ||
-          !(v.coverage > accepted[i].coverage))
+          !(v.coverage > target.coverage))
         continue;
+      if (i >= n_accepted && !target.verified) continue;  // nothing passed that it could veto
+      // A rival that would overlap another accepted part is no pose of this one: rigid parts
+      // do not interpenetrate (rank.max_interpenetration).
+      if (crowds(k, i)) continue;
       char why[200];
       std::snprintf(why, sizeof why,
                     "ambiguous: a rival pose on the same part covers more of the scene (%.3f > "
                     "%.3f) at inlier fraction %.3f",
-                    v.coverage, accepted[i].coverage, v.inlier_fraction);
-      vetoed[i] = why;
+                    v.coverage, target.coverage, v.inlier_fraction);
+      (i < n_accepted ? vetoed[i] : vetoed_rescue[i - n_accepted]) = why;
     }
     std::vector<std::size_t> gone;  // rescued: out of `rejected`
     for (std::size_t k = 0; k < rescued.size(); ++k) {
+      if (!vetoed_rescue[k].empty()) {  // polished and verified, but ambiguous
+        Detection& d = rejected[rescue[k]];
+        d = rescued[k];
+        d.accepted = false;
+        d.reason = vetoed_rescue[k];
+        continue;
+      }
       if (!rescued[k].verified) continue;  // the polish did not make it pass
       rescued[k].rescued = true;
       accepted.push_back(rescued[k]);

@@ -26,6 +26,7 @@ struct IcpConfig {
   double rescue_inlier_fraction = 0;  ///< rejected ones this close to passing get the polish too
   double rival_coverage_ratio = 0;  ///< a rejected rival this close in coverage gets it too (0: no)
   double rival_inlier_fraction = 1;  ///< a polished rival failing this little, covering more: veto
+  bool near_miss_rivals = true;      ///< the near misses' rivals too (with rival_coverage_ratio)
   double visibility_cell_mm = 3.0;  ///< z-buffer cell for the model's self-occlusion
   double observed_fraction =
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
@@ -63,14 +64,18 @@ void describe(V& v, IcpConfig& c) {
   v("rival_coverage_ratio", c.rival_coverage_ratio, "",
     "the rivals of an accepted detection: hypotheses on the same part (centres within "
     "rank.merge_fraction of the diameter), turned more than rank.ambiguity_deg from it, that "
-    "failed verification (refined: covering at least this fraction of the detection's coverage) "
-    "or stopped after the coarse pass (supported at the coarse distance at least this fraction "
-    "of the detection's support there); the best of each kind gets the polish and is verified "
-    "again, and the ranking then keeps the better of the detection and a rival that passes (a "
-    "pose flipped onto one face of the part can pass verification); 0: none");
+    "failed verification (refined: covering at least this fraction of the detection's coverage, "
+    "or supported at the coarse distance at least this fraction of the detection's support "
+    "there; stopped after the coarse pass: the latter); the best of each kind gets the polish "
+    "and is verified again, and the ranking then keeps the better of the detection and a rival "
+    "that passes (a pose flipped onto one face of the part can pass verification); 0: none");
   v("rival_inlier_fraction", c.rival_inlier_fraction, "",
     "a polished rival that still fails verification, but with at least this inlier fraction and "
     "more coverage than the detection it rivals, makes that part ambiguous: no pick (1: never)");
+  v("near_miss_rivals", c.near_miss_rivals, "",
+    "with rival_coverage_ratio > 0: a near miss (icp.rescue_inlier_fraction) has its rivals "
+    "found, polished and judged as an accepted detection's, for the polish can make a flipped "
+    "pose pass too (false: only the detections accepted before the polish)");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
     "z-buffer cell of the model's self-occlusion test; larger than the model's sample spacing");
   v("observed_fraction", c.observed_fraction, "",

@@ -793,6 +793,47 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
   EXPECT_EQ(wrong, 0);
 }
 
+// The polish can make a near miss pass as well as a detection: on this full frame (drop seed
+// 312, 8 parts), with the dense fine pass off, a near miss of 0.84 inliers on the part half under
+// others is a pose flipped 180 deg onto one face of it; the polish brings it to 0.98 and it
+// passes, 17 mm from the part. Its rivals, polished and judged as an accepted detection's
+// (icp.near_miss_rivals), leave that part without a pick, and no accepted pose is off.
+TEST(SyntheticBin, NearMissFlippedOntoOneFaceIsJudgedAgainstItsRivals) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  cfg.icp.dense_fine_pass = false;
+  ASSERT_GT(cfg.icp.rival_coverage_ratio, 0);
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 312;
+  const SynthScene scene = synthesizeScene(loadMesh(data("bracket.stl")), sc);
+  const auto count = [&](const LocalizeConfig& config, int& far) {
+    const auto r = localize(scene.cloud, model, config);
+    int right = 0;
+    far = 0;
+    for (const auto& d : r.detections) {
+      bool near = false, hit = false;
+      for (const auto& part : scene.instances) {
+        const auto [t, rot] = poseError(model, d.T_cam_obj, part.T_cam_obj);
+        near = near || (t <= 5.0 && rot <= deg2rad(5.0));
+        hit = hit || (t <= 1.0 && rot <= deg2rad(1.0));
+      }
+      far += !near;
+      right += hit;
+    }
+    return right;
+  };
+  LocalizeConfig without = cfg;
+  without.icp.near_miss_rivals = false;
+  int far = 0;
+  const int right_without = count(without, far);
+  EXPECT_EQ(far, 1) << "the flipped near miss passes when only accepted detections have rivals";
+  const int right = count(cfg, far);
+  EXPECT_EQ(far, 0);
+  EXPECT_GE(right, right_without);
+  EXPECT_GE(right, 5);
+}
+
 // The outlier filter's pixel windows must give the k-d tree's distances exactly: on a
 // synthetic bin cropped to a grid (with the bin walls' NaNs), on the same grid with flying
 // pixels that only the tree can serve, on PCL's Kinect scene, and on a grid that is no pinhole
