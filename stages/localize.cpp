@@ -98,6 +98,14 @@ double insideFraction(const Model& model, const Eigen::Isometry3d& T_a,
   }
   return static_cast<double>(inside) / static_cast<double>(points.size());
 }
+
+/// How far two posed parts overlap: the larger of the fractions of each inside the other
+/// (insideFraction both ways), 0 when their centres are more than a diameter apart.
+double overlapFraction(const Model& model, const Eigen::Isometry3d& T_a,
+                       const Eigen::Isometry3d& T_b, double depth) {
+  if ((T_a * model.centroid - T_b * model.centroid).norm() > model.diameter) return 0;
+  return std::max(insideFraction(model, T_a, T_b, depth), insideFraction(model, T_b, T_a, depth));
+}
 }  // namespace
 
 void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& rejected,
@@ -131,13 +139,8 @@ void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& re
     for (std::size_t j = 1; j < kept.size(); ++j)
       for (std::size_t i = 0; i < j; ++i) {
         if (ambiguous[i] || !conflict[i].empty()) continue;
-        if ((kept[i].T_cam_obj * model.centroid - kept[j].T_cam_obj * model.centroid).norm() >
-            model.diameter)
-          continue;
-        const double overlap = std::max(
-            insideFraction(model, kept[i].T_cam_obj, kept[j].T_cam_obj, config.interpenetration_mm),
-            insideFraction(model, kept[j].T_cam_obj, kept[i].T_cam_obj,
-                           config.interpenetration_mm));
+        const double overlap = overlapFraction(model, kept[i].T_cam_obj, kept[j].T_cam_obj,
+                                               config.interpenetration_mm);
         if (overlap <= config.max_interpenetration) continue;
         char why[160];
         std::snprintf(why, sizeof why, "would overlap %s detection (%.0f %% of a surface inside)",
@@ -732,16 +735,11 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     const auto crowds = [&](std::size_t k, std::size_t target) {
       if (!(config.rank.max_interpenetration < 1.0) || !failed_pose[k]) return false;
       const Eigen::Isometry3d& T = *failed_pose[k];
-      for (std::size_t o = 0; o < n_accepted; ++o) {
-        if (o == target || !vetoed[o].empty() ||
-            (accepted[o].T_cam_obj * model.centroid - T * model.centroid).norm() > model.diameter)
-          continue;
-        const double mm = config.rank.interpenetration_mm;
-        if (std::max(insideFraction(model, T, accepted[o].T_cam_obj, mm),
-                     insideFraction(model, accepted[o].T_cam_obj, T, mm)) >
-            config.rank.max_interpenetration)
+      for (std::size_t o = 0; o < n_accepted; ++o)
+        if (o != target && vetoed[o].empty() &&
+            overlapFraction(model, T, accepted[o].T_cam_obj, config.rank.interpenetration_mm) >
+                config.rank.max_interpenetration)
           return true;
-      }
       return false;
     };
     for (std::size_t k = 0; k < rival_of.size() && k < rescued.size(); ++k) {
