@@ -648,6 +648,7 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
       const double merge = config.rank.merge_fraction * model.diameter;
       const double turned = deg2rad(config.rank.ambiguity_deg);
       const VerifyConfig loose = coarseVerifyConfig(config);  // as the check before ICP
+      // (A near miss is no rival of itself: it is not turned from its own pose.)
       const auto rivals_a = [&](const Detection& a, const Detection& d) {
         return !d.verified && (d.refined || d.coarse_only) &&
                (d.T_cam_obj * model.centroid - a.T_cam_obj * model.centroid).norm() < merge &&
@@ -668,7 +669,6 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
         std::size_t& refined = rivals[i][0];
         for (std::size_t k = 0; k < rejected.size(); ++k) {
           const Detection& d = rejected[k];
-          if (&d == &a) continue;
           if (d.refined && rivals_a(a, d) &&
               d.coverage >= config.icp.rival_coverage_ratio * a.coverage &&
               (refined == rejected.size() || d.coverage > rejected[refined].coverage))
@@ -679,7 +679,7 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
         int a_support = -1, best_support = 0, best_refined_support = 0;
         for (std::size_t k = 0; k < rejected.size(); ++k) {
           const Detection& d = rejected[k];
-          if (&d == &a || !(d.coarse_only || d.refined) || !rivals_a(a, d)) continue;
+          if (!rivals_a(a, d)) continue;  // refined or stopped after the coarse pass
           if (a_support < 0)
             a_support = verifyHypothesis(model, a.T_cam_obj, scene.view, loose).supported;
           const int support = verifyHypothesis(model, d.T_cam_obj, scene.view, loose).supported;

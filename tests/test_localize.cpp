@@ -796,8 +796,8 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
 // The polish can make a near miss pass as well as a detection: on this full frame (drop seed
 // 312, 8 parts), with the dense fine pass off, a near miss of 0.84 inliers on the part half under
 // others is a pose flipped 180 deg onto one face of it; the polish brings it to 0.98 and it
-// passes, 17 mm from the part. Its rivals, polished and judged as an accepted detection's
-// (icp.near_miss_rivals), leave that part without a pick, and no accepted pose is off.
+// passes, 17 mm from the part. With its rivals polished and judged as an accepted detection's
+// (icp.near_miss_rivals), no accepted pose is more than 5 mm / 5 deg off.
 TEST(SyntheticBin, NearMissFlippedOntoOneFaceIsJudgedAgainstItsRivals) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   cfg.icp.dense_fine_pass = false;
