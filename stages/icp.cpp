@@ -128,19 +128,20 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   const Eigen::Vector3d cm = model.centroid;
   const Eigen::Vector3d c0 = T_init * model.centroid;
   std::vector<Eigen::Vector3d> rel(n);
-  double reach = 0;  // the farthest model point from the centroid
+  std::vector<double> radius(n);  // each model point's distance from the centroid
   for (std::size_t i = 0; i < n; ++i) {
     rel[i] = source.p[i] - cm;
-    reach = std::max(reach, rel[i].norm());
+    radius[i] = rel[i].norm();
   }
   Eigen::Index m = 0;
   Eigen::Vector3d sum_p = Eigen::Vector3d::Zero(), sum_q = Eigen::Vector3d::Zero();
   Eigen::Matrix3d sum_qp = Eigen::Matrix3d::Zero();
   std::vector<long> pair(n, -1);  // the scene point of each model point, -1: none
-  // Each point is checked again once the path bound `moved_mm` (or the turn `turned`) passes
-  // these.
+  // Each point is checked again once its path bound, radius * turned + shifted (the turn about
+  // the part's centre, summed over the steps, times its distance from the centre, plus the
+  // centre's own path), or the turn alone, passes these.
   std::vector<double> due_mm(n, -1.0), due_rad(n, -1.0);
-  double moved_mm = 0, turned = 0;
+  double shifted = 0, turned = 0;
   const auto add = [&](std::size_t i, long j, double sign) {
     const Eigen::Vector3d q =
         (*scene.cloud)[static_cast<std::size_t>(j)].getVector3fMap().cast<double>() - c0;
@@ -161,6 +162,7 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
   for (int it = 0; it < iterations; ++it) {
     const Eigen::Matrix3d R = T.linear();
     for (std::size_t i = 0; i < n; ++i) {
+      const double moved_mm = radius[i] * turned + shifted;
       if (moved_mm < due_mm[i] && turned < due_rad[i]) continue;  // its pair cannot have changed
       const Eigen::Vector3d p = T * source.p[i];
       std::size_t j = 0;
@@ -217,8 +219,8 @@ std::optional<Eigen::Isometry3d> align(const Oriented& source, const ScenePatch&
     scaled.translation() = c + boost * (step * c - c) - scaled.linear() * c;
     T = scaled * T;
     // No point moved farther than the turn times its distance from the centre plus the
-    // centre's own move.
-    moved_mm += boost * aa.angle() * reach + boost * (step * c - c).norm();
+    // centre's own move (a chord is no longer than its arc).
+    shifted += boost * (step * c - c).norm();
     turned += boost * aa.angle();
     moved = true;
     if (step.translation().squaredNorm() < config.transformation_epsilon && aa.angle() < rot_eps)

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace binpick {
 
@@ -184,10 +187,84 @@ int PixelGrid::nearestKWithin(const Eigen::Vector3f& q, std::size_t k, double sq
                           max_half, radius, at, indices, squared_distances, n);
 }
 
+namespace {
+/// ringSearch's answer for a point whose k nearest (10 <= k <= 16) lie in its 5 x 5 window,
+/// computed without its branches: every pixel of the window goes into a sorted array of the 16
+/// smallest squared distances by the branch-free insertion b'[s] = min(b[s], max(b[s-1], d)),
+/// which compilers turn into vector min / max. The insertion sort's data-dependent branches
+/// mispredicted on most offers, and this is where the outlier filter spent its time. The result
+/// is ringSearch's exactly: after its second ring it holds the k smallest of the same window
+/// (ties are equal values), and it stops there under the same bound. False when it would not
+/// (fewer than k points in the window, or the k-th too far for the window to vouch for it):
+/// the caller then runs ringSearch itself.
+bool nearestKInWindow5(const Cloud& organized, const Intrinsics& K, double margin, std::size_t i,
+                       std::size_t k, float* squared_distances) {
+  constexpr int kSlots = 16;
+  const int w = static_cast<int>(organized.width), h = static_cast<int>(organized.height);
+  const int u = static_cast<int>(i % static_cast<std::size_t>(w));
+  const int v = static_cast<int>(i / static_cast<std::size_t>(w));
+  const Point& p = organized[i];
+  alignas(16) float best[kSlots];
+  const float inf = std::numeric_limits<float>::infinity();
+  std::size_t finite = 0;
+#if defined(__SSE2__)
+  // The 16 slots in four registers; `prev` is each register's slots moved up by one, slot 0
+  // taking -inf (its b[-1]).
+  __m128 b0 = _mm_set1_ps(inf), b1 = b0, b2 = b0, b3 = b0;
+  const __m128 below = _mm_set1_ps(-inf);
+  const auto up = [](__m128 lower, __m128 x) {  // (lower[3], x[0], x[1], x[2])
+    const __m128 t = _mm_shuffle_ps(lower, x, _MM_SHUFFLE(0, 0, 3, 3));
+    return _mm_shuffle_ps(t, x, _MM_SHUFFLE(2, 1, 2, 0));
+  };
+#else
+  std::fill(best, best + kSlots, inf);
+  float next[kSlots];
+#endif
+  for (int b = std::max(0, v - 2); b <= std::min(h - 1, v + 2); ++b)
+    for (int a = std::max(0, u - 2); a <= std::min(w - 1, u + 2); ++a) {
+      float d = PixelGrid::squaredDistance(p, organized[static_cast<std::size_t>(b * w + a)]);
+      const bool ok = d == d;  // NaN: no point there
+      finite += ok ? 1 : 0;
+      d = ok ? d : inf;
+#if defined(__SSE2__)
+      const __m128 dd = _mm_set1_ps(d);
+      const __m128 p0 = up(below, b0), p1 = up(b0, b1), p2 = up(b1, b2), p3 = up(b2, b3);
+      b0 = _mm_min_ps(b0, _mm_max_ps(p0, dd));
+      b1 = _mm_min_ps(b1, _mm_max_ps(p1, dd));
+      b2 = _mm_min_ps(b2, _mm_max_ps(p2, dd));
+      b3 = _mm_min_ps(b3, _mm_max_ps(p3, dd));
+#else
+      next[0] = std::min(best[0], d);
+      for (int s = 1; s < kSlots; ++s) next[s] = std::min(best[s], std::max(best[s - 1], d));
+      std::copy(next, next + kSlots, best);
+#endif
+    }
+#if defined(__SSE2__)
+  _mm_store_ps(best, b0);
+  _mm_store_ps(best + 4, b1);
+  _mm_store_ps(best + 8, b2);
+  _mm_store_ps(best + 12, b3);
+#endif
+  if (finite < k) return false;
+  // ringSearch's stopping rule after ring 2.
+  const double z = p.z, x = p.x, y = p.y;
+  const double dist = std::sqrt(static_cast<double>(best[k - 1]));
+  if (!(z - dist > 0)) return false;
+  const double reach =
+      std::max(K.fx * std::sqrt(x * x + z * z), K.fy * std::sqrt(y * y + z * z)) / z;
+  if (!(reach * dist / (z - dist) + margin < 3.0)) return false;
+  std::copy(best, best + k, squared_distances);
+  return true;
+}
+}  // namespace
+
 int nearestKOnOrganized(const Cloud& organized, const Intrinsics& K, double rounding, std::size_t i,
                         std::size_t k, int max_half, std::vector<float>& squared_distances) {
   const int w = static_cast<int>(organized.width), h = static_cast<int>(organized.height);
   squared_distances.resize(k);
+  if (k >= 10 && k <= 16 && max_half >= 2 &&
+      nearestKInWindow5(organized, K, 2.0 * rounding + 1e-3, i, k, squared_distances.data()))
+    return 2;
   std::size_t n = 0;
   const auto at = [w](int a, int b) { return b * w + a; };
   const int rings = ringSearch<false>(organized, K, 2.0 * rounding + 1e-3, organized[i],
