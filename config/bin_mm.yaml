@@ -56,7 +56,8 @@ localize:
     angle_bins: 30
     reference_stride: 2
     max_bucket: 400                  # cells with more model pairs vote with weight 400/size
-    max_cell_pairs: 1500             # ... and with more than 1500 not at all: recall 0.68 -> 0.76 / 0.71
+    max_cell_pairs: 1200             # ... and with more than 1200 not at all (1500: 0.68 -> 0.76 / 0.71; 1500 -> 1200: PPF 162 -> 98 ms
+                                     # at 1 thread on the full frame, 4 suites 601 -> 599 parts, 7 off either way)
     spread_angles: false             # border pairs spread along the distance only: 4 suites 591 -> 596 parts, 7 off either way
     cluster_translation_fraction: 0.1
     cluster_rotation_deg: 12.0
@@ -124,7 +125,10 @@ localize:
     interpenetration_mm: 1.5         # a point deeper than this inside another part is inside it
   model:
     sample_spacing_mm: 1.0
-    polish_spacing_mm: 0.5           # the polish's own sample: off > 1 mm / 1 deg 15 -> 4 on 201-220
+    polish_spacing_mm: 0.45          # the polish's own sample: off > 1 mm / 1 deg 15 -> 4 on 201-220 (0.5);
+                                     # 0.5 -> 0.45 with max_cell_pairs 1200: 4 suites 599 -> 605 parts, off 7 -> 3
+    polish_edge_band_mm: 2.0         # ... but only this close to an edge: 605 -> 610 parts, off 3 -> 2,
+    polish_interior_spacing_mm: 1.4  # and this sparse inside the faces: polish 134 -> 55 ms at 1 thread
     max_samples: 200000
     verify_spacing_mm: 2.0
     symmetry: none                   # the L-bracket has no rotational symmetry

@@ -23,6 +23,8 @@ struct ModelConfig {
   int views = 40;                   ///< mesh models: describe the part as seen from this many directions
   double view_cell_mm = 1.0;        ///< z-buffer cell of a view
   double polish_spacing_mm = 0.5;   ///< mesh models: denser sample for the polish (0: none)
+  double polish_edge_band_mm = 0;   ///< ... only this close to a convex edge (0: everywhere)
+  double polish_interior_spacing_mm = 1.0;  ///< ... and this sparse beyond the band
 };
 template <class V>
 void describe(V& v, ModelConfig& c) {
@@ -37,6 +39,14 @@ void describe(V& v, ModelConfig& c) {
     "(one point per voxel of this size; when below sample_spacing_mm and the polish runs): the "
     "position in the plane of a face seen head on rests on the model points at its edges, which "
     "the sparse random sample leaves ragged; 0: the model points");
+  v("polish_edge_band_mm", c.polish_edge_band_mm, "mm",
+    "the polish's sample is that dense only within this distance of the model's convex edges "
+    "(their points, one per verify_spacing_mm), and polish_interior_spacing_mm apart elsewhere: "
+    "inside a face each point pulls towards its nearest scene point, off by up to half the "
+    "scene's spacing along the face, and the fewer such pulls, the less they drown the edges' "
+    "pull that settles the pose along the face; 0: the dense sample everywhere");
+  v("polish_interior_spacing_mm", c.polish_interior_spacing_mm, "mm",
+    "the polish's sample beyond polish_edge_band_mm of an edge: one point per voxel of this size");
 }
 
 enum class Symmetry { None, AxialZ };

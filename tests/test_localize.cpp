@@ -240,8 +240,9 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
 // The polish's own, denser surface sample (model.polish_spacing_mm): on a bin of the held-out
 // suite (seed 205, 9 parts) three accepted detections were 1.0-1.3 deg off with the 1 mm
 // sample alone, each turned about the viewing ray (the in-plane position of a face seen head
-// on rests on the model points at its edges). With the even 0.5 mm sample none is, and no part
-// is lost.
+// on rests on the model points at its edges). With the profile's sample (0.45 mm within
+// model.polish_edge_band_mm of an edge, sparser inside the faces; the case was found with an even
+// 0.5 mm sample) none is, and no part is lost.
 TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
@@ -250,7 +251,8 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
   sc.seed = 205;
   sc.downscale = 2;
   const SynthScene scene = synthesizeScene(mesh, sc);
-  ASSERT_EQ(cfg.localize.model.polish_spacing_mm, 0.5);
+  const double profile_spacing = cfg.localize.model.polish_spacing_mm;
+  ASSERT_LE(profile_spacing, 0.5);
   // The case was found with the coarse pass on every pixel; on every second one (the profile's
   // icp.coarse_scene_spacing_mm) the sparse sample leaves one pose of this bin imprecise, not two.
   cfg.localize.icp.coarse_scene_spacing_mm = 0;
@@ -261,8 +263,25 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
     cfg.localize.model.polish_spacing_mm = spacing;
     const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
     EXPECT_EQ(model.polish_points != nullptr, spacing > 0);
-    if (spacing > 0) {  // about (1 / 0.5)^2 = 4 times the points of the 1 mm sample
-      EXPECT_GT(model.polish_points->size(), 3 * model.points->size());
+    if (spacing > 0 && !model.edges.points.empty()) {
+      // Near the edges about (1 / spacing)^2 = 4-5 times the points of the 1 mm sample; inside
+      // the faces (model.polish_edge_band_mm) fewer than it.
+      const double band = cfg.localize.model.polish_edge_band_mm;
+      const auto near = [&](const Cloud& c) {
+        std::size_t n = 0;
+        for (const auto& p : c) {
+          double best = INFINITY;
+          for (const auto& e : model.edges.points)
+            best = std::min(best, (p.getVector3fMap().cast<double>() - e).norm());
+          n += best <= band ? 1 : 0;
+        }
+        return n;
+      };
+      const std::size_t polish_near = near(*model.polish_points), points_near = near(*model.points);
+      EXPECT_GT(polish_near, 3 * points_near);
+      if (band > 0) {
+        EXPECT_LT(model.polish_points->size() - polish_near, model.points->size() - points_near);
+      }
     }
     const auto r = localize(scene.cloud, model, cfg.localize);
     Outcome o;
@@ -273,11 +292,11 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
         o.right += t <= 1.0 && rot <= deg2rad(1.0);
       }
     }
-    std::printf("polish sample %.1f mm: %d accepted, %d within 1 mm / 1 deg\n", spacing, o.accepted,
+    std::printf("polish sample %.2f mm: %d accepted, %d within 1 mm / 1 deg\n", spacing, o.accepted,
                 o.right);
     return o;
   };
-  const Outcome sparse = run(0.0), dense = run(0.5);
+  const Outcome sparse = run(0.0), dense = run(profile_spacing);
   EXPECT_GE(sparse.accepted - sparse.right, 2);  // the case this guards: imprecise without it
   EXPECT_GE(dense.accepted, sparse.accepted);
   EXPECT_EQ(dense.right, dense.accepted);
@@ -603,8 +622,8 @@ TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
 TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
-  // On every pixel in the coarse pass, one refined pose of the chosen part is accepted; on every
-  // second one (the profile), two are, and the part keeps a detection when the test takes one.
+  // On every pixel in the coarse pass, one refined pose of the chosen part is accepted (on every
+  // second one, the profile's, two); the test takes every accepted pose of the part anyway.
   cfg.icp.coarse_scene_spacing_mm = 0;
   const auto bin = searchFiveBrackets(cfg);
   const Model& model = bin->model;
@@ -638,7 +657,15 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   miss.inlier_fraction = before.inlier_fraction;
   miss.reason = before.reason;
   const Detection kept = owner->accepted[0];
-  owner->accepted.erase(owner->accepted.begin());
+  // The part's other accepted detections go too (its duplicates in other clusters, or a second
+  // refined pose of it): the near miss is then the part's only pose.
+  for (auto& s : searches)
+    s.accepted.erase(std::remove_if(s.accepted.begin(), s.accepted.end(),
+                                    [&](const Detection& d) {
+                                      return (d.T_cam_obj * model.centroid - c).norm() <=
+                                             0.3 * model.diameter;
+                                    }),
+                     s.accepted.end());
   owner->rejected.push_back(miss);
 
   const auto near_part = [&](const LocalizeResult& r) {
