@@ -278,12 +278,15 @@ int main(int argc, char** argv) {
     int downscale;
   };
   // 101-120: the suite the profile was tuned on; 201-220: held out until commit 6b69651, then
-  // looked at; 301-320: held out from every tuning (the third), also at full resolution.
+  // looked at; 301-320: held out until the sixth session (the third), also at full resolution,
+  // whose tuning looked at all four; 401-420: held out from every tuning (the fourth).
   for (const Suite& suite : {Suite{"suite/bin_960x600_20_scenes", false, 101, 2},
                              Suite{"suite/bin_960x600_20_scenes_reference", true, 101, 2},
                              Suite{"suite/bin_960x600_20_heldout_scenes", false, 201, 2},
                              Suite{"suite/bin_960x600_20_third_scenes", false, 301, 2},
-                             Suite{"suite/bin_1920x1200_20_third_scenes", false, 301, 1}})
+                             Suite{"suite/bin_1920x1200_20_third_scenes", false, 301, 1},
+                             Suite{"suite/bin_960x600_20_fourth_scenes", false, 401, 2},
+                             Suite{"suite/bin_1920x1200_20_fourth_scenes", false, 401, 1}})
     benchmark::RegisterBenchmark(suite.name,
                                  [suite](benchmark::State& s) {
                                    suiteCase(s, suite.reference, suite.first_seed, suite.downscale);
