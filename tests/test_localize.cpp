@@ -566,6 +566,18 @@ struct SearchedBrackets {
   ClusterSearch* owner = nullptr;  ///< into `searches`; null: no such detection
   std::size_t part = 0;
 };
+/// Takes out of every search the accepted detections whose centre lies within 0.3 diameters
+/// (rank.merge_fraction) of `centre`: those of one part.
+void dropAcceptedNear(std::vector<ClusterSearch>& searches, const Model& model,
+                      const Eigen::Vector3d& centre) {
+  for (auto& s : searches)
+    s.accepted.erase(std::remove_if(s.accepted.begin(), s.accepted.end(),
+                                    [&](const Detection& d) {
+                                      return (d.T_cam_obj * model.centroid - centre).norm() <=
+                                             0.3 * model.diameter;
+                                    }),
+                     s.accepted.end());
+}
 std::unique_ptr<SearchedBrackets> searchFiveBrackets(const LocalizeConfig& cfg) {
   auto b = std::make_unique<SearchedBrackets>();
   b->model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
@@ -659,13 +671,7 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   const Detection kept = owner->accepted[0];
   // The part's other accepted detections go too (its duplicates in other clusters, or a second
   // refined pose of it): the near miss is then the part's only pose.
-  for (auto& s : searches)
-    s.accepted.erase(std::remove_if(s.accepted.begin(), s.accepted.end(),
-                                    [&](const Detection& d) {
-                                      return (d.T_cam_obj * model.centroid - c).norm() <=
-                                             0.3 * model.diameter;
-                                    }),
-                     s.accepted.end());
+  dropAcceptedNear(searches, model, c);
   owner->rejected.push_back(miss);
 
   const auto near_part = [&](const LocalizeResult& r) {
@@ -786,13 +792,7 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
   ASSERT_LT(lost.inlier_fraction, cfg.icp.rescue_inlier_fraction);
   flipped.score = flipped.coverage = 0.5 * right.coverage;
   // Every other accepted detection of the part goes: the flipped pose is the part's only one.
-  for (auto& s : searches)
-    s.accepted.erase(std::remove_if(s.accepted.begin(), s.accepted.end(),
-                                    [&](const Detection& d) {
-                                      return (d.T_cam_obj * model.centroid - c).norm() <=
-                                             0.3 * model.diameter;
-                                    }),
-                     s.accepted.end());
+  dropAcceptedNear(searches, model, c);
   owner->accepted.push_back(flipped);
   owner->rejected.push_back(lost);
   EXPECT_EQ(what_the_part_gets(off, wrong), 0);
