@@ -63,7 +63,7 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
           // along the face, a pull that averages out only over many points, while the pose
           // along the face rests on the pull of the points at its edges. On the four suites
           // (bench/RESULTS.md) a band of 2 mm at 0.45 mm, 1.4 mm inside, found 610 parts with 2
-          // off, against 605 with 3 off for 0.45 mm everywhere, with a quarter of the points.
+          // off, against 605 with 3 off for 0.45 mm everywhere, with a third of the points.
           const PpfLines edges =
               m.edges.size() > 0 ? m.edges
                                  : modelEdges(*m.points, *m.normals, config.model.verify_spacing_mm,

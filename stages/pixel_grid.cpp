@@ -191,9 +191,9 @@ namespace {
 /// ringSearch's answer for a point whose k nearest (10 <= k <= 16) lie in its 5 x 5 window,
 /// computed without its branches: every pixel of the window goes into a sorted array of the 16
 /// smallest squared distances by the branch-free insertion b'[s] = min(b[s], max(b[s-1], d)),
-/// which compilers turn into vector min / max. The insertion sort's data-dependent branches
-/// mispredicted on most offers, and this is where the outlier filter spent its time. The result
-/// is ringSearch's exactly: after its second ring it holds the k smallest of the same window
+/// in SSE min / max (g++ 12 left the scalar form unvectorized). The insertion sort's data-dependent
+/// branches mispredicted on most offers, and this is where the outlier filter spent its time. The
+/// result is ringSearch's exactly: after its second ring it holds the k smallest of the same window
 /// (ties are equal values), and it stops there under the same bound. False when it would not
 /// (fewer than k points in the window, or the k-th too far for the window to vouch for it):
 /// the caller then runs ringSearch itself.
