@@ -57,17 +57,19 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
         std::vector<int> keep = voxelSample(*p.points, *p.normals, polish);
         const double band = config.model.polish_edge_band_mm;
         const double interior = config.model.polish_interior_spacing_mm;
-        if (band > 0 && interior > polish) {
+        const bool banded_sample = band > 0 && interior > polish;
+        PpfLines own_edges;  // when verification did not need the model's edges
+        if (banded_sample && m.edges.size() == 0)
+          own_edges = modelEdges(*m.points, *m.normals, config.model.verify_spacing_mm,
+                                 config.ppf.edge_angle_deg);
+        const PpfLines& edges = m.edges.size() > 0 ? m.edges : own_edges;
+        if (banded_sample && edges.size() > 0) {  // no edges: the even sample
           // Dense along the edges, sparse inside the faces (model.polish_edge_band_mm): inside a
           // face the nearest scene point of a model point lies up to half the scene's spacing
           // along the face, a pull that averages out only over many points, while the pose
           // along the face rests on the pull of the points at its edges. On the four suites
           // (bench/RESULTS.md) a band of 2 mm at 0.45 mm, 1.4 mm inside, found 610 parts with 2
           // off, against 605 with 3 off for 0.45 mm everywhere, with a third of the points.
-          const PpfLines edges =
-              m.edges.size() > 0 ? m.edges
-                                 : modelEdges(*m.points, *m.normals, config.model.verify_spacing_mm,
-                                              config.ppf.edge_angle_deg);
           auto edge_cloud = std::make_shared<Cloud>();
           for (const auto& e : edges.points)
             edge_cloud->push_back(Point(static_cast<float>(e.x()), static_cast<float>(e.y()),
@@ -85,9 +87,8 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
             if (near_edge(i)) banded.push_back(i);
           for (const int i : voxelSample(*p.points, *p.normals, interior))
             if (!near_edge(i)) banded.push_back(i);
-          std::sort(banded.begin(), banded.end());
-          banded.erase(std::unique(banded.begin(), banded.end()), banded.end());
-          if (banded.size() >= 10) keep = std::move(banded);  // no edges: the even sample
+          std::sort(banded.begin(), banded.end());  // the two lists never share a point
+          if (banded.size() >= 10) keep = std::move(banded);
         }
         m.polish_points = std::make_shared<Cloud>(*p.points, keep);
         m.polish_normals = std::make_shared<NormalCloud>(*p.normals, keep);

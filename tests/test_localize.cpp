@@ -263,6 +263,9 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
     cfg.localize.model.polish_spacing_mm = spacing;
     const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
     EXPECT_EQ(model.polish_points != nullptr, spacing > 0);
+    if (spacing > 0) {
+      EXPECT_FALSE(model.edges.points.empty());
+    }
     if (spacing > 0 && !model.edges.points.empty()) {
       // Near the edges about (1 / spacing)^2 = 4-5 times the points of the 1 mm sample; inside
       // the faces (model.polish_edge_band_mm) fewer than it.
@@ -634,8 +637,8 @@ TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
 TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
   auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
-  // On every pixel in the coarse pass, one refined pose of the chosen part is accepted (on every
-  // second one, the profile's, two); the test takes every accepted pose of the part anyway.
+  // The case was set up with the coarse pass on every pixel. The chosen part may have more than
+  // one accepted pose; the test takes all of them.
   cfg.icp.coarse_scene_spacing_mm = 0;
   const auto bin = searchFiveBrackets(cfg);
   const Model& model = bin->model;
