@@ -100,6 +100,8 @@ localize:
     settled_mm: 1.0                  # after the coarse pass, this close to where an earlier hypothesis
     settled_deg: 3.0                 # ended: no dense pass (it would end there; same recall on 4 suites)
     transformation_epsilon: 1.0e-6
+    visibility_pixel_mm: 0.35        # ICP on the model points a render of the mesh shows (0: a 3 mm z-buffer):
+                                     # 4 suites 610 -> 614 parts, off 2 -> 1; fourth suites 304 -> 307, off 2 -> 0
   verify:
     inlier_mm: 1.0                   # supported: within 1 mm of the scene surface
     depth_tolerance_mm: 3.0

@@ -45,6 +45,7 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
         warnings->insert(warnings->end(), w.begin(), w.end());
       }
       Model m = prepareModel(s.points, s.normals, config, name);
+      m.mesh = std::make_shared<const Mesh>(mesh);
       const double polish = config.model.polish_spacing_mm;
       if (polish > 0 && polish < spacing && config.icp.polish_iterations > 0) {
         // The polish's sample: four random points per polish_spacing^2, thinned to the one

@@ -58,19 +58,26 @@ int coarseStep(const Cloud& cloud, const Intrinsics& grid, double spacing_mm) {
 namespace {
 /// Model points the camera (at the origin) sees when the model is at T, with their normals, in
 /// the model frame: front-facing, not seen more obliquely than acos(cos_max), and not hidden
-/// behind another part of the model (an orthographic z-buffer along the ray to the part's
-/// centre; the inside of an L shades itself, and a shaded point would pull the model onto the
-/// face in front of it).
+/// behind another part of the model (the inside of an L shades itself, and a shaded point would
+/// pull the model onto the face in front of it): for a mesh model the mesh rendered at T
+/// (visibleOnMesh), otherwise an orthographic z-buffer along the ray to the part's centre. The
+/// z-buffer's 3 mm cells hide a band of up to a cell beside each occluding edge, and the deeper
+/// points of each cell on a steep face; on the suites (bench/RESULTS.md) the render brought the
+/// median error of the correct poses from 0.21-0.28 mm to 0.16-0.21 mm.
 struct Oriented {
   std::vector<Eigen::Vector3d> p, n;
   std::size_t size() const { return p.size(); }
 };
 Oriented visibleModel(const Cloud& points, const NormalCloud& normals, const Model& model,
-                      const Eigen::Isometry3d& T, double cos_max, double cell_mm) {
+                      const Eigen::Isometry3d& T, double cos_max, const IcpConfig& config) {
   Oriented out;
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d view = R.transpose() * (T * model.centroid).normalized();
-  for (const int i : visibleFrom(points, normals, view, cell_mm)) {
+  const bool render = model.mesh && config.visibility_pixel_mm > 0;
+  const pcl::Indices seen =
+      render ? visibleOnMesh(points, normals, *model.mesh, T, config.visibility_pixel_mm)
+             : visibleFrom(points, normals, view, config.visibility_cell_mm);
+  for (const int i : seen) {
     const auto k = static_cast<std::size_t>(i);
     const Eigen::Vector3d q = points[k].getVector3fMap().cast<double>();
     const Eigen::Vector3d n = normals[k].getNormalVector3fMap().cast<double>();
@@ -361,7 +368,7 @@ bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& 
   // points beyond the edge of the seen surface pull the part into place in the plane of a flat
   // face, which scene-to-model matching cannot see; that pull is weak (only the edges carry it),
   // so this pass converges slowly in the plane and gets its own iteration count.
-  auto source = visibleModel(points, normals, model, T, cos_max, config.visibility_cell_mm);
+  auto source = visibleModel(points, normals, model, T, cos_max, config);
   if (source.size() < 10) return false;
   const auto fine =
       align(source, scene, T, config.fine_distance_mm, iterations, config, &r.fitness, model);
@@ -395,8 +402,8 @@ IcpResult coarseIcp(const Model& model, const ScenePatch& scene, const Eigen::Is
   const double cos_max = std::cos(deg2rad(config.max_incidence_deg));
   // Coarse, point to point: the visible verification subsample (2 mm voxels) onto the scene,
   // which has the wider basin of convergence.
-  auto source = visibleModel(*model.verify_points, *model.verify_normals, model, T_init, cos_max,
-                             config.visibility_cell_mm);
+  auto source =
+      visibleModel(*model.verify_points, *model.verify_normals, model, T_init, cos_max, config);
   if (source.size() < 10) {
     r.reason = "ICP: fewer than 10 model points face the camera at this pose";
     return r;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "stages/localize.hpp"
+#include "stages/raster.hpp"
 
 namespace binpick {
 
@@ -177,6 +178,71 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
   }
   for (const auto& q : front)
     if (q.depth <= zbuf.at(key(q)) + cell_mm) out.push_back(q.index);
+  return out;
+}
+
+pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, const Mesh& mesh,
+                           const Eigen::Isometry3d& T_cam_obj, double pixel_mm) {
+  pcl::Indices out;
+  if (!(pixel_mm > 0) || mesh.triangles.empty()) return out;
+  std::vector<Eigen::Vector3d> v(mesh.vertices.size());
+  double z_min = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    v[k] = T_cam_obj * mesh.vertices[k].cast<double>();
+    z_min = std::min(z_min, v[k].z());
+  }
+  if (!(z_min > 1e-3) || !std::isfinite(z_min)) return out;
+  // The window of the image that the part covers: the projection of a triangle lies inside that
+  // of its vertices. Pixels pixel_mm wide at the nearest depth (finer beyond it).
+  double f = z_min / pixel_mm;
+  double u_lo = std::numeric_limits<double>::infinity(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
+  for (const auto& p : v) {
+    u_lo = std::min(u_lo, p.x() / p.z());
+    u_hi = std::max(u_hi, p.x() / p.z());
+    v_lo = std::min(v_lo, p.y() / p.z());
+    v_hi = std::max(v_hi, p.y() / p.z());
+  }
+  constexpr double kMaxSide = 2048;
+  const double side = std::max(u_hi - u_lo, v_hi - v_lo) * f;
+  if (side > kMaxSide - 3) f *= (kMaxSide - 3) / side;
+  Intrinsics K;
+  K.fx = K.fy = f;
+  K.cx = 1 - std::floor(u_lo * f);
+  K.cy = 1 - std::floor(v_lo * f);
+  K.width = static_cast<int>(std::ceil(u_hi * f) + K.cx) + 2;
+  K.height = static_cast<int>(std::ceil(v_hi * f) + K.cy) + 2;
+  const float far = std::numeric_limits<float>::infinity();
+  std::vector<float> depth(static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height),
+                           far);
+  for (const auto& t : mesh.triangles) {
+    const auto ia = static_cast<std::size_t>(t[0]), ib = static_cast<std::size_t>(t[1]),
+               ic = static_cast<std::size_t>(t[2]);
+    if (ia >= v.size() || ib >= v.size() || ic >= v.size()) continue;
+    const Eigen::Vector3d n = (v[ib] - v[ia]).cross(v[ic] - v[ia]);
+    const double len = n.norm();
+    if (!(len > 1e-12)) continue;  // no area: nothing to hide behind
+    rasterize(CamTriangle{v[ia], v[ib], v[ic], n / len, -1}, K, [&](std::size_t px, double z) {
+      depth[px] = std::min(depth[px], static_cast<float>(z));
+    });
+  }
+  const Eigen::Matrix3d R = T_cam_obj.linear();
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d p = T_cam_obj * points[i].getVector3fMap().cast<double>();
+    const Eigen::Vector3d n = R * normals[i].getNormalVector3fMap().cast<double>();
+    const double cos_in = -n.dot(p) / p.norm();      // the ray's incidence on the point's face
+    if (!(cos_in > 1e-3) || !(p.z() > 0)) continue;  // back face, seen edge-on, or not finite
+    const long u = std::lround(f * p.x() / p.z() + K.cx), w = std::lround(f * p.y() / p.z() + K.cy);
+    if (u >= 0 && w >= 0 && u < K.width && w < K.height) {
+      const float d = depth[static_cast<std::size_t>(w) * static_cast<std::size_t>(K.width) +
+                            static_cast<std::size_t>(u)];
+      // The point's own plane at the pixel centre, at most half a diagonal away across the image:
+      // its depth there differs by that distance (in mm at the point's depth) times the slope,
+      // tan(incidence), capped at 20 (87 deg); plus 0.01 mm for the floats.
+      const double slope = std::min(std::sqrt(std::max(0.0, 1 - cos_in * cos_in)) / cos_in, 20.0);
+      if (p.z() > static_cast<double>(d) + 0.7072 * p.z() / f * slope + 0.01) continue;
+    }
+    out.push_back(static_cast<int>(i));
+  }
   return out;
 }
 

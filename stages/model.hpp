@@ -67,6 +67,7 @@ struct Model {
   std::shared_ptr<DescriptorIndex> index;
   std::shared_ptr<const PpfModel> ppf;  ///< point pair feature table (matcher "ppf")
   PpfLines edges;  ///< convex edges, one per verify_spacing_mm (verification's silhouette test)
+  std::shared_ptr<const Mesh> mesh;  ///< the part's mesh (model frame, mm); null for a cloud model
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
   Symmetry symmetry = Symmetry::None;
@@ -87,6 +88,19 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
 /// camera into the scene): front-facing and nearest in a z-buffer of `cell_mm` cells.
 pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
                          const Eigen::Vector3d& view, double cell_mm);
+
+/// The points of a surface sample of `mesh` (model frame, outward normals) that a pinhole camera
+/// at the origin sees with the model at T_cam_obj: front-facing, and not behind the mesh. The
+/// mesh is rendered with the exact ray-plane depth at each pixel centre (stages/raster.hpp) on
+/// a grid whose pixels are pixel_mm wide at the part's nearest depth, at most 2048 on a side;
+/// a point is seen when it lies no deeper than the depth rendered at its nearest pixel centre
+/// plus what its own face's slope gives over half a pixel's diagonal (on a convex edge the
+/// neighbouring face lies behind the point's plane, so this covers the pixels it shares with
+/// it). Unlike visibleFrom's z-buffer cells, which hide up to a cell beside an occluding edge and
+/// the far side of every cell on a steep face, this is exact to half a pixel. Empty when a
+/// vertex lies at or behind the camera's plane.
+pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, const Mesh& mesh,
+                           const Eigen::Isometry3d& T_cam_obj, double pixel_mm);
 
 /// Pose error up to the model's symmetry: (translation mm, rotation rad). For AxialZ the
 /// rotation error is the angle between the two z axes.

@@ -27,7 +27,8 @@ struct IcpConfig {
   double rival_coverage_ratio = 0;  ///< a rejected rival this close in coverage gets it too (0: no)
   double rival_inlier_fraction = 1;  ///< a polished rival failing this little, covering more: veto
   bool near_miss_rivals = true;      ///< the near misses' rivals too (with rival_coverage_ratio)
-  double visibility_cell_mm = 3.0;  ///< z-buffer cell for the model's self-occlusion
+  double visibility_cell_mm = 3.0;   ///< z-buffer cell for the model's self-occlusion (clouds)
+  double visibility_pixel_mm = 0.35;  ///< mesh models: pixel of the rendered self-occlusion test
   double observed_fraction =
       0.1;  ///< final pass: directions weaker than this (of the best) stay put
   double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
@@ -77,7 +78,13 @@ void describe(V& v, IcpConfig& c) {
     "found, polished and judged as an accepted detection's, for the polish can make a flipped "
     "pose pass too (false: only the detections accepted before the polish)");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
-    "z-buffer cell of the model's self-occlusion test; larger than the model's sample spacing");
+    "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "
+    "self-occlusion test; larger than the model's sample spacing");
+  v("visibility_pixel_mm", c.visibility_pixel_mm, "mm",
+    "mesh models: the model points the ICP passes use are those a render of the mesh at the "
+    "pose shows (pixels this wide at the part's depth; a point within half a pixel of an "
+    "occluding edge may count either way); 0: the z-buffer of visibility_cell_mm, as for cloud "
+    "models");
   v("observed_fraction", c.observed_fraction, "",
     "final pass: pose directions observed less than this fraction of the best one are left as they "
     "are");

@@ -5,19 +5,19 @@
 
 #include "stages/synth.hpp"
 
-#include "binpick/mesh.hpp"
-
 #include <pcl/surface/convex_hull.h>
-
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <stdexcept>
 #include <string>
+
+#include "binpick/mesh.hpp"
+#include "stages/raster.hpp"
 
 namespace binpick {
 namespace {
@@ -263,62 +263,6 @@ void partHeightMaps(const std::vector<Eigen::Vector3d>& v, const Mesh& mesh, con
 // ------------------------------------------------------------------------------------------
 // Rendering
 // ------------------------------------------------------------------------------------------
-
-/// A triangle in the camera frame with its unit normal (towards the outside of the solid, or
-/// into the bin for bin surfaces) and the owning instance (-1: bin).
-struct CamTriangle {
-  Eigen::Vector3d a, b, c, n;
-  int owner;
-};
-
-/// Twice the signed area of (p, q, r) in the image. Evaluated with the edge's endpoints in a
-/// canonical order so that the two triangles sharing an edge get exactly opposite values; with
-/// an inclusive test a pixel centre on a shared edge is then never missed by both (no cracks).
-double edgeFunction(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& r) {
-  const bool swap = q.x() < p.x() || (q.x() == p.x() && q.y() < p.y());
-  const Eigen::Vector2d& s = swap ? q : p;
-  const Eigen::Vector2d& e = swap ? p : q;
-  const double v = (e.x() - s.x()) * (r.y() - s.y()) - (e.y() - s.y()) * (r.x() - s.x());
-  return swap ? -v : v;
-}
-
-/// Calls visit(pixel index, depth z) for every pixel centre (u, v) inside the front-facing
-/// triangle (edge-function rasterization over the triangle's bounding box, Pineda 1988, "A
-/// parallel algorithm for polygon rasterization", SIGGRAPH). The depth is the exact
-/// intersection of the pixel's ray t * ((u-cx)/fx, (v-cy)/fy, 1) with the triangle's plane,
-/// t = (n.a) / (n.d), not a screen-space interpolation.
-template <class Visit>
-void rasterize(const CamTriangle& tri, const Intrinsics& K, Visit&& visit) {
-  if (tri.n.dot(tri.a) >= 0) return;  // back face or seen edge-on
-  if (tri.a.z() <= 1e-6 || tri.b.z() <= 1e-6 || tri.c.z() <= 1e-6) return;  // behind camera
-  const auto project = [&K](const Eigen::Vector3d& p) {
-    return Eigen::Vector2d(K.fx * p.x() / p.z() + K.cx, K.fy * p.y() / p.z() + K.cy);
-  };
-  Eigen::Vector2d p0 = project(tri.a), p1 = project(tri.b), p2 = project(tri.c);
-  const double area = edgeFunction(p0, p1, p2);
-  if (std::abs(area) < 1e-12) return;
-  if (area < 0) std::swap(p1, p2);
-  const int u0 = std::max(0, static_cast<int>(std::ceil(std::min({p0.x(), p1.x(), p2.x()}))));
-  const int u1 = std::min(K.width - 1, static_cast<int>(std::floor(std::max({p0.x(), p1.x(), p2.x()}))));
-  const int v0 = std::max(0, static_cast<int>(std::ceil(std::min({p0.y(), p1.y(), p2.y()}))));
-  const int v1 = std::min(K.height - 1, static_cast<int>(std::floor(std::max({p0.y(), p1.y(), p2.y()}))));
-  const double na = tri.n.dot(tri.a);
-  for (int v = v0; v <= v1; ++v) {
-    const double dy = (v - K.cy) / K.fy;
-    for (int u = u0; u <= u1; ++u) {
-      const Eigen::Vector2d r(u, v);
-      if (edgeFunction(p0, p1, r) < 0 || edgeFunction(p1, p2, r) < 0 ||
-          edgeFunction(p2, p0, r) < 0) {
-        continue;
-      }
-      const double dx = (u - K.cx) / K.fx;
-      const double nd = tri.n.x() * dx + tri.n.y() * dy + tri.n.z();
-      if (nd >= 0) continue;
-      const double t = na / nd;  // ray parameter; equals camera z because d.z = 1
-      if (t > 0) visit(static_cast<std::size_t>(v) * K.width + u, t);
-    }
-  }
-}
 
 std::vector<CamTriangle> binTriangles(const BinGeometry& bin, const Eigen::Isometry3d& T_cam_world) {
   const double X = bin.inner_length_mm / 2, Y = bin.inner_width_mm / 2, H = bin.wall_height_mm;

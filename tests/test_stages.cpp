@@ -544,3 +544,67 @@ TEST(Visibility, ZBufferKeepsTheFrontFacingPointsNearTheNearestDepthOfTheirCell)
     EXPECT_LT(kept, 40 * points.size());
   }
 }
+
+// visibleOnMesh against ray casting (Moller & Trumbore 1997, "Fast, minimum storage ray-triangle
+// intersection"): a front-facing point is seen when the segment from it to the camera crosses
+// no triangle. On 20 poses of the bracket, whose upright plate shades its base, the render may
+// disagree only within half a pixel of an occluding edge: 58 of 76,523 front-facing points
+// when written. The 3 mm z-buffer the ICP used before disagreed on 24,337: it also hides the
+// deeper points of each cell on a steep face.
+TEST(Visibility, MeshRenderAgreesWithRayCastingAndBeatsTheZBuffer) {
+  const auto mesh = loadMesh(data("bracket.stl"));
+  const auto sample = sampleSurface(mesh, 8000, 3);
+  const Cloud& points = *sample.points;
+  const NormalCloud& normals = *sample.normals;
+  const auto crosses = [](const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                          const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                          const Eigen::Vector3d& c) {
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, h = d.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-12) return false;
+    const Eigen::Vector3d s = o - a;
+    const double u = s.dot(h) / det;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = d.dot(q) / det, t = e2.dot(q) / det;
+    return u >= 0 && v >= 0 && u + v <= 1 && t > 0 && t < 1;
+  };
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> depth(600, 1000);
+  std::size_t front = 0, shaded = 0, render_wrong = 0, zbuffer_wrong = 0;
+  for (int k = 0; k < 20; ++k) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+    T.translation() = Eigen::Vector3d(0.2 * g(rng) * 100, 0.2 * g(rng) * 100, depth(rng));
+    std::vector<Eigen::Vector3d> v;
+    for (const auto& x : mesh.vertices) v.push_back(T * x.cast<double>());
+    const auto seen = visibleOnMesh(points, normals, mesh, T, 0.35);
+    const Eigen::Vector3d view = T.linear().transpose() * T.translation().normalized();
+    const auto zbuffer = visibleFrom(points, normals, view, 3.0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d p = T * points[i].getVector3fMap().cast<double>();
+      const Eigen::Vector3d n = T.linear() * normals[i].getNormalVector3fMap().cast<double>();
+      if (!(-n.dot(p) / p.norm() > 0.05)) continue;  // back, or too grazing to matter
+      ++front;
+      const Eigen::Vector3d o = p + 0.01 * n;
+      bool hidden = false;
+      for (const auto& t : mesh.triangles)
+        hidden =
+            hidden || crosses(o, -o, v[static_cast<std::size_t>(t[0])],
+                              v[static_cast<std::size_t>(t[1])], v[static_cast<std::size_t>(t[2])]);
+      shaded += hidden;
+      const int idx = static_cast<int>(i);
+      render_wrong += hidden == std::binary_search(seen.begin(), seen.end(), idx);
+      zbuffer_wrong += hidden == std::binary_search(zbuffer.begin(), zbuffer.end(), idx);
+    }
+  }
+  ASSERT_GT(front, 40000u);
+  EXPECT_GT(shaded, front / 50);  // the plate shades its base in some of the poses
+  EXPECT_LT(render_wrong, front / 500) << "of " << front;
+  EXPECT_GT(zbuffer_wrong, 50 * render_wrong) << "of " << front;
+  // A part across the camera's plane is not rendered: nothing is seen.
+  Eigen::Isometry3d behind = Eigen::Isometry3d::Identity();
+  behind.translation() = Eigen::Vector3d(0, 0, 10);
+  EXPECT_TRUE(visibleOnMesh(points, normals, mesh, behind, 0.35).empty());
+  EXPECT_TRUE(visibleOnMesh(points, normals, Mesh{}, Eigen::Isometry3d::Identity(), 0.35).empty());
+}
