@@ -184,24 +184,26 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
 pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, const Mesh& mesh,
                            const Eigen::Isometry3d& T_cam_obj, double pixel_mm) {
   pcl::Indices out;
-  if (!(pixel_mm > 0) || mesh.triangles.empty()) return out;
-  std::vector<Eigen::Vector3d> v(mesh.vertices.size());
+  if (!(pixel_mm > 0)) return out;
+  std::vector<CamTriangle> triangles;
+  appendMeshTriangles(mesh, T_cam_obj, -1, triangles);
   double z_min = std::numeric_limits<double>::infinity();
-  for (std::size_t k = 0; k < v.size(); ++k) {
-    v[k] = T_cam_obj * mesh.vertices[k].cast<double>();
-    z_min = std::min(z_min, v[k].z());
-  }
-  if (!(z_min > 1e-3) || !std::isfinite(z_min)) return out;
-  // The window of the image that the part covers: the projection of a triangle lies inside that
-  // of its vertices. Pixels pixel_mm wide at the nearest depth (finer beyond it).
+  double u_lo = z_min, u_hi = -z_min, v_lo = z_min, v_hi = -z_min;
+  for (const auto& t : triangles)
+    for (const Eigen::Vector3d* p : {&t.a, &t.b, &t.c}) {
+      z_min = std::min(z_min, p->z());
+      u_lo = std::min(u_lo, p->x() / p->z());
+      u_hi = std::max(u_hi, p->x() / p->z());
+      v_lo = std::min(v_lo, p->y() / p->z());
+      v_hi = std::max(v_hi, p->y() / p->z());
+    }
+  // No triangle, one at or behind the camera's plane, or a pose that is not finite.
+  if (!(z_min > 1e-3) || !std::isfinite(z_min) || !std::isfinite(u_hi - u_lo) ||
+      !std::isfinite(v_hi - v_lo))
+    return out;
+  // The window of the image that the part covers (the projection of a triangle lies inside that
+  // of its vertices), in pixels pixel_mm wide at the nearest depth (finer beyond it).
   double f = z_min / pixel_mm;
-  double u_lo = std::numeric_limits<double>::infinity(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
-  for (const auto& p : v) {
-    u_lo = std::min(u_lo, p.x() / p.z());
-    u_hi = std::max(u_hi, p.x() / p.z());
-    v_lo = std::min(v_lo, p.y() / p.z());
-    v_hi = std::max(v_hi, p.y() / p.z());
-  }
   constexpr double kMaxSide = 2048;
   const double side = std::max(u_hi - u_lo, v_hi - v_lo) * f;
   if (side > kMaxSide - 3) f *= (kMaxSide - 3) / side;
@@ -214,17 +216,10 @@ pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, cons
   const float far = std::numeric_limits<float>::infinity();
   std::vector<float> depth(static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height),
                            far);
-  for (const auto& t : mesh.triangles) {
-    const auto ia = static_cast<std::size_t>(t[0]), ib = static_cast<std::size_t>(t[1]),
-               ic = static_cast<std::size_t>(t[2]);
-    if (ia >= v.size() || ib >= v.size() || ic >= v.size()) continue;
-    const Eigen::Vector3d n = (v[ib] - v[ia]).cross(v[ic] - v[ia]);
-    const double len = n.norm();
-    if (!(len > 1e-12)) continue;  // no area: nothing to hide behind
-    rasterize(CamTriangle{v[ia], v[ib], v[ic], n / len, -1}, K, [&](std::size_t px, double z) {
+  for (const auto& t : triangles)
+    rasterize(t, K, [&](std::size_t px, double z) {
       depth[px] = std::min(depth[px], static_cast<float>(z));
     });
-  }
   const Eigen::Matrix3d R = T_cam_obj.linear();
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d p = T_cam_obj * points[i].getVector3fMap().cast<double>();

@@ -4,10 +4,12 @@
 /// (stages/synth.cpp) and the mesh model's visibility test's (visibleOnMesh, stages/model.hpp).
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <utility>
+#include <vector>
 
 #include "binpick/types.hpp"
 
@@ -19,6 +21,24 @@ struct CamTriangle {
   Eigen::Vector3d a, b, c, n;
   int owner;
 };
+
+/// Appends the triangles of `mesh` (vertex indices valid, as loadMesh checks them) in the
+/// camera frame, with the unit normal of their winding (b-a) x (c-a) and `owner`; triangles of
+/// no area are left out.
+inline void appendMeshTriangles(const Mesh& mesh, const Eigen::Isometry3d& T_cam_obj, int owner,
+                                std::vector<CamTriangle>& out) {
+  std::vector<Eigen::Vector3d> v(mesh.vertices.size());
+  for (std::size_t k = 0; k < v.size(); ++k) v[k] = T_cam_obj * mesh.vertices[k].cast<double>();
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d &a = v[static_cast<std::size_t>(t[0])],
+                          &b = v[static_cast<std::size_t>(t[1])],
+                          &c = v[static_cast<std::size_t>(t[2])];
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    const double len = n.norm();
+    if (len < 1e-12) continue;  // zero-area triangle: nothing to see
+    out.push_back({a, b, c, n / len, owner});
+  }
+}
 
 /// Twice the signed area of (p, q, r) in the image. Evaluated with the edge's endpoints in a
 /// canonical order so that the two triangles sharing an edge get exactly opposite values; with

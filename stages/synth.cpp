@@ -289,20 +289,6 @@ std::vector<CamTriangle> binTriangles(const BinGeometry& bin, const Eigen::Isome
   return out;
 }
 
-/// The part's triangles in the camera frame; normals from the winding (b-a) x (c-a).
-void appendPart(const Mesh& part, const Eigen::Isometry3d& T_cam_obj, int owner,
-                std::vector<CamTriangle>& out) {
-  std::vector<Eigen::Vector3d> v(part.vertices.size());
-  for (std::size_t k = 0; k < v.size(); ++k) v[k] = T_cam_obj * part.vertices[k].cast<double>();
-  for (const auto& t : part.triangles) {
-    const Eigen::Vector3d &a = v[t[0]], &b = v[t[1]], &c = v[t[2]];
-    const Eigen::Vector3d n = (b - a).cross(c - a);
-    const double len = n.norm();
-    if (len < 1e-12) continue;  // zero-area triangle: nothing to see
-    out.push_back({a, b, c, n / len, owner});
-  }
-}
-
 Intrinsics scaledIntrinsics(const SynthConfig& config) {
   if (config.downscale < 1) throw std::invalid_argument("synth: downscale must be >= 1");
   const double k = config.downscale;
@@ -478,7 +464,7 @@ SynthScene renderScene(const Mesh& part, const std::vector<Eigen::Isometry3d>& T
     inst.T_cam_obj = scene.T_cam_world * T_world_obj[i];
     scene.instances.push_back(inst);
     firstTri.push_back(tris.size());
-    appendPart(part, inst.T_cam_obj, static_cast<int>(i), tris);
+    appendMeshTriangles(part, inst.T_cam_obj, static_cast<int>(i), tris);
   }
   firstTri.push_back(tris.size());
 
