@@ -72,11 +72,11 @@ Oriented visibleModel(const Cloud& points, const NormalCloud& normals, const Mod
                       const Eigen::Isometry3d& T, double cos_max, const IcpConfig& config) {
   Oriented out;
   const Eigen::Matrix3d R = T.linear();
-  const Eigen::Vector3d view = R.transpose() * (T * model.centroid).normalized();
-  const bool render = model.mesh && config.visibility_pixel_mm > 0;
   const pcl::Indices seen =
-      render ? visibleOnMesh(points, normals, *model.mesh, T, config.visibility_pixel_mm)
-             : visibleFrom(points, normals, view, config.visibility_cell_mm);
+      model.mesh && config.visibility_pixel_mm > 0
+          ? visibleOnMesh(points, normals, *model.mesh, T, config.visibility_pixel_mm)
+          : visibleFrom(points, normals, R.transpose() * (T * model.centroid).normalized(),
+                        config.visibility_cell_mm);
   for (const int i : seen) {
     const auto k = static_cast<std::size_t>(i);
     const Eigen::Vector3d q = points[k].getVector3fMap().cast<double>();

@@ -575,7 +575,7 @@ TEST(Visibility, MeshRenderAgreesWithRayCastingAndBeatsTheZBuffer) {
   for (int k = 0; k < 20; ++k) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
-    T.translation() = Eigen::Vector3d(0.2 * g(rng) * 100, 0.2 * g(rng) * 100, depth(rng));
+    T.translation() = Eigen::Vector3d(20.0 * g(rng), 20.0 * g(rng), depth(rng));
     std::vector<Eigen::Vector3d> v;
     for (const auto& x : mesh.vertices) v.push_back(T * x.cast<double>());
     const auto seen = visibleOnMesh(points, normals, mesh, T, 0.35);
