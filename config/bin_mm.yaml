@@ -81,7 +81,9 @@ localize:
   icp:
     max_iterations: 30               # coarse pass
     fine_iterations: 30              # fine pass of every hypothesis
-    dense_fine_pass: true            # every hypothesis on the full surface (false: 2.5x faster ICP, recall 4 -> 3 on two of six seeds)
+    dense_fine_pass: false           # every hypothesis on the 2 mm verification sample, the polish dense (true,
+                                     # with the two keys below: 4 suites 615 parts, 0 off either way, fourth
+                                     # 306 -> 303; full frame 271-279 -> 240 ms, bench/RESULTS.md)
     polish_iterations: 200           # accepted ones again: flat faces converge slowly in their plane
     rescue_inlier_fraction: 0.7      # near misses polished too: 101/201/301 found 148/144/137 -> 151/148/144, off 5 -> 7;
                                      # 0.85 -> 0.7 (with the rivals): 599 -> 600 parts on 4 suites, 7 off (0.5: the same)
@@ -92,6 +94,10 @@ localize:
     near_miss_rivals: true           # the near misses' rivals too (the polish can make a flipped pose pass):
                                      # 4 suites 601 parts, 7 off either way; under three of four perturbed
                                      # profiles one pose 17 mm / 180 deg off without it, none with it
+    polish_on_scene: true            # the polish on every point after plane removal, not the cluster's ...
+    polish_unfiltered_final: true    # ... and its final pass with what the outlier filter drops (a face seen
+                                     # obliquely, bin 304): 4 suites 614 parts, 1 off -> 615, 0; fourth 307 ->
+                                     # 306, 0 off; median 0.16-0.19 -> 0.07-0.09 mm (dense fine pass)
     coarse_distance_mm: 5.0
     coarse_scene_spacing_mm: 1.4     # coarse pass on every 2nd pixel at 0.7 mm: found 592 -> 591 on 4 suites, off 8 -> 7
     fine_distance_mm: 1.5

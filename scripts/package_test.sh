@@ -147,7 +147,7 @@ say "binpick demo (installed data) in $work/demo"
 mkdir "$work/demo"
 cd "$work/demo"
 t_demo=$(date +%s)
-/usr/bin/binpick demo --out-dir out --parts 2 --downscale 6 --picks-per-scan 2 --fail-rate 0 \
+/usr/bin/binpick demo --out-dir out --parts 2 --downscale 4 --picks-per-scan 2 --fail-rate 0 \
   --max-seconds "${BINPICK_DEMO_SECONDS:-20}" > "$work/demo.log" 2>&1 || { cat "$work/demo.log"; fail "binpick demo"; }
 say "demo took $(( $(date +%s) - t_demo )) s"
 grep -q "detections in 2 scenes" "$work/demo.log" || { cat "$work/demo.log"; fail "demo: no scene summary"; }

@@ -379,7 +379,8 @@ bool fineAndFinal(const Model& model, const ScenePatch& scene, const IcpConfig& 
     // Final, point to plane, scene onto model: every scene point on the part has a true
     // counterpart on the model with an exact normal, so depth and tilt settle precisely where
     // point to point crawls on flat faces.
-    const auto on_model = scenePointsOnModel(model, *scene.cloud, T, config.final_distance_mm);
+    const auto on_model = scenePointsOnModel(model, scene.surface ? *scene.surface : *scene.cloud,
+                                             T, config.final_distance_mm);
     if (on_model.size() >= 10) {
       const auto fin =
           alignToSurface(on_model, model, config.final_distance_mm, config, &r.fitness);

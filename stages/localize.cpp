@@ -198,7 +198,14 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   auto cropped =
       timings.run("crop_box", [&] { return cropBox(*sampled, config.crop_box, keep_grid); });
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
-  auto filtered = timings.run("outliers", [&] { return removeOutliers(*reduced, config.outliers); });
+  // The polish's final pass takes back what the filter drops (icp.polish_unfiltered_final).
+  const bool keep_dropped = config.icp.polish_iterations > 0 && config.icp.polish_on_scene &&
+                            config.icp.polish_unfiltered_final &&
+                            config.icp.final_distance_mm > 0 && config.outliers.enabled;
+  Cloud dropped;
+  auto filtered = timings.run("outliers", [&] {
+    return removeOutliers(*reduced, config.outliers, keep_dropped ? &dropped : nullptr);
+  });
   auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });
   // The grid's intrinsics (of the subsampled grid, not the camera's): clustering and normals
   // search pixel windows.
@@ -206,7 +213,12 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   p.clusters = timings.run("clusters", [&] {
     return clusterEuclidean(*planes.cloud, config.clusters, p.grid, nullptr, &p.cluster_indices);
   });
-  if (config.matcher.residual_hypotheses > 0) p.searched = planes.cloud;
+  if (config.matcher.residual_hypotheses > 0 ||
+      (config.icp.polish_iterations > 0 && config.icp.polish_on_scene))
+    p.searched = planes.cloud;
+  if (keep_dropped)
+    p.dropped = timings.run(
+        "outliers", [&] { return offPlanes(dropped, planes.planes, config.plane.distance_mm); });
   p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {
     p.reason = "no points left after crop box and outlier removal";
@@ -708,12 +720,30 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     // Each detection is polished on its own: in parallel (the stage's time is its wall time,
     // not a sum).
     const auto p0 = Clock::now();
+    // On the whole scene (icp.polish_on_scene): the residual search's patch when it had one,
+    // else one with the normals the searches computed.
+    ScenePatch whole;
+    if (config.icp.polish_on_scene && scene.searched && !scene.searched->empty()) {
+      if (residual_search.patch.cloud == scene.searched) {
+        whole = residual_search.patch;
+      } else {
+        NormalCloudPtr normals = searchedNormals(scene, searches, config);
+        if (!normals) normals = estimateNormals(*scene.searched, config.normals, scene.grid);
+        whole = makeScenePatch(scene.searched, normals, scene.grid);
+      }
+      if (scene.dropped && !scene.dropped->empty()) {
+        auto surface = std::make_shared<Cloud>(*scene.searched);
+        *surface += *scene.dropped;
+        whole.surface = surface;
+      }
+    }
     const std::size_t n_accepted = accepted.size();
     std::vector<Verification> failed(rescued.size());  // of a rescue the polish did not pass
     std::vector<std::optional<Eigen::Isometry3d>> failed_pose(rescued.size());  // ... its pose
     tbb::parallel_for(std::size_t{0}, n_accepted + rescued.size(), [&](std::size_t k) {
       Detection& d = k < n_accepted ? accepted[k] : rescued[k - n_accepted];
-      const ScenePatch* patch = patch_of[static_cast<std::size_t>(d.cluster)];
+      const ScenePatch* patch =
+          whole.cloud ? &whole : patch_of[static_cast<std::size_t>(d.cluster)];
       if (!patch) return;
       auto icp = polishIcp(model, *patch, d.T_cam_obj, config.icp);
       const auto ver = verifyHypothesis(model, icp.T, scene.view, config.verify);

@@ -156,7 +156,10 @@ struct LocalizeResult {
 struct PreparedScene {
   std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
   SceneView view;                   ///< for verification (whole filtered scene)
-  CloudPtr searched;                ///< after plane removal (clusters' source), for the residual
+  CloudPtr searched;                ///< after plane removal (clusters' source): the residual
+                                    ///< search and the polish (icp.polish_on_scene)
+  CloudPtr dropped;                 ///< what outlier removal dropped, off the removed planes
+                                    ///< (icp.polish_unfiltered_final; null when unused)
   std::vector<pcl::Indices> cluster_indices;  ///< each cluster's points in `searched`
   std::optional<Intrinsics> grid;   ///< of the camera grid the points came from (subsampled):
                                     ///< clusters and normals search its pixel windows

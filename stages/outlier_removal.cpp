@@ -216,7 +216,7 @@ std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, 
   return mean_distance;
 }
 
-CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config) {
+CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rejected) {
   std::size_t finite = 0;
   for (const Point& p : in) finite += pcl::isFinite(p) ? 1 : 0;
   const auto finite_points = [&] {
@@ -246,7 +246,10 @@ CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config) {
   const double threshold = mean + config.stddev_mult * std::sqrt(std::max(variance, 0.0));
   out->reserve(valid);
   for (std::size_t i = 0; i < in.size(); ++i)
-    if (mean_distance[i] >= 0 && mean_distance[i] <= threshold) out->push_back(in[i]);
+    if (mean_distance[i] >= 0 && mean_distance[i] <= threshold)
+      out->push_back(in[i]);
+    else if (rejected && pcl::isFinite(in[i]))
+      rejected->push_back(in[i]);
   return out;
 }
 

@@ -8,6 +8,21 @@
 
 namespace binpick {
 
+CloudPtr offPlanes(const Cloud& in, const std::vector<Eigen::Vector4d>& planes,
+                   double distance_mm) {
+  // PCL's selectWithinDistance: the normal is unit length.
+  auto rest = std::make_shared<Cloud>();
+  rest->reserve(in.size());
+  for (const auto& p : in) {
+    const Eigen::Vector3d q = p.getVector3fMap().cast<double>();
+    if (std::none_of(planes.begin(), planes.end(), [&](const Eigen::Vector4d& plane) {
+          return std::abs(plane.head<3>().dot(q) + plane.w()) <= distance_mm;
+        }))
+      rest->push_back(p);
+  }
+  return rest;
+}
+
 PlaneRemovalResult removePlanes(const Cloud& in, const PlaneConfig& config) {
   PlaneRemovalResult result;
   result.cloud = std::make_shared<Cloud>(in);
@@ -38,14 +53,7 @@ PlaneRemovalResult removePlanes(const Cloud& in, const PlaneConfig& config) {
     if (coefficients.values.size() != 4) break;
     const Eigen::Vector4d plane(coefficients.values[0], coefficients.values[1],
                                 coefficients.values[2], coefficients.values[3]);
-    // Every point within distance_mm of the plane (PCL's selectWithinDistance: the normal is
-    // unit length) is removed; the rest is kept, in order.
-    auto rest = std::make_shared<Cloud>();
-    rest->reserve(cloud.size());
-    for (const auto& p : cloud) {
-      const double d = plane.head<3>().dot(p.getVector3fMap().cast<double>()) + plane.w();
-      if (!(std::abs(d) <= config.distance_mm)) rest->push_back(p);
-    }
+    auto rest = offPlanes(cloud, {plane}, config.distance_mm);
     const std::size_t removed = cloud.size() - rest->size();
     if (static_cast<double>(removed) < config.min_fraction * static_cast<double>(cloud.size()))
       break;

@@ -66,8 +66,9 @@ void describe(V& v, OutlierConfig& c) {
 }
 /// The finite points of `in` that pass the filter, unorganized, in the order of `in` (all of
 /// them when disabled). An organized `in` is searched on its grid (meanNeighbourDistancesOnGrid:
-/// the same statistic, exactly), anything else with k-d trees.
-CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config);
+/// the same statistic, exactly), anything else with k-d trees. `rejected`, when given, receives
+/// the finite points the filter drops, in the order of `in`.
+CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rejected = nullptr);
 /// The statistic behind removeOutliers: each point's mean distance to its k - 1 nearest other
 /// points (k counts the point itself; -1 for a point that is not finite). Above `split_above`
 /// finite points the search uses two k-d trees built in parallel, with the same distances.
@@ -125,6 +126,9 @@ struct PlaneRemovalResult {
 /// distance_mm of the fitted plane: the same test PCL applies after its fit, on a plane whose
 /// parameters come from fewer points (the floor's 100 k+ points gain nothing over 20 k).
 PlaneRemovalResult removePlanes(const Cloud& in, const PlaneConfig& config);
+/// The points of `in` farther than `distance_mm` from every plane (unit normals), in order: the
+/// test removePlanes applies to the points of each plane it removes.
+CloudPtr offPlanes(const Cloud& in, const std::vector<Eigen::Vector4d>& planes, double distance_mm);
 
 /// Step 6: Euclidean clustering (Rusu 2009, sec. 6.2); every cluster is searched on its own.
 struct ClusterConfig {

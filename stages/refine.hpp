@@ -27,6 +27,8 @@ struct IcpConfig {
   double rival_coverage_ratio = 0;  ///< a rejected rival this close in coverage gets it too (0: no)
   double rival_inlier_fraction = 1;  ///< a polished rival failing this little, covering more: veto
   bool near_miss_rivals = true;      ///< the near misses' rivals too (with rival_coverage_ratio)
+  bool polish_on_scene = true;       ///< the polish searches the whole scene, not the region
+  bool polish_unfiltered_final = true;  ///< ... and its final pass the outlier filter's drops too
   double visibility_cell_mm = 3.0;   ///< z-buffer cell for the model's self-occlusion (clouds)
   double visibility_pixel_mm = 0.35;  ///< mesh models: pixel of the rendered self-occlusion test
   double observed_fraction =
@@ -77,6 +79,18 @@ void describe(V& v, IcpConfig& c) {
     "with rival_coverage_ratio > 0: a near miss (icp.rescue_inlier_fraction) has its rivals "
     "found, polished and judged as an accepted detection's, for the polish can make a flipped "
     "pose pass too (false: only the detections accepted before the polish)");
+  v("polish_on_scene", c.polish_on_scene, "",
+    "the polish refines a detection on every point left after plane removal, not only on the "
+    "region (cluster) it was found in: a part whose faces fall into separate clusters (one "
+    "standing on end shows a top and a base that do not touch) is polished on all of them; false: "
+    "on its region");
+  v("polish_unfiltered_final", c.polish_unfiltered_final, "",
+    "with polish_on_scene: the polish's final pass (scene to model, point to plane) also takes the "
+    "points that outlier removal dropped, except those on a removed plane. A face seen obliquely "
+    "is sampled sparsely, and the filter's threshold, set by the faces seen head on, drops most "
+    "of it: the part's turn about that face's edge then rests on a few points. Point to plane "
+    "from the scene is not pulled by points off the part (none pairs beyond final_distance_mm); "
+    "the point-to-point passes keep the filtered points, whose outlines the filter erodes evenly");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
     "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "
     "self-occlusion test; larger than the model's sample spacing");
@@ -127,6 +141,7 @@ struct ScenePatch {
   CloudConstPtr cloud;
   NormalCloudConstPtr normals;  ///< per point of `cloud`, towards the camera; may be null
   PointIndex index;             ///< nearest neighbours in `cloud`
+  CloudConstPtr surface;        ///< the final pass's scene points when not null (else `cloud`)
 };
 /// `normals` (same size as `cloud`, or null: no normal compatibility test); `grid`: the
 /// intrinsics of the camera grid the points came from, for searches in pixel windows.

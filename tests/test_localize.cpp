@@ -173,7 +173,9 @@ TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
   EXPECT_GT(left.size(), 200u);
   EXPECT_LT(static_cast<double>(off_standing), 0.05 * static_cast<double>(left.size()));
   cfg.matcher.residual_hypotheses = 0;
-  EXPECT_FALSE(prepareScene(scene.cloud, cfg).searched) << "kept without a residual search";
+  EXPECT_TRUE(prepareScene(scene.cloud, cfg).searched) << "the polish searches the whole scene";
+  cfg.icp.polish_on_scene = false;
+  EXPECT_FALSE(prepareScene(scene.cloud, cfg).searched) << "kept with no search of it";
 }
 
 // The demo's scene (seed 7) has two partly covered parts (74 % and 89 % visible).
@@ -239,8 +241,8 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
 
 // The polish's own, denser surface sample (model.polish_spacing_mm): on a bin of the held-out
 // suite (seed 205, 9 parts) three accepted detections were 1.0-1.3 deg off with the 1 mm
-// sample alone, each turned about the viewing ray (the in-plane position of a face seen head
-// on rests on the model points at its edges). With the profile's sample (0.45 mm within
+// sample alone (one now), each turned about the viewing ray (the in-plane position of a face seen
+// head on rests on the model points at its edges). With the profile's sample (0.45 mm within
 // model.polish_edge_band_mm of an edge, sparser inside the faces; the case was found with an even
 // 0.5 mm sample) none is, and no part is lost.
 TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
@@ -300,9 +302,61 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
     return o;
   };
   const Outcome sparse = run(0.0), dense = run(profile_spacing);
-  EXPECT_GE(sparse.accepted - sparse.right, 2);  // the case this guards: imprecise without it
+  // The case this guards: imprecise without it (two poses until the polish searched the whole
+  // scene, with the outlier filter's drops in its final pass; one since).
+  EXPECT_GE(sparse.accepted - sparse.right, 1);
   EXPECT_GE(dense.accepted, sparse.accepted);
   EXPECT_EQ(dense.right, dense.accepted);
+}
+
+// The polish's final pass also takes what the outlier filter drops (icp.polish_unfiltered_final).
+// On bin 304 at full resolution one part shows its bottom at 41 deg and the back of its upright
+// plate at 49 deg. The grid samples both sparsely, and the filter's threshold, set by the faces
+// seen head on, kept 60 of the back face's 1,565 points; only that face sees the part's turn
+// about its z axis, and its pose was 1.08 deg off. With the dropped points (those off the bin
+// floor) in the final pass, all 8 parts are found and none is off.
+TEST(SyntheticBin, PolishFinalPassTakesBackWhatTheOutlierFilterDrops) {
+  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  ASSERT_TRUE(cfg.localize.icp.polish_on_scene);
+  ASSERT_TRUE(cfg.localize.icp.polish_unfiltered_final);
+  const Mesh mesh = loadMesh(data("bracket.stl"));
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 304;
+  sc.downscale = 1;
+  const SynthScene scene = synthesizeScene(mesh, sc);
+  const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
+  const auto prep = prepareScene(scene.cloud, cfg.localize, scene.intrinsics);
+  ASSERT_TRUE(prep.dropped);
+  ASSERT_EQ(prep.view.support_planes.size(), 1u);
+  const Eigen::Vector4d floor = prep.view.support_planes[0];
+  for (const auto& p : *prep.dropped)
+    ASSERT_GT(std::abs(floor.head<3>().dot(p.getVector3fMap().cast<double>()) + floor.w()),
+              cfg.localize.plane.distance_mm);
+  const auto run = [&](bool unfiltered) {
+    cfg.localize.icp.polish_unfiltered_final = unfiltered;
+    const auto r = localize(scene.cloud, model, cfg.localize);
+    int off = 0;
+    for (const auto& d : r.detections) {
+      bool right = false;
+      for (const auto& inst : scene.instances) {
+        const auto [t, rot] = poseError(model.symmetry, d.T_cam_obj, inst.T_cam_obj);
+        right = right || (t <= 1.0 && rot <= deg2rad(1.0));
+      }
+      off += !right;
+    }
+    const Match m = compare(r, scene, model.symmetry);
+    std::printf("dropped points %s the final pass: %zu accepted, %d right, %d off\n",
+                unfiltered ? "in" : "not in", r.detections.size(), m.found, off);
+    return std::pair{m.found, off};
+  };
+  const auto [found_without, off_without] = run(false);
+  const auto [found_with, off_with] = run(true);
+  // The case this guards: without them that part is off (the dense fine pass) or not found (the
+  // profile's sparse one).
+  EXPECT_GT(found_with - off_with, found_without - off_without);
+  EXPECT_EQ(off_with, 0);
+  EXPECT_EQ(found_with, 8);
 }
 
 // A part lying on its side shows one flat face: its point pairs all lie in the table's crowded

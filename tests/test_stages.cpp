@@ -108,9 +108,22 @@ TEST(CropBox, KeepsInsideDropsOutsideAndNaN) {
 TEST(OutlierRemoval, RemovesIsolatedPoints) {
   auto c = blob({0, 0, 0}, 2.f, 2000, 1);
   for (int i = 0; i < 10; ++i) c->push_back(Point(100.f + 30.f * i, 50, 50));
-  auto out = removeOutliers(*c, OutlierConfig{});
+  c->push_back(Point(NAN, 0, 0));
+  Cloud dropped;
+  auto out = removeOutliers(*c, OutlierConfig{}, &dropped);
   for (const auto& p : *out) EXPECT_LT(p.getVector3fMap().norm(), 50.f);
   EXPECT_GT(out->size(), 1700u);  // the blob itself mostly stays
+  // What it drops: every other finite point, the isolated ones among them, in order.
+  EXPECT_EQ(out->size() + dropped.size(), c->size() - 1);
+  for (const auto& p : dropped) EXPECT_TRUE(pcl::isFinite(p));
+  ASSERT_GE(dropped.size(), 10u);
+  for (int i = 0; i < 10; ++i)
+    EXPECT_FLOAT_EQ(dropped[dropped.size() - 10 + static_cast<std::size_t>(i)].x, 100.f + 30.f * i);
+  Cloud none;
+  OutlierConfig off;
+  off.enabled = false;
+  EXPECT_EQ(removeOutliers(*c, off, &none)->size(), c->size() - 1);
+  EXPECT_TRUE(none.empty());
 }
 
 TEST(OutlierRemoval, TwoTreesGiveTheDistancesOfOneEvenAcrossTheSplit) {
@@ -149,6 +162,20 @@ TEST(PlaneRemoval, PlaneGoneObjectKept) {
     EXPECT_LT(r.cloud->size(), obj->size() + 10) << sample;
     EXPECT_GT(r.cloud->size(), obj->size() - 10) << sample;
   }
+}
+
+// offPlanes: removePlanes' test, for any planes.
+TEST(PlaneRemoval, OffPlanesKeepsWhatLiesFartherThanTheDistanceFromEvery) {
+  Cloud c;
+  for (const float z : {797.5f, 798.5f, 800.f, 801.9f, 802.5f, 600.f, 601.f, 605.f})
+    c.push_back(Point(3, 4, z));
+  const std::vector<Eigen::Vector4d> planes = {{0, 0, 1, -800}, {0, 0, -1, 600}};
+  const auto rest = offPlanes(c, planes, 2.0);
+  ASSERT_EQ(rest->size(), 3u);
+  EXPECT_FLOAT_EQ((*rest)[0].z, 797.5f);
+  EXPECT_FLOAT_EQ((*rest)[1].z, 802.5f);
+  EXPECT_FLOAT_EQ((*rest)[2].z, 605.f);
+  EXPECT_EQ(offPlanes(c, {}, 2.0)->size(), c.size());
 }
 
 TEST(PlaneRemoval, SmallFlatFaceIsNotAFloor) {

@@ -191,7 +191,11 @@ Action addDemo(CLI::App& app) {
   auto c = std::make_shared<CellDemoArgs>();
   cmd->add_option("--out-dir", *out, "where the pictures and JSON of the embedded scenes go");
   cmd->add_option("--parts", c->parts, "parts in the simulated bin")->check(CLI::Range(1, 40));
-  cmd->add_option("--downscale", c->downscale, "simulated camera: 1920x1200 / K")->check(CLI::Range(1, 8));
+  // The bin profile's clusters (clusters.min_points, tolerance_mm) need 480x300 or finer: at
+  // 384x240 and 320x200 a part seen from the side keeps too few points to make a cluster.
+  cmd->add_option("--downscale", c->downscale,
+                  "simulated camera: 1920x1200 / K (1-4: the bin profile needs 480x300 or finer)")
+      ->check(CLI::Range(1, 4));
   cmd->add_option("--seed", c->seed, "seed of the simulated bin");
   cmd->add_option("--picks-per-scan", c->picks_per_scan, "picks from one scan")->check(CLI::Range(1, 20));
   cmd->add_option("--fail-rate", c->fail_rate, "missed grasps of the simulated robot, 0..1")
