@@ -56,6 +56,7 @@ Case binModel(bool reference) {
     c.config.match.neighbors = 1;
     c.config.hough.threshold = 5;
     c.config.icp.polish_iterations = 0;
+    c.config.icp.dense_fine_pass = true;       // ICP on the whole model cloud
     c.config.icp.settled_mm = 0;               // every hypothesis gets every pass
     c.config.icp.coarse_scene_spacing_mm = 0;  // on every point
     c.config.plane.sample_points = 0;          // RANSAC scores every point, as PCL's does
