@@ -218,7 +218,7 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
     p.searched = planes.cloud;
   if (keep_dropped)
     p.dropped = timings.run(
-        "outliers", [&] { return offPlanes(dropped, planes.planes, config.plane.distance_mm); });
+        "plane", [&] { return offPlanes(dropped, planes.planes, config.plane.distance_mm); });
   p.preprocessed_points = planes.cloud->size();
   if (filtered->empty()) {
     p.reason = "no points left after crop box and outlier removal";
@@ -723,12 +723,20 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
     // On the whole scene (icp.polish_on_scene): the residual search's patch when it had one,
     // else one with the normals the searches computed.
     ScenePatch whole;
-    if (config.icp.polish_on_scene && scene.searched && !scene.searched->empty()) {
+    if (config.icp.polish_on_scene && scene.searched && !scene.searched->empty() &&
+        !(accepted.empty() && rescue.empty())) {
       if (residual_search.patch.cloud == scene.searched) {
         whole = residual_search.patch;
       } else {
-        NormalCloudPtr normals = searchedNormals(scene, searches, config);
-        if (!normals) normals = estimateNormals(*scene.searched, config.normals, scene.grid);
+        NormalCloudPtr normals = residual_search.normals;  // the residual search's, if it ran
+        if (!normals || normals->size() != scene.searched->size())
+          normals = searchedNormals(scene, searches, config);
+        if (!normals) {
+          const auto n0 = Clock::now();
+          normals = estimateNormals(*scene.searched, config.normals, scene.grid);
+          timings.add("normals",
+                      std::chrono::duration<double, std::milli>(Clock::now() - n0).count());
+        }
         whole = makeScenePatch(scene.searched, normals, scene.grid);
       }
       if (scene.dropped && !scene.dropped->empty()) {

@@ -167,8 +167,9 @@ struct PreparedScene {
   std::string reason;               ///< non-empty when there is nothing to search
   std::size_t input_points = 0, preprocessed_points = 0;
 };
-/// Crop, voxel, outliers, planes, clusters and the verification view. Never throws on bad
-/// clouds: empty or all-NaN input gives no clusters and a reason.
+/// Crop, voxel, outliers, planes, clusters and the verification view (and, for the polish,
+/// what the outlier filter dropped off the planes: icp.polish_unfiltered_final). Never throws on
+/// bad clouds: empty or all-NaN input gives no clusters and a reason.
 PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& config,
                            std::optional<Intrinsics> intrinsics = std::nullopt);
 
@@ -176,14 +177,16 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
 /// Independent per cluster: the cell runs the clusters of a frame in parallel.
 struct ClusterSearch {
   std::vector<Detection> accepted, rejected;
-  ScenePatch patch;                 ///< the cluster's kd-tree, reused by the polish
+  ScenePatch patch;                 ///< the cluster's kd-tree, reused by the polish when it
+                                    ///< searches the region (icp.polish_on_scene: false)
   NormalCloudPtr normals;           ///< the cluster's normals, reused by the residual search
   std::vector<StageTiming> timings;
   std::size_t hypotheses = 0, scene_keypoints = 0, matches = 0;
 };
 ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, const Model& model,
                             const LocalizeConfig& config);
-/// The normals of every point of `scene.searched` (the residual search's region) from those the
+/// The normals of every point of `scene.searched` (the residual search's region, and the
+/// polish's with icp.polish_on_scene) from those the
 /// cluster searches computed, the points in no cluster (fragments, parts too large) estimated on
 /// their own; nullptr when that would not give the normals of the whole cloud. It does when the
 /// normals' neighbourhood (a radius) is no wider than the clusters' tolerance: a point's
@@ -202,12 +205,14 @@ pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>&
 /// Step 14 and the polish: with matcher.residual_hypotheses, first searches the points the
 /// clusters' detections leave unexplained as one more region; then ranks and merges the
 /// detections of all regions, refines the accepted ones further (icp.polish_iterations) and
-/// re-verifies them. With icp.rescue_inlier_fraction, the best near miss of each part that has
-/// no verified detection (refined, failed verification, inlier fraction at least that) is
-/// polished and verified too; with icp.rival_coverage_ratio, so is the best rival of each
-/// accepted detection (on the same part, turned more than rank.ambiguity_deg, failed
-/// verification, covering at least that ratio of the detection's coverage). Those that pass are
-/// ranked with the others, so the better of a detection and its rival is kept.
+/// re-verifies them. The polish searches `scene.searched` whole (icp.polish_on_scene), its final
+/// pass with `scene.dropped` added (icp.polish_unfiltered_final), or else each detection's region.
+/// With icp.rescue_inlier_fraction, the best near miss of each part that has no verified detection
+/// (refined, failed verification, inlier fraction at least that) is polished and verified too; with
+/// icp.rival_coverage_ratio, so is the best rival of each accepted detection (on the same part,
+/// turned more than rank.ambiguity_deg, failed verification, covering at least that ratio of the
+/// detection's coverage). Those that pass are ranked with the others, so the better of a detection
+/// and its rival is kept.
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config);
 

@@ -239,7 +239,12 @@ CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rej
     ++valid;
   }
   auto out = std::make_shared<Cloud>();
-  if (valid < 2) return out;
+  if (valid < 2) {  // no statistic: every point goes
+    if (rejected)
+      for (const Point& p : in)
+        if (pcl::isFinite(p)) rejected->push_back(p);
+    return out;
+  }
   const double mean = sum / static_cast<double>(valid);
   const double variance =
       (sq_sum - sum * sum / static_cast<double>(valid)) / static_cast<double>(valid - 1);

@@ -66,8 +66,8 @@ void describe(V& v, OutlierConfig& c) {
 }
 /// The finite points of `in` that pass the filter, unorganized, in the order of `in` (all of
 /// them when disabled). An organized `in` is searched on its grid (meanNeighbourDistancesOnGrid:
-/// the same statistic, exactly), anything else with k-d trees. `rejected`, when given, receives
-/// the finite points the filter drops, in the order of `in`.
+/// the same statistic, exactly), anything else with k-d trees. `rejected`, when given, gets the
+/// finite points the filter drops appended, in the order of `in`.
 CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rejected = nullptr);
 /// The statistic behind removeOutliers: each point's mean distance to its k - 1 nearest other
 /// points (k counts the point itself; -1 for a point that is not finite). Above `split_above`

@@ -88,9 +88,11 @@ void describe(V& v, IcpConfig& c) {
     "with polish_on_scene: the polish's final pass (scene to model, point to plane) also takes the "
     "points that outlier removal dropped, except those on a removed plane. A face seen obliquely "
     "is sampled sparsely, and the filter's threshold, set by the faces seen head on, drops most "
-    "of it: the part's turn about that face's edge then rests on a few points. Point to plane "
-    "from the scene is not pulled by points off the part (none pairs beyond final_distance_mm); "
-    "the point-to-point passes keep the filtered points, whose outlines the filter erodes evenly");
+    "of it: the part's turn about that face's edge then rests on a few points. A dropped point "
+    "takes part only within final_distance_mm of the posed model (on the part, or on something "
+    "touching it, as any scene point there); the point-to-point passes keep the filtered points, "
+    "whose outlines the filter erodes evenly. No effect with outliers disabled or "
+    "final_distance_mm 0");
   v("visibility_cell_mm", c.visibility_cell_mm, "mm",
     "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "
     "self-occlusion test; larger than the model's sample spacing");
@@ -136,7 +138,8 @@ struct IcpResult {
   int scene_points = 0;  ///< scene points used
   double fit = -1;  ///< coarse pass: the fraction that fits (icp.coarse_fit_fraction; -1: none)
 };
-/// A scene cluster with its kd-tree, built once and shared by every hypothesis on it.
+/// A scene region (a cluster, or the whole scene after plane removal) with its kd-tree, built
+/// once and shared by every hypothesis on it.
 struct ScenePatch {
   CloudConstPtr cloud;
   NormalCloudConstPtr normals;  ///< per point of `cloud`, towards the camera; may be null

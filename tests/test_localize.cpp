@@ -174,8 +174,14 @@ TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
   EXPECT_LT(static_cast<double>(off_standing), 0.05 * static_cast<double>(left.size()));
   cfg.matcher.residual_hypotheses = 0;
   EXPECT_TRUE(prepareScene(scene.cloud, cfg).searched) << "the polish searches the whole scene";
+  EXPECT_TRUE(prepareScene(scene.cloud, cfg).dropped);
+  cfg.outliers.enabled = false;
+  EXPECT_FALSE(prepareScene(scene.cloud, cfg).dropped) << "nothing dropped";
+  cfg.outliers.enabled = true;
   cfg.icp.polish_on_scene = false;
-  EXPECT_FALSE(prepareScene(scene.cloud, cfg).searched) << "kept with no search of it";
+  const auto on_regions = prepareScene(scene.cloud, cfg);
+  EXPECT_FALSE(on_regions.searched) << "kept with no search of it";
+  EXPECT_FALSE(on_regions.dropped) << "kept with no polish of the whole scene";
 }
 
 // The demo's scene (seed 7) has two partly covered parts (74 % and 89 % visible).
@@ -328,11 +334,12 @@ TEST(SyntheticBin, PolishFinalPassTakesBackWhatTheOutlierFilterDrops) {
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   const auto prep = prepareScene(scene.cloud, cfg.localize, scene.intrinsics);
   ASSERT_TRUE(prep.dropped);
+  ASSERT_GT(prep.dropped->size(), 1000u);  // the slanted faces' points, among others
   ASSERT_EQ(prep.view.support_planes.size(), 1u);
   const Eigen::Vector4d floor = prep.view.support_planes[0];
   for (const auto& p : *prep.dropped)
     ASSERT_GT(std::abs(floor.head<3>().dot(p.getVector3fMap().cast<double>()) + floor.w()),
-              cfg.localize.plane.distance_mm);
+              cfg.localize.plane.distance_mm - 1e-6);  // the plane is normalised again
   const auto run = [&](bool unfiltered) {
     cfg.localize.icp.polish_unfiltered_final = unfiltered;
     const auto r = localize(scene.cloud, model, cfg.localize);
