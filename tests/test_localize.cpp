@@ -27,18 +27,21 @@ std::string data(const std::string& f) { return std::string(BINPICK_TEST_DATA_DI
 struct Match {
   int found = 0;           ///< true parts with an accepted detection within 1 mm and 1 deg
   double worst_false = 0;  ///< largest distance of an accepted detection to its nearest part
+  int off = 0;             ///< accepted detections more than 1 mm or 1 deg from every part
 };
 Match compare(const LocalizeResult& r, const SynthScene& truth, Symmetry sym) {
   Match m;
   std::vector<bool> hit(truth.instances.size(), false);
   for (const auto& d : r.detections) {
     double nearest = INFINITY;
+    bool right = false;
     for (std::size_t k = 0; k < truth.instances.size(); ++k) {
       const auto [t, rot] = poseError(sym, d.T_cam_obj, truth.instances[k].T_cam_obj);
       nearest = std::min(nearest, t);
-      if (t <= 1.0 && rot <= deg2rad(1.0)) hit[k] = true;
+      if (t <= 1.0 && rot <= deg2rad(1.0)) hit[k] = right = true;
     }
     m.worst_false = std::max(m.worst_false, nearest);
+    m.off += !right;
   }
   for (bool h : hit) m.found += h;
   return m;
@@ -343,19 +346,10 @@ TEST(SyntheticBin, PolishFinalPassTakesBackWhatTheOutlierFilterDrops) {
   const auto run = [&](bool unfiltered) {
     cfg.localize.icp.polish_unfiltered_final = unfiltered;
     const auto r = localize(scene.cloud, model, cfg.localize);
-    int off = 0;
-    for (const auto& d : r.detections) {
-      bool right = false;
-      for (const auto& inst : scene.instances) {
-        const auto [t, rot] = poseError(model.symmetry, d.T_cam_obj, inst.T_cam_obj);
-        right = right || (t <= 1.0 && rot <= deg2rad(1.0));
-      }
-      off += !right;
-    }
     const Match m = compare(r, scene, model.symmetry);
     std::printf("dropped points %s the final pass: %zu accepted, %d right, %d off\n",
-                unfiltered ? "in" : "not in", r.detections.size(), m.found, off);
-    return std::pair{m.found, off};
+                unfiltered ? "in" : "not in", r.detections.size(), m.found, m.off);
+    return std::pair{m.found, m.off};
   };
   const auto [found_without, off_without] = run(false);
   const auto [found_with, off_with] = run(true);
