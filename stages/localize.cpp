@@ -198,9 +198,10 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   auto cropped =
       timings.run("crop_box", [&] { return cropBox(*sampled, config.crop_box, keep_grid); });
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
-  // The polish's final pass takes back what the filter drops (icp.polish_unfiltered_final).
-  const bool keep_dropped = config.icp.polish_iterations > 0 && config.icp.polish_on_scene &&
-                            config.icp.polish_unfiltered_final &&
+  // The polish searches the whole scene (icp.polish_on_scene), and its final pass takes back
+  // what the filter drops (icp.polish_unfiltered_final).
+  const bool polish_scene = config.icp.polish_iterations > 0 && config.icp.polish_on_scene;
+  const bool keep_dropped = polish_scene && config.icp.polish_unfiltered_final &&
                             config.icp.final_distance_mm > 0 && config.outliers.enabled;
   Cloud dropped;
   auto filtered = timings.run("outliers", [&] {
@@ -213,9 +214,7 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   p.clusters = timings.run("clusters", [&] {
     return clusterEuclidean(*planes.cloud, config.clusters, p.grid, nullptr, &p.cluster_indices);
   });
-  if (config.matcher.residual_hypotheses > 0 ||
-      (config.icp.polish_iterations > 0 && config.icp.polish_on_scene))
-    p.searched = planes.cloud;
+  if (config.matcher.residual_hypotheses > 0 || polish_scene) p.searched = planes.cloud;
   if (keep_dropped)
     p.dropped = timings.run(
         "plane", [&] { return offPlanes(dropped, planes.planes, config.plane.distance_mm); });
