@@ -209,6 +209,7 @@ TEST(MpParser, ReasonTextsMatchProtocol) {
   EXPECT_STREQ(bpReasonText(BP_E_PVAR_WRITE), "pvar_write");
   EXPECT_STREQ(bpReasonText(BP_E_BUSY), "busy");
   EXPECT_STREQ(bpReasonText(BP_E_VERSION), "version");
+  EXPECT_STREQ(bpReasonText(BP_E_REG_READ), "reg_read");
 }
 
 }  // namespace

@@ -254,4 +254,21 @@ TEST_F(MpSession, Signal10035BuildsP501FromRegisters) {
   EXPECT_EQ(b(BP_BVAR_POSE_READY), 0);
 }
 
+TEST_F(MpSession, Signal10035UnreadableRegisterIsRegRead) {
+  const float r[12] = {1, 0, 0, 650, 0, -1, 0, -20, 0, 0, -1, -430};
+  for (int k = 0; k < 12; ++k) mpHostSetR(BP_RREG_MATRIX + k, r[k]);
+  const unsigned long writes = mpHostPWriteCount(BP_PVAR_PICK);
+  mpHostInjectVarFault(0, MP_VAR_R, -1, 3, 1);  // R003 of the matrix cannot be read
+  bpSessionPoll(&s_);
+  mpHostSetIO(BP_SIG_RREG_PICK, 1);
+  bpSessionPoll(&s_);
+  EXPECT_EQ(drain(), "NAK 0 reg_read\n");
+  EXPECT_EQ(b(BP_BVAR_POSE_READY), 0);
+  EXPECT_EQ(mpHostPWriteCount(BP_PVAR_PICK), writes);
+  MP_HOST_ALARM a;
+  ASSERT_EQ(mpHostGetAlarm(0, &a), 0);
+  EXPECT_EQ(a.code, BP_ALM_HANDSHAKE);
+  EXPECT_EQ(static_cast<int>(a.subcode), 5);
+}
+
 }  // namespace

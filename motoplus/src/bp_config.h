@@ -39,7 +39,7 @@
 /** Real registers R000..R011 hold a matrix (thesis order) for signal 10035. */
 #define BP_RREG_MATRIX 0
 
-/** Universal I/O (logical addresses, YASKAWA.md "Universal outputs/inputs"). */
+/** Universal I/O (logical addresses, docs/yaskawa.md "Universal I/O"). */
 #define BP_SIG_SENDPOSE 10030UL  /**< thesis: P500 -> PC */
 #define BP_SIG_RREG_PICK 10035UL /**< thesis: R registers -> P501 */
 #define BP_OUT_VACUUM 10010UL    /**< OT#(1) vacuum valve */

@@ -68,16 +68,6 @@ static int samePVar(const MP_P_VAR_BUFF *a, const MP_P_VAR_BUFF *b)
     return 1;
 }
 
-static void bpAlarm(int code, const char *text, int sub)
-{
-    char msg[33];
-    strncpy(msg, text, sizeof(msg) - 1);
-    msg[sizeof(msg) - 1] = '\0';
-    if (mpSetAlarm((short)code, msg, (UCHAR)sub) != OK)
-        bpLog(BP_LOG_ERROR, "mpSetAlarm(%d) failed: %s", code, text);
-    bpLog(BP_LOG_ERROR, "alarm %d.%d: %s", code, sub, text);
-}
-
 /** The job took the pending pose (B010 back at 0): it becomes the active pick. */
 static void promote(BP_HANDSHAKE *h)
 {
@@ -219,7 +209,7 @@ int bpIoPickFromRegisters(BP_HANDSHAKE *h, const BP_CONFIG *cfg)
         info.var_no = BP_RREG_MATRIX + k;
         if (mpGetUserVars(&info) != OK) {
             bpAlarm(BP_ALM_HANDSHAKE, "BINPICK read R registers failed", 5);
-            return BP_E_PVAR_WRITE;
+            return BP_E_REG_READ;
         }
         m[k] = (double)info.val.r;
     }

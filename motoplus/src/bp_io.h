@@ -4,7 +4,8 @@
  *
  * Safety rule: the job moves only after "pose ready" (B010) is 1, and the
  * application sets it only after P502 and P501 are written and read back. Any failed mp* call
- * leaves B010 at 0, raises an alarm and is reported as pvar_write.
+ * leaves B010 at 0, raises an alarm and is reported as pvar_write (reg_read when the R
+ * registers of signal 10035 cannot be read).
  */
 #ifndef BP_IO_H
 #define BP_IO_H
@@ -46,7 +47,11 @@ void bpIoPoll(BP_HANDSHAKE *h, const BP_CONFIG *cfg, BP_EMIT_FN emit, void *ctx)
 /** Thesis SendPose: P500 as a matrix, emitted as `POSE 0 P500 <12 numbers>` and printed. */
 int bpIoSendPose(BP_EMIT_FN emit, void *ctx);
 
-/** Thesis: matrix from R000..R011 -> P501 (with the approach P502 and pose ready). */
+/**
+ * Thesis: matrix from R000..R011 -> P501 (with the approach P502 and pose ready). Returns what
+ * bpIoStorePick returns, or BP_E_REG_READ (alarm raised, nothing written) when an R register
+ * cannot be read.
+ */
 int bpIoPickFromRegisters(BP_HANDSHAKE *h, const BP_CONFIG *cfg);
 
 #endif

@@ -162,6 +162,7 @@ const char *bpReasonText(int reason)
     case BP_E_PVAR_WRITE: return "pvar_write";
     case BP_E_BUSY: return "busy";
     case BP_E_VERSION: return "version";
+    case BP_E_REG_READ: return "reg_read";
     default: return "internal";
     }
 }

@@ -25,6 +25,7 @@
 #define BP_E_PVAR_WRITE 6
 #define BP_E_BUSY 7
 #define BP_E_VERSION 8
+#define BP_E_REG_READ 9 /**< signal 10035: an R register (R000..R011) could not be read */
 
 #define BP_MAX_SESSION 16
 #define BP_MAX_SEQ 999999999L

@@ -3,7 +3,7 @@
  *
  * A matrix is the thesis' 12 numbers nx ox ax px ny oy ay py nz oz az pz: the rows of [R | p],
  * R's columns n, o, a are the tool axes, p in mm. Position variables hold X, Y, Z in 0.001 mm and
- * Rx, Ry, Rz in 0.0001 deg with R = Rz * Ry * Rx (YASKAWA.md "Units and the rotation
+ * Rx, Ry, Rz in 0.0001 deg with R = Rz * Ry * Rx (docs/yaskawa.md "Units and the rotation
  * convention"); the conversion is done by mpFrameToZYXeuler / mpZYXeulerToFrame, whose frame p
  * is in the same micrometres (the thesis multiplied mm by 1000 before the call).
  */

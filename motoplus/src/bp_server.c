@@ -1,7 +1,8 @@
 /**
- * bp_server.c - see bp_server.h. Pattern from MotoROS (YASKAWA.md: socket, bind, listen,
- * select, accept, TCP_NODELAY, recv loop closing on recv <= 0), without its known bugs: partial
- * data is appended byte by byte into a char buffer with an explicit length, and recv == 0 closes.
+ * bp_server.c - see bp_server.h. Pattern from MotoROS (docs/yaskawa.md "Sockets: the server
+ * pattern": socket, bind, listen, select, accept, TCP_NODELAY, recv loop closing on recv <= 0),
+ * without its known bugs: partial data is appended byte by byte into a char buffer with an
+ * explicit length, and recv == 0 closes.
  */
 #include <stdio.h>
 #include <string.h>
@@ -22,6 +23,21 @@ static int msToTicks(int ms)
     if (rtc <= 0)
         rtc = 1;
     return (ms + rtc - 1) / rtc;
+}
+
+/**
+ * Wait ms (rounded up to ticks). A failed mpTaskDelay is logged once per run of failures, so a
+ * loop that retries without the delay does not also flood the console; *failed holds the state.
+ */
+static void delayMs(int ms, int *failed)
+{
+    if (mpTaskDelay(msToTicks(ms)) != OK) {
+        if (!*failed)
+            bpLog(BP_LOG_ERROR, "mpTaskDelay(%d ms) failed", ms);
+        *failed = 1;
+    } else {
+        *failed = 0;
+    }
 }
 
 /** Send all of buf; returns OK or ERROR (peer gone). */
@@ -81,6 +97,7 @@ int bpServerTask(void)
     int discarding = 0;
     int idleMs = 0;
     int alarmed = 0;
+    int delayFailed = 0;
     char lineBuf[BP_MAX_LINE + 2];
     char chunk[512];
     char answer[BP_MAX_OUT];
@@ -97,11 +114,11 @@ int bpServerTask(void)
             listenFd = openListener(cfg);
             if (listenFd < 0) {
                 if (!alarmed) {
-                    mpSetAlarm(BP_ALM_SERVER, "BINPICK listen failed", 1);
+                    bpAlarm(BP_ALM_SERVER, "BINPICK listen failed", 1);
                     alarmed = 1;
                 }
                 bpSessionPoll(&g_session);
-                mpTaskDelay(msToTicks(200));
+                delayMs(200, &delayFailed);
                 continue;
             }
             bpLog(BP_LOG_INFO, "listening");
@@ -120,7 +137,7 @@ int bpServerTask(void)
         n = mpSelect(width, &rfds, NULL, NULL, &tv);
         if (n < 0) {
             bpLog(BP_LOG_ERROR, "mpSelect failed");
-            mpTaskDelay(msToTicks(cfg->pollMs));
+            delayMs(cfg->pollMs, &delayFailed);
         } else if (n == 0) {
             idleMs += cfg->pollMs;
         }
