@@ -11,6 +11,8 @@ endif()
 
 option(BINPICK_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(BINPICK_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(BINPICK_FUZZ "Build the libFuzzer targets (clang only; scripts/fuzz.sh)" OFF)
+set(BINPICK_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
 option(BINPICK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(BINPICK_SANITIZE)
@@ -37,12 +39,11 @@ function(binpick_warnings target)
 endfunction()
 
 # Precompiled headers. Most translation units see PCL's point types and kd-tree through
-# binpick/types.hpp and stages/model.hpp: on a 2-core Xeon (2.0 GHz) a file that only includes
-# <pcl/point_types.h> takes 14 s to compile, <pcl/search/kdtree.h> 7 s, CLI11 9 s. binpick_core
-# compiles the list below once and the C++ targets built on it reuse it (GCC takes it only
-# under the same -O/-f/-m flags, which the targets of one build tree share, and otherwise
-# falls back to the plain headers). A cold Release build there: 2,150 CPU-s without,
-# 1,205-1,603 with (520-706 s on 2 cores). -DBINPICK_PCH=OFF checks that every file includes what it uses.
+# cloud/types.hpp and stages/model.hpp, and parsing <pcl/point_types.h> and
+# <pcl/search/kdtree.h> (and CLI11 in tools/) is most of such a file's compile time.
+# binpick_cloud compiles the list below once and the C++ targets built on it reuse it (GCC
+# takes it only under the same -O/-f/-m flags, which the targets of one build tree share, and
+# otherwise falls back to the plain headers). -DBINPICK_PCH=OFF checks that every file includes what it uses.
 option(BINPICK_PCH "Precompile the PCL, Eigen and standard headers the C++ targets share" ON)
 set(BINPICK_PCH_HEADERS
   <pcl/point_types.h> <pcl/point_cloud.h> <pcl/common/point_tests.h> <pcl/correspondence.h>
@@ -51,7 +52,7 @@ set(BINPICK_PCH_HEADERS
   <fstream> <functional> <map> <memory> <optional> <random> <stdexcept> <string> <vector>)
 function(binpick_use_pch target)
   if(BINPICK_PCH)
-    target_precompile_headers(${target} REUSE_FROM binpick_core)
+    target_precompile_headers(${target} REUSE_FROM binpick_cloud)
   endif()
 endfunction()
 
@@ -59,67 +60,30 @@ endfunction()
 set(BINPICK_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
 set(BINPICK_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/config")
 
-# Core: types, pose math, mesh and cloud I/O.
-add_library(binpick_core
-  src/pose.cpp
-  src/mesh.cpp
-  src/cloud_io.cpp
-  src/memory.cpp)
-target_include_directories(binpick_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:include> ${PCL_INCLUDE_DIRS})
-target_compile_definitions(binpick_core PUBLIC ${PCL_DEFINITIONS})
-target_link_libraries(binpick_core PUBLIC Eigen3::Eigen ${PCL_LIBRARIES} yaml-cpp)
-binpick_warnings(binpick_core)
-if(BINPICK_PCH)
-  target_precompile_headers(binpick_core PRIVATE ${BINPICK_PCH_HEADERS})
-endif()
+include(GNUInstallDirs)
+# One folder is one layer and one static library, binpick_<folder>. A layer's headers are
+# included as "<folder>/<file>.hpp" through an include root (in the build tree) that holds a
+# link to that folder alone, and a target gets only its own root and, through PUBLIC links, those
+# of the layers below it: an #include that climbs a layer does not compile.
+#   binpick_layer(NAME SOURCES a.cpp b.cpp PUBLIC lower targets... PRIVATE ...)
+function(binpick_layer name)
+  cmake_parse_arguments(L "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  set(root "${PROJECT_BINARY_DIR}/layers/${name}")
+  file(MAKE_DIRECTORY "${root}")
+  file(CREATE_LINK "${CMAKE_CURRENT_SOURCE_DIR}" "${root}/${name}" SYMBOLIC)
+  add_library(binpick_${name} STATIC ${L_SOURCES})
+  target_include_directories(binpick_${name} PUBLIC $<BUILD_INTERFACE:${root}>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/binpick>)
+  target_link_libraries(binpick_${name} PUBLIC ${L_PUBLIC} PRIVATE ${L_PRIVATE})
+  binpick_warnings(binpick_${name})
+endfunction()
 
-# Stages: pure localization functions and scene synthesis.
-add_library(binpick_stages
-  stages/subsample.cpp stages/crop_box.cpp stages/voxel.cpp stages/outlier_removal.cpp stages/plane_removal.cpp
-  stages/clustering.cpp stages/normals.cpp stages/keypoints.cpp stages/shot.cpp
-  stages/matching.cpp stages/hough.cpp stages/icp.cpp stages/verify.cpp stages/model.cpp
-  stages/localize.cpp stages/ppf.cpp stages/synth.cpp stages/point_index.cpp
-  stages/pixel_grid.cpp)
-target_link_libraries(binpick_stages PUBLIC binpick_core nlohmann_json::nlohmann_json TBB::tbb)
-binpick_warnings(binpick_stages)
-binpick_use_pch(binpick_stages)
-
-# Application layer: config files, model loading, pictures, reports.
-add_library(binpick_app
-  src/app_config.cpp
-  src/model_io.cpp
-  src/picture.cpp
-  src/report.cpp)
-target_link_libraries(binpick_app PUBLIC binpick_stages ${OpenCV_LIBS} yaml-cpp
-  nlohmann_json::nlohmann_json spdlog::spdlog)
-target_compile_definitions(binpick_app PUBLIC
-  BINPICK_DATA_DIR="${BINPICK_DATA_DIR}" BINPICK_CONFIG_DIR="${BINPICK_CONFIG_DIR}"
-  BINPICK_VERSION="${PROJECT_VERSION}")
-binpick_warnings(binpick_app)
-binpick_use_pch(binpick_app)
-
-# Eye-to-Hand calibration, the board detector and teaching (the calibrate and teach commands).
-add_library(binpick_calib src/board.cpp src/calibration.cpp src/teach.cpp)
-target_link_libraries(binpick_calib PUBLIC binpick_app)
-binpick_warnings(binpick_calib)
-binpick_use_pch(binpick_calib)
-
-add_executable(binpick
-  tools/main.cpp tools/cmd_locate.cpp tools/cmd_pose.cpp tools/cmd_synth.cpp tools/cmd_demo.cpp
-  tools/cmd_config.cpp
-  tools/cmd_calibrate.cpp tools/cmd_teach.cpp)
-target_link_libraries(binpick PRIVATE binpick_calib CLI11::CLI11)
-binpick_warnings(binpick)
-if(BINPICK_PCH)
-  # CLI11 is header-only and takes 9 s per file; the subcommands get their own header.
-  target_precompile_headers(binpick PRIVATE ${BINPICK_PCH_HEADERS} <CLI/CLI.hpp> <spdlog/spdlog.h>)
-endif()
-
+# Bottom to top; each folder's CMakeLists.txt says what it holds and what it may use.
+foreach(layer core cloud stages sim robot_link cell service app calib)
+  add_subdirectory(${layer})
+endforeach()
 add_subdirectory(motoplus)
-add_subdirectory(robot_link)
-include(cmake/cell.cmake)
+add_subdirectory(tools)
 include(cmake/install.cmake)
 if(BINPICK_BUILD_TESTS)
   enable_testing()

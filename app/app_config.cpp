@@ -1,6 +1,6 @@
-#include "binpick/app_config.hpp"
+#include "app/app_config.hpp"
 
-#include "binpick/cloud_io.hpp"
+#include "cloud/cloud_io.hpp"
 
 #include <filesystem>
 #include <initializer_list>
@@ -167,27 +167,14 @@ std::vector<std::string*> pathKeys(AppConfig& c) {
 
 void loadLayer(const std::string& file, AppConfig& c, int depth) {
   if (depth > 8) throw ConfigError(file + ": config key 'base': profiles nest too deep (a cycle?)");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError("cannot read config file '" + file + "'");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("config file '" + file + "': " + e.what());
-  }
+  const YAML::Node root = loadYamlFile(file);
   if (root.IsMap() && root["base"] && root["base"].IsScalar()) {
     fs::path base = root["base"].as<std::string>();
     if (base.is_relative()) base = fs::path(file).parent_path() / base;
     loadLayer(base.lexically_normal().string(), c, depth + 1);
   }
   AppConfig before = c;
-  try {
-    YamlLoader loader(root, "");
-    describe(loader, c);
-    loader.finish();
-  } catch (const ConfigError& e) {
-    throw ConfigError(file + ": " + e.what());
-  }
+  applyConfig(root, c, file);
   const auto was = pathKeys(before);
   const auto now = pathKeys(c);
   for (std::size_t i = 0; i < now.size(); ++i) {

@@ -3,8 +3,8 @@
 /// The YAML configuration of a cell. One file describes a cell; every key has a default and a
 /// comment (see `binpick config --defaults`), and an unknown key is an error that names it.
 
-#include "binpick/cell_config.hpp"
-#include "binpick/config_io.hpp"
+#include "cell/cell_config.hpp"
+#include "core/config_io.hpp"
 #include "stages/localize.hpp"
 
 #include <string>

@@ -1,8 +1,8 @@
 /// \file cell_rig.cpp
-#include "binpick/cell_rig.hpp"
+#include "app/cell_rig.hpp"
 
-#include "binpick/mesh.hpp"
-#include "binpick/model_io.hpp"
+#include "cloud/mesh.hpp"
+#include "app/model_io.hpp"
 #include "robot_link/robot_link.hpp"
 
 namespace binpick {

@@ -4,10 +4,10 @@
 /// (what `binpick run` and `binpick demo` use). The synthetic camera and the simulated robot
 /// are connected through callbacks: a grasp takes the part nearest to it out of the bin.
 
-#include "binpick/app_config.hpp"
-#include "binpick/camera.hpp"
-#include "binpick/cell.hpp"
-#include "binpick/sim_robot.hpp"
+#include "app/app_config.hpp"
+#include "cell/camera.hpp"
+#include "cell/cell.hpp"
+#include "cell/sim_robot.hpp"
 
 #include <memory>
 #include <optional>

@@ -1,4 +1,4 @@
-#include "binpick/picture.hpp"
+#include "app/picture.hpp"
 
 #include "stages/verify.hpp"
 

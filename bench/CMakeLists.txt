@@ -10,8 +10,9 @@ target_link_libraries(binpick_bench_robot PRIVATE binpick_robot_link binpick_con
   benchmark::benchmark)
 binpick_warnings(binpick_bench_robot)
 
-# The cell's flow graph: pipelined vs sequential cycle with sleep-based stand-ins (issue 3).
+# The cell's flow graph: pipelined vs sequential cycle with sleep-based stand-ins.
 add_executable(binpick_bench_cycle bench_cycle.cpp)
 target_link_libraries(binpick_bench_cycle PRIVATE binpick_cell benchmark::benchmark)
+target_include_directories(binpick_bench_cycle PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
 binpick_warnings(binpick_bench_cycle)
 binpick_use_pch(binpick_bench_cycle)

@@ -5,8 +5,9 @@
 // robot-bound rate 60 / max(T_r, T_c + T_loc).
 #include <benchmark/benchmark.h>
 
-#include "binpick/cell.hpp"
-#include "binpick/sim_robot.hpp"
+#include "cell/cell.hpp"
+#include "support/truth_localizer.hpp"
+#include "cell/sim_robot.hpp"
 
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
@@ -47,7 +48,8 @@ class TimedCamera : public Camera {
 
 // T_r = 280 ms: approach + pick 60, out of view 30, place and back 190. The return is folded
 // into the place so that `placed` means "robot free": the sequential flow then really runs
-// capture, localize, move one after the other (as the seed did).
+// capture, localize, move one after the other, the baseline the pipelined flow is measured
+// against.
 constexpr double kPick = 60, kClear = 30, kPlace = 190, kReturn = 0;
 constexpr double kTr = kPick + kClear + kPlace + kReturn;
 constexpr double kTc = 20;

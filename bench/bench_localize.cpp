@@ -12,12 +12,12 @@
 #include <memory>
 #include <string>
 
-#include "binpick/app_config.hpp"
-#include "binpick/memory.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/model_io.hpp"
-#include "binpick/pose.hpp"
-#include "stages/synth.hpp"
+#include "app/app_config.hpp"
+#include "core/memory.hpp"
+#include "cloud/mesh.hpp"
+#include "app/model_io.hpp"
+#include "core/pose.hpp"
+#include "sim/synth.hpp"
 
 using namespace binpick;
 
@@ -89,7 +89,7 @@ void localizeCase(benchmark::State& state, const Case& c) {
   for (const auto& t : r.timings) state.counters[t.stage + "_ms"] = t.ms;  // last iteration
 }
 /// localizeCase in a task arena of `threads` threads, inside the run's pool: the scaling figures
-/// (issue 6: 2 threads at least 1.7x of 1). With --benchmark_enable_random_interleaving the
+/// (how much faster 2 threads are than 1). With --benchmark_enable_random_interleaving the
 /// repetitions of each arena size alternate in random order, so the host's drift in speed falls
 /// on every size alike, which separate runs at --threads=1 and 2 do not give.
 void scalingCase(benchmark::State& state, const Case& c, int threads) {
@@ -105,7 +105,7 @@ void scalingCase(benchmark::State& state, const Case& c, int threads) {
 
 constexpr int kSuiteScenes = 20;
 
-/// The synthetic suites (issue 6): 20 bins of 5-12 brackets (drop seeds first_seed ..
+/// The synthetic suites: 20 bins of 5-12 brackets (drop seeds first_seed ..
 /// first_seed + 19) at 1920x1200 / downscale, localized one after another. Counters: recall
 /// over the parts at least half visible (an accepted detection within 1 mm and 1 deg),
 /// accepted detections more than 1 mm or 1 deg from every part, those more than 5 mm or 5 deg
@@ -278,9 +278,10 @@ int main(int argc, char** argv) {
     int first_seed;
     int downscale;
   };
-  // 101-120: the suite the profile was tuned on; 201-220: held out until commit 6b69651, then
-  // looked at; 301-320: held out until the sixth session (the third), also at full resolution,
-  // whose tuning looked at all four; 401-420: held out from every tuning (the fourth).
+  // 101-120: the suite the profile is tuned on; 201-220 and 301-320 (the third, also at full
+  // resolution): further seeds that tuning has looked at, so not held out; 401-420 (the fourth):
+  // held out from every tuning, the check that the profile holds beyond the scenes it was
+  // tuned on.
   for (const Suite& suite : {Suite{"suite/bin_960x600_20_scenes", false, 101, 2},
                              Suite{"suite/bin_960x600_20_scenes_reference", true, 101, 2},
                              Suite{"suite/bin_960x600_20_heldout_scenes", false, 201, 2},

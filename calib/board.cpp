@@ -14,7 +14,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "binpick/calibration.hpp"
+#include "calib/calibration.hpp"
 
 namespace binpick {
 

@@ -1,5 +1,5 @@
 // Teaching: the model cloud from one capture, the reference pose, the cell config fragment.
-#include "binpick/teach.hpp"
+#include "calib/teach.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -14,9 +14,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "binpick/app_config.hpp"
-#include "binpick/calibration.hpp"
-#include "binpick/pose.hpp"
+#include "app/app_config.hpp"
+#include "calib/calibration.hpp"
+#include "core/pose.hpp"
 
 namespace binpick {
 

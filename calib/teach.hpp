@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 #include "stages/localize.hpp"
 
 namespace binpick {

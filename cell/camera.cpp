@@ -1,9 +1,9 @@
 /// \file camera.cpp
 /// File replay and the synthetic cell camera.
 
-#include "binpick/camera.hpp"
+#include "cell/camera.hpp"
 
-#include "stages/synth.hpp"
+#include "sim/synth.hpp"
 
 #include <algorithm>
 #include <cmath>

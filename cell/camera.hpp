@@ -4,9 +4,9 @@
 /// simulated bin that loses the parts the robot picks) and, when built with the Zivid SDK, a
 /// Zivid camera. Clouds are organized and in millimetres, camera frame, NaN where no return.
 
-#include "binpick/cell_config.hpp"
-#include "binpick/cloud_io.hpp"
-#include "binpick/types.hpp"
+#include "cell/cell_config.hpp"
+#include "cloud/cloud_io.hpp"
+#include "cloud/types.hpp"
 
 #include <chrono>
 #include <cstdint>

@@ -2,10 +2,11 @@
 /// The cell's flow graph (oneTBB), its camera thread and its supervisor (pick dispatch,
 /// robot events, faults, scan accounting).
 
-#include "binpick/cell.hpp"
+#include "cell/cell.hpp"
 
-#include "binpick/config_io.hpp"
-#include "binpick/pose.hpp"
+#include "core/config_io.hpp"
+#include "core/pose.hpp"
+#include "core/pose_file.hpp"
 #include "robot_link/pose_check.hpp"
 
 #include <nlohmann/json.hpp>
@@ -33,9 +34,6 @@ namespace {
 double msBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
-void sleepMs(double ms) {
-  if (ms > 0) std::this_thread::sleep_for(std::chrono::microseconds(static_cast<long>(ms * 1e3)));
-}
 }  // namespace
 
 // ------------------------------------------------------------------------------------------
@@ -56,54 +54,6 @@ Localizer pclLocalizer(std::shared_ptr<const Model> model, LocalizeConfig config
     return gatherDetections(std::move(p), std::move(s), *model, *c);
   };
   l.diameter_mm = model->diameter;
-  return l;
-}
-
-namespace {
-std::vector<std::size_t> visibleParts(const Frame& f) {
-  std::vector<std::size_t> v;
-  for (std::size_t i = 0; i < f.truth.size(); ++i)
-    if (f.truth[i].visible_fraction > 0) v.push_back(i);
-  return v;
-}
-}  // namespace
-
-Localizer truthLocalizer(const TruthLocalizerOptions& o) {
-  Localizer l;
-  l.prepare = [o](const Frame& f) {
-    sleepMs(o.prepare_ms);
-    PreparedScene p;
-    p.clusters.resize(visibleParts(f).size());  // one (empty) cluster per visible part
-    p.input_points = f.cloud ? f.cloud->size() : 0;
-    return p;
-  };
-  l.search = [o](const Frame& f, const PreparedScene&, std::size_t i) {
-    sleepMs(o.search_ms);
-    ClusterSearch s;
-    const TruthPart& t = f.truth.at(visibleParts(f).at(i));
-    if (t.visible_fraction >= o.min_visible) {
-      Detection d;
-      d.T_cam_obj = t.T_cam_obj;
-      d.score = t.visible_fraction;
-      d.inlier_fraction = 1.0;
-      d.cluster = static_cast<int>(i);
-      d.accepted = true;
-      s.accepted.push_back(d);
-    }
-    return s;
-  };
-  l.gather = [o](const Frame&, PreparedScene p, std::vector<ClusterSearch> searches) {
-    sleepMs(o.gather_ms);
-    LocalizeResult r;
-    r.clusters = p.clusters.size();
-    for (auto& s : searches)
-      for (auto& d : s.accepted) r.detections.push_back(d);
-    std::stable_sort(r.detections.begin(), r.detections.end(),
-                     [](const Detection& a, const Detection& b) { return a.score > b.score; });
-    if (r.clusters == 0) r.reason = "no clusters";
-    return r;
-  };
-  l.diameter_mm = o.diameter_mm;
   return l;
 }
 
@@ -306,11 +256,11 @@ struct Cell::Impl {
   bool capture_pending = false;
   Clock::time_point poll_at{};
   int unproductive = 0, shakes = 0;
-  mutable int max_in_flight = 0;
+  int max_in_flight = 0;
   std::optional<Clock::time_point> last_accept, last_plan;
   std::deque<Interval> busy;                    ///< robot motion, last 64
   std::deque<std::uint64_t> ended;              ///< requests that ended lately
-  mutable CellMetrics metrics;
+  CellMetrics metrics;
   std::optional<FrameRecord> last_frame;
   std::vector<Detection> last_detections;
   std::deque<PickRecord> history;
@@ -409,7 +359,7 @@ struct Cell::Impl {
         c.rank = rank++;
         c.det = d;
         if (d.score < settings.cell.min_score) continue;
-        c.T_rob_pick = pickPose(settings.frames, d);
+        c.T_rob_pick = pickPose(settings.frames, d.T_cam_obj);
         if (!checkPickPose(c.T_rob_pick, settings.cell.approach_mm, settings.limits).empty())
           continue;  // outside the PC's workspace: never sent
         j->candidates.push_back(c);
@@ -443,54 +393,58 @@ struct Cell::Impl {
         job = cam_jobs.front();
         cam_jobs.pop_front();
       }
-      double backoff = settings.camera.backoff_min_ms;
-      for (;;) {
-        const auto t = Clock::now();
-        std::string error;
-        FramePtr frame;
-        try {
-          frame = std::make_shared<const Frame>(camera.capture());
-          const double ms = msBetween(t, Clock::now());
-          if (ms > settings.camera.timeout_ms)
-            error = "capture took " + std::to_string(static_cast<int>(ms)) + " ms (timeout " +
-                    std::to_string(static_cast<int>(settings.camera.timeout_ms)) + " ms)";
-          else if (!frame->cloud)
-            error = "capture returned no cloud";
-        } catch (const std::exception& e) {
-          error = e.what();
-        }
-        if (error.empty()) {
-          if (failures > 0) post(CameraNote{true, "", 0});
-          failures = 0;
-          auto j = std::make_shared<Job>();
-          j->seq = job.first.seq;
-          j->frame = frame;
-          j->t_start = t;
-          j->rec.seq = j->seq;
-          j->rec.id = frame->id;
-          j->rec.source = frame->source;
-          j->rec.capture_ms = msBetween(t, Clock::now());
-          job.second->try_put(j);
-          job.second->release_wait();
-          break;
-        }
-        ++failures;
-        post(CameraNote{false, error, failures});
-        // Back off (never a busy loop); stop() interrupts the wait.
-        std::unique_lock<std::mutex> lk(cam_mu);
-        if (cam_cv.wait_for(lk, std::chrono::microseconds(static_cast<long>(backoff * 1e3)),
-                            [&] { return cam_stop; })) {
-          lk.unlock();
-          job.second->release_wait();
-          goto done;
-        }
-        backoff = std::min(backoff * 2.0, settings.camera.backoff_max_ms);
-      }
+      const bool stopped = !captureWithRetry(job, failures);
+      job.second->release_wait();
+      if (stopped) break;
     }
-  done:
     std::lock_guard<std::mutex> lk(cam_mu);
     for (auto& [t, gw] : cam_jobs) gw->release_wait();
     cam_jobs.clear();
+  }
+
+  /// One capture, retried with exponential backoff until it succeeds (the frame goes into the
+  /// graph) or stop() ends the wait. `failures` counts consecutive failed captures across jobs.
+  /// False when stopped.
+  bool captureWithRetry(const std::pair<Token, Gateway*>& job, int& failures) {
+    double backoff = settings.camera.backoff_min_ms;
+    for (;;) {
+      const auto t = Clock::now();
+      std::string error;
+      FramePtr frame;
+      try {
+        frame = std::make_shared<const Frame>(camera.capture());
+        const double ms = msBetween(t, Clock::now());
+        if (ms > settings.camera.timeout_ms)
+          error = "capture took " + std::to_string(static_cast<int>(ms)) + " ms (timeout " +
+                  std::to_string(static_cast<int>(settings.camera.timeout_ms)) + " ms)";
+        else if (!frame->cloud)
+          error = "capture returned no cloud";
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+      if (error.empty()) {
+        if (failures > 0) post(CameraNote{true, "", 0});
+        failures = 0;
+        auto j = std::make_shared<Job>();
+        j->seq = job.first.seq;
+        j->frame = frame;
+        j->t_start = t;
+        j->rec.seq = j->seq;
+        j->rec.id = frame->id;
+        j->rec.source = frame->source;
+        j->rec.capture_ms = msBetween(t, Clock::now());
+        job.second->try_put(j);
+        return true;
+      }
+      ++failures;
+      post(CameraNote{false, error, failures});
+      // Back off (never a busy loop); stop() interrupts the wait.
+      std::unique_lock<std::mutex> lk(cam_mu);
+      if (cam_cv.wait_for(lk, std::chrono::microseconds(static_cast<long>(backoff * 1e3)),
+                          [&] { return cam_stop; }))
+        return false;
+      backoff = std::min(backoff * 2.0, settings.camera.backoff_max_ms);
+    }
   }
 
   // ================================================================= supervisor
@@ -583,11 +537,12 @@ struct Cell::Impl {
       log->info(
           "frame {} (camera {}): {} clusters, {} detections, {} candidates, {} | capture {:.0f} "
           "prepare {:.0f} search {:.0f} gather {:.0f} choose {:.1f} ms | vision {:.0f} ms "
-          "({:.0f}% behind motion) | cycle {:.0f} ms",
+          "({:.0f}% behind motion) | {}",
           rec.seq, rec.id, rec.clusters, rec.detections, rec.candidates, pick, rec.capture_ms,
           rec.prepare_ms, rec.search_ms, rec.gather_ms, rec.choose_ms, rec.vision_ms,
           rec.vision_ms > 0 ? 100.0 * rec.hidden_ms / rec.vision_ms : 0.0,
-          last_plan ? msBetween(*last_plan, now) : 0.0);
+          last_plan ? fmt::format("{:.0f} ms after the previous frame", msBetween(*last_plan, now))
+                    : std::string("first frame"));
     }
     last_plan = now;
     if (state == CellState::BinEmpty && rec.clusters > 0)
@@ -678,7 +633,12 @@ struct Cell::Impl {
       case PickOutcome::Rejected: ++metrics.rejections; break;
       case PickOutcome::Pending: break;
     }
-    if (outcome != PickOutcome::Placed)
+    // A missed grasp is routine in bin picking (the next candidate follows): info. A pick the
+    // robot refused means the PC sent what the controller would not take: warn.
+    if (outcome == PickOutcome::Failed)
+      log->info("pick {} (frame {}, #{}) {}: {}", p.rec.request, p.rec.frame_seq, p.rec.rank,
+                toString(outcome), why);
+    else if (outcome == PickOutcome::Rejected)
       log->warn("pick {} (frame {}, #{}) {}: {}", p.rec.request, p.rec.frame_seq, p.rec.rank,
                 toString(outcome), why);
     const PickRecord rec = p.rec;
@@ -832,11 +792,13 @@ struct Cell::Impl {
   }
 
   /// Frames past the limiter: open or finishing frames, plus one being captured or localized.
-  int updateInFlight() const {
-    const int n = static_cast<int>(frames.size()) + (capture_pending && admitted ? 1 : 0);
+  int framesInFlight() const {
+    return static_cast<int>(frames.size()) + (capture_pending && admitted ? 1 : 0);
+  }
+  void updateInFlight() {
+    const int n = framesInFlight();
     max_in_flight = std::max(max_in_flight, n);
     metrics.frames_in_flight = n;
-    return n;
   }
 
   // ================================================================= lifecycle
@@ -915,7 +877,7 @@ struct Cell::Impl {
 
   CellStatus status() const {
     std::lock_guard<std::mutex> lk(mu);
-    updateInFlight();
+    const int in_flight = framesInFlight();
     CellStatus s;
     s.state = state;
     s.reason = reason;
@@ -924,8 +886,9 @@ struct Cell::Impl {
     if (!history.empty()) s.last_pick = history.back();
     s.metrics = metrics;
     s.metrics.state = toString(state);
-    s.frames_in_flight = metrics.frames_in_flight;
-    s.max_frames_in_flight = max_in_flight;
+    s.metrics.frames_in_flight = in_flight;
+    s.frames_in_flight = in_flight;
+    s.max_frames_in_flight = std::max(max_in_flight, in_flight);
     s.robot = robot.describeState();
     s.uptime_s = msBetween(t0, Clock::now()) / 1e3;
     return s;

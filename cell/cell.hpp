@@ -12,11 +12,11 @@
 /// the newest frame only, at most one request waiting at the robot while another runs. The
 /// robot's `clear` (or, with pipelined: false, its `placed`) releases the next capture.
 
-#include "binpick/camera.hpp"
-#include "binpick/cell_config.hpp"
-#include "binpick/metrics.hpp"
-#include "binpick/report.hpp"
-#include "binpick/robot.hpp"
+#include "cell/camera.hpp"
+#include "cell/cell_config.hpp"
+#include "cell/metrics.hpp"
+#include "core/pose.hpp"
+#include "robot_link/robot.hpp"
 #include "stages/localize.hpp"
 
 #include <chrono>
@@ -32,7 +32,8 @@ class logger;
 
 namespace binpick {
 
-/// The localization as the graph runs it, injectable (tests and the cycle benchmark use fakes).
+/// The localization as the graph runs it, injectable (tests and the cycle benchmark use a fake:
+/// tests/support/truth_localizer.hpp).
 /// `search` is called once per cluster of `prepare`'s result, concurrently.
 struct Localizer {
   std::function<PreparedScene(const Frame&)> prepare;
@@ -45,15 +46,6 @@ struct Localizer {
 /// already runs the clusters in parallel.
 Localizer pclLocalizer(std::shared_ptr<const Model> model, LocalizeConfig config);
 
-/// A stand-in that returns the synthetic truth of a frame as detections (parts at least
-/// `min_visible` visible, score = visible fraction), after sleeping the given times: fast and
-/// deterministic for tests, and a pipeline-only load for the cycle benchmark.
-struct TruthLocalizerOptions {
-  double min_visible = 0.3;
-  double prepare_ms = 0, search_ms = 0, gather_ms = 0;  ///< search_ms per cluster (one per part)
-  double diameter_mm = 78.0;
-};
-Localizer truthLocalizer(const TruthLocalizerOptions& options);
 
 /// Inverse of eq. 19: the detection T (model -> camera) that a pick pose came from.
 Eigen::Isometry3d detectionFromPick(const PickFrames& frames, const Eigen::Isometry3d& T_rob_pick);

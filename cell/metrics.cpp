@@ -1,5 +1,5 @@
 /// \file metrics.cpp
-#include "binpick/metrics.hpp"
+#include "cell/metrics.hpp"
 
 #include <sstream>
 

@@ -1,7 +1,7 @@
 /// \file sim_robot.cpp
 /// The simulated robot: one thread that plays the motions of a pick in time.
 
-#include "binpick/sim_robot.hpp"
+#include "cell/sim_robot.hpp"
 
 #include <cmath>
 

@@ -4,8 +4,8 @@
 /// box, missed grasps drawn from a seed, and a grasp hook through which it tells the scene
 /// (the synthetic cell camera) which part it took.
 
-#include "binpick/cell_config.hpp"
-#include "binpick/robot.hpp"
+#include "cell/cell_config.hpp"
+#include "robot_link/robot.hpp"
 
 #include <chrono>
 #include <condition_variable>

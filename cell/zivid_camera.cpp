@@ -2,7 +2,7 @@
 /// Zivid camera through the Zivid C++ SDK (2.x). Compiled only when find_package(Zivid) finds
 /// the SDK (BINPICK_HAVE_ZIVID); not exercised by the test suite (no camera here).
 
-#include "binpick/camera.hpp"
+#include "cell/camera.hpp"
 
 #include <Zivid/Zivid.h>
 

@@ -1,4 +1,4 @@
-#include "binpick/cloud_io.hpp"
+#include "cloud/cloud_io.hpp"
 
 #include <pcl/common/common.h>
 #include <pcl/io/pcd_io.h>

@@ -3,7 +3,7 @@
 /// Loading and saving point clouds with declared units. Inside binpick everything is in mm;
 /// a file's unit is declared by the caller (`--units m|mm`) and converted on load.
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 #include <filesystem>
 #include <string>

@@ -2,7 +2,7 @@
 /// Mesh loading through PCL's io (VTK readers for STL/OBJ/VTK, PCL's own reader for PLY),
 /// binary STL writing, area and area-weighted surface sampling.
 
-#include "binpick/mesh.hpp"
+#include "cloud/mesh.hpp"
 
 #include <pcl/PolygonMesh.h>
 #include <pcl/conversions.h>
@@ -208,6 +208,29 @@ Eigen::AlignedBox3f meshBounds(const Mesh& mesh) {
   Eigen::AlignedBox3f box;  // empty
   for (const auto& v : mesh.vertices) box.extend(v);
   return box;
+}
+
+// Ray parity with Moller-Trumbore intersections (Moller and Trumbore, "Fast, minimum storage
+// ray-triangle intersection", 1997), along a fixed skew direction so that rays do not run along
+// axis-aligned faces and edges.
+bool insideMesh(const Mesh& m, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d dir = Eigen::Vector3d(0.5773, 0.3141, 0.7071).normalized();
+  int hits = 0;
+  for (const auto& t : m.triangles) {
+    const Eigen::Vector3d a = m.vertices[t[0]].cast<double>(), b = m.vertices[t[1]].cast<double>(),
+                          c = m.vertices[t[2]].cast<double>();
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, pv = dir.cross(e2);
+    const double det = e1.dot(pv);
+    if (std::abs(det) < 1e-12) continue;
+    const Eigen::Vector3d tv = p - a;
+    const double u = tv.dot(pv) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d qv = tv.cross(e1);
+    const double v = dir.dot(qv) / det;
+    if (v < 0 || u + v > 1) continue;
+    if (e2.dot(qv) / det > 0) ++hits;
+  }
+  return hits % 2 == 1;
 }
 
 }  // namespace binpick

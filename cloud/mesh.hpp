@@ -2,7 +2,7 @@
 /// \file mesh.hpp
 /// Loading part meshes and sampling their surface evenly.
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -31,5 +31,9 @@ SurfaceSample sampleSurface(const Mesh& mesh, std::size_t count, std::uint64_t s
 
 /// Axis-aligned bounding box of the vertices.
 Eigen::AlignedBox3f meshBounds(const Mesh& mesh);
+
+/// True when `p` (mm, mesh frame) lies inside the closed mesh `m`, by the parity of a ray's
+/// crossings; undefined for a mesh that is not watertight.
+bool insideMesh(const Mesh& m, const Eigen::Vector3d& p);
 
 }  // namespace binpick

@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 namespace binpick {
 

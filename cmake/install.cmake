@@ -1,4 +1,4 @@
-# Installation and the Debian packages (issue 7), included from the top-level CMakeLists.txt.
+# Installation and the Debian packages, included from the top-level CMakeLists.txt.
 #
 #   cmake --build build --target binpick binpick-controller-sim && (cd build && cpack -G DEB)
 #   DESTDIR=/tmp/stage cmake --install build --prefix /opt/binpick   # a relocatable tree: the
@@ -10,7 +10,7 @@
 #   binpick      (runtime) /usr/bin/binpick, /usr/bin/binpick-controller-sim, the systemd unit,
 #                /etc/binpick/cell.yaml (a conffile), /usr/share/binpick/{config,data,motoplus},
 #                /usr/share/doc/binpick. Depends from dpkg-shlibdeps (runtime libraries only).
-#   binpick-dev  (dev) the localization libraries binpick_core and binpick_stages with their
+#   binpick-dev  (dev) the localization libraries binpick_core, binpick_cloud and binpick_stages with their
 #                headers and an exported CMake package: find_package(binpick) then
 #                target_link_libraries(app PRIVATE binpick::binpick_stages).
 #
@@ -45,7 +45,7 @@ install(TARGETS binpick binpick-controller-sim RUNTIME DESTINATION ${CMAKE_INSTA
 
 # The profiles refer to the model next to the sources (../tests/data/...); the installed copies
 # refer to the installed data (../data/...). An installed binary finds both from its own
-# location (configPath/dataPath in src/app_config.cpp).
+# location (configPath/dataPath in app/app_config.cpp).
 file(GLOB BINPICK_CONFIG_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/config/*.yaml)
 set(BINPICK_INSTALLED_CONFIG_DIR ${PROJECT_BINARY_DIR}/installed-config)
 foreach(f ${BINPICK_CONFIG_FILES})
@@ -87,14 +87,13 @@ install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/operato
         DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
 
 # --- dev: the localization stages for embedding -----------------------------------------------
-install(TARGETS binpick_core binpick_stages EXPORT binpickTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
-        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/include/binpick/types.hpp ${PROJECT_SOURCE_DIR}/include/binpick/pose.hpp
-              ${PROJECT_SOURCE_DIR}/include/binpick/mesh.hpp ${PROJECT_SOURCE_DIR}/include/binpick/cloud_io.hpp
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/binpick COMPONENT dev)
-file(GLOB BINPICK_STAGE_HEADERS ${PROJECT_SOURCE_DIR}/stages/*.hpp)
-install(FILES ${BINPICK_STAGE_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/stages COMPONENT dev)
+# Headers as the sources include them, "<layer>/<file>.hpp", under <includedir>/binpick.
+install(TARGETS binpick_core binpick_cloud binpick_stages EXPORT binpickTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+foreach(layer core cloud stages)
+  file(GLOB headers ${PROJECT_SOURCE_DIR}/${layer}/*.hpp)
+  install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/binpick/${layer} COMPONENT dev)
+endforeach()
 install(EXPORT binpickTargets NAMESPACE binpick:: DESTINATION ${BINPICK_INSTALL_CMAKEDIR}
         COMPONENT dev)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/binpickConfig.cmake.in
@@ -138,6 +137,6 @@ set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
   "libpcl-dev (>= 1.13), libeigen3-dev, libtbb-dev, libyaml-cpp-dev, nlohmann-json3-dev")
 set(CPACK_DEBIAN_DEV_DESCRIPTION
   "binpick localization stages (static libraries, headers, CMake package)
-binpick_core and binpick_stages for applications that embed the localization pipeline:
+binpick_core, binpick_cloud and binpick_stages for applications that embed the localization pipeline:
 find_package(binpick) and link binpick::binpick_stages.")
 include(CPack)

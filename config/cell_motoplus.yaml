@@ -1,7 +1,7 @@
 # binpick cell: a synthetic bin and the robot behind the line protocol: the controller
-# simulator on this machine (`build/binpick-controller-sim`, listening on 127.0.0.1:11000) or
-# a real FS100 running the MotoPlus application (set robot.host). `kind: hses` with
-# `binpick-controller-sim --hses-only` drives the BINPICK job over HSES instead.
+# simulator on this machine (`build/tools/controller_sim/binpick-controller-sim`, listening on
+# 127.0.0.1:11000) or a real FS100 running the MotoPlus application (set robot.host).
+# `kind: hses` with `binpick-controller-sim --hses-only` drives the BINPICK job over HSES instead.
 base: cell_sim.yaml
 robot:
   kind: motoplus

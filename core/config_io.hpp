@@ -171,18 +171,21 @@ class MarkdownWriter {
   std::string prefix_;
 };
 
-/// Loads a described struct from a YAML file (missing keys keep their defaults).
-template <class C>
-C loadConfigFile(const std::string& file) {
-  YAML::Node root;
+/// Parses a YAML file; a file that cannot be read or parsed is a ConfigError naming it.
+inline YAML::Node loadYamlFile(const std::string& file) {
   try {
-    root = YAML::LoadFile(file);
+    return YAML::LoadFile(file);
   } catch (const YAML::BadFile&) {
     throw ConfigError("cannot read config file '" + file + "'");
   } catch (const YAML::Exception& e) {
     throw ConfigError("config file '" + file + "': " + e.what());
   }
-  C c;
+}
+
+/// Sets the described keys of `c` that `root` gives (the others keep their values); an unknown
+/// key or a bad value is a ConfigError prefixed with `file`.
+template <class C>
+void applyConfig(const YAML::Node& root, C& c, const std::string& file) {
   try {
     YamlLoader loader(root, "");
     describe(loader, c);
@@ -190,6 +193,13 @@ C loadConfigFile(const std::string& file) {
   } catch (const ConfigError& e) {
     throw ConfigError(file + ": " + e.what());
   }
+}
+
+/// Loads a described struct from a YAML file (missing keys keep their defaults).
+template <class C>
+C loadConfigFile(const std::string& file) {
+  C c;
+  applyConfig(loadYamlFile(file), c, file);
   return c;
 }
 

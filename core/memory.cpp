@@ -1,4 +1,4 @@
-#include "binpick/memory.hpp"
+#include "core/memory.hpp"
 
 #include <cstdlib>  // defines __GLIBC__ on glibc systems
 #if defined(__GLIBC__)

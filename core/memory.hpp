@@ -9,10 +9,10 @@ namespace binpick {
 /// frame's clouds, trees and buffers) freshly and unmaps it at free(), and trims the heap top
 /// above 128 KiB; each frame then pays a page fault for every 4 KiB it touches again. Here the
 /// threshold is glibc's largest (32 MiB; the camera's full frame is above it and still mapped
-/// once per frame) and the heap is trimmed only above 1 GiB. Measured on a full 1920x1200 frame
-/// (bench/RESULTS.md): copies and the outlier filter's k-d tree got 100-150 ms faster. The
-/// memory held is the largest frame's working set, which the process needs again for the next
-/// frame anyway. Call once at start, before the threads; no effect without glibc.
+/// once per frame) and the heap is trimmed only above 1 GiB, so copies and the outlier filter's
+/// k-d tree reuse pages already mapped (measured: bench/RESULTS.md). The memory held is the
+/// largest frame's working set, which the process needs again for the next frame anyway. Call
+/// once at start, before the threads; no effect without glibc.
 void keepFreedMemory();
 
 }  // namespace binpick

@@ -1,4 +1,4 @@
-#include "binpick/pose.hpp"
+#include "core/pose.hpp"
 
 #include <Eigen/SVD>
 
@@ -23,6 +23,10 @@ Eigen::Isometry3d composeDetection(const Eigen::Isometry3d& T_icp,
 Eigen::Isometry3d pickInRobotBase(const Eigen::Isometry3d& T_rob_cam, const Eigen::Isometry3d& T,
                                   const Eigen::Isometry3d& T_cam_ref) {
   return T_rob_cam * T * T_cam_ref;  // eq. 19
+}
+
+Eigen::Isometry3d pickPose(const PickFrames& f, const Eigen::Isometry3d& T_cam_obj) {
+  return pickInRobotBase(f.T_rob_cam, T_cam_obj, cameraFromReference(f.T_rob_cam, f.T_rob_ref));
 }
 
 Eigen::Matrix3d zyxToRotation(const Eigen::Vector3d& rxyz) {

@@ -28,8 +28,19 @@ Eigen::Isometry3d composeDetection(const Eigen::Isometry3d& T_icp,
 Eigen::Isometry3d pickInRobotBase(const Eigen::Isometry3d& T_rob_cam, const Eigen::Isometry3d& T,
                                   const Eigen::Isometry3d& T_cam_ref);
 
+/// The transforms that turn a detection into a pick (thesis sec. 6.3).
+struct PickFrames {
+  Eigen::Isometry3d T_rob_cam = Eigen::Isometry3d::Identity();  ///< hand-eye calibration
+  Eigen::Isometry3d T_rob_ref = Eigen::Isometry3d::Identity();  ///< taught reference pose
+};
+
+/// The pick pose in the robot base for a part at T_cam_obj: eq. 17, then eq. 19. T_cam_obj moves
+/// the model from the pose it was taught in to where it lies now, so the taught TCP moves with it.
+Eigen::Isometry3d pickPose(const PickFrames& frames, const Eigen::Isometry3d& T_cam_obj);
+
 /// A Yaskawa Cartesian position variable: X, Y, Z in 0.001 mm; Rx, Ry, Rz in 0.0001 degree;
-/// R = Rz(rz) * Ry(ry) * Rx(rx) (YASKAWA.md; MotoROS2 MathConstants.h).
+/// R = Rz(rz) * Ry(ry) * Rx(rx) (docs/yaskawa.md "Units and the rotation convention"; MotoROS2
+/// MathConstants.h).
 struct PVar {
   std::int32_t x = 0, y = 0, z = 0;
   std::int32_t rx = 0, ry = 0, rz = 0;

@@ -9,7 +9,7 @@
 #include <mutex>
 #include <vector>
 
-#include "binpick/robot.hpp"
+#include "robot_link/robot.hpp"
 
 namespace binpick {
 

@@ -1,5 +1,7 @@
 #include "robot_link/hses_codec.hpp"
 
+#include "core/pose.hpp"
+
 #include <cmath>
 #include <cstring>
 
@@ -20,17 +22,11 @@ std::uint32_t get32(const std::uint8_t* p) {
   return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
          (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
 }
-bool toI32(double v, std::int32_t& out) {
-  if (!(v > -2147483647.0 && v < 2147483647.0)) return false;  // also false for NaN
-  out = static_cast<std::int32_t>(v < 0 ? v - 0.5 : v + 0.5);
-  return true;
-}
 std::string cstr(const std::uint8_t* p, std::size_t n) {
   std::size_t k = 0;
   while (k < n && p[k] != 0) ++k;
   return std::string(reinterpret_cast<const char*>(p), k);
 }
-constexpr double kDeg = 180.0 / M_PI;
 }  // namespace
 
 const char* toString(DecodeError e) {
@@ -115,39 +111,25 @@ bool decodePosition(const std::uint8_t* buf, std::size_t len, Position& out) {
 }
 
 bool poseToPosition(const Eigen::Isometry3d& T, Position& inout) {
-  const Eigen::Matrix3d R = T.linear();
-  const Eigen::Vector3d p = T.translation();
-  // R = Rz(rz) Ry(ry) Rx(rx): R20 = -sin ry, R21 = cos ry sin rx, R22 = cos ry cos rx,
-  // R10 = sin rz cos ry, R00 = cos rz cos ry.
-  const double cy = std::sqrt(R(0, 0) * R(0, 0) + R(1, 0) * R(1, 0));
-  const double ry = std::atan2(-R(2, 0), cy);
-  double rx, rz;
-  if (cy > 1e-9) {
-    rz = std::atan2(R(1, 0), R(0, 0));
-    rx = std::atan2(R(2, 1), R(2, 2));
-  } else {  // gimbal lock: the whole rotation about x goes into rx (as the host mp* shim)
-    rz = 0.0;
-    rx = std::atan2(-R(1, 2), R(1, 1));
+  PVar v;
+  try {
+    v = poseToPVar(T);  // the PC side's one conversion (core/pose.hpp), gimbal lock included
+  } catch (const std::invalid_argument&) {
+    return false;
   }
   Position q = inout;
-  const double v[6] = {p.x() * 1000.0,  p.y() * 1000.0,  p.z() * 1000.0,
-                       rx * kDeg * 1e4, ry * kDeg * 1e4, rz * kDeg * 1e4};
-  for (int k = 0; k < 6; ++k)
-    if (!toI32(v[k], q.axis[k])) return false;
+  q.axis[0] = v.x;
+  q.axis[1] = v.y;
+  q.axis[2] = v.z;
+  q.axis[3] = v.rx;
+  q.axis[4] = v.ry;
+  q.axis[5] = v.rz;
   inout = q;
   return true;
 }
 
 Eigen::Isometry3d positionToPose(const Position& p) {
-  const double k = 1.0 / (kDeg * 1e4);
-  const double rx = p.axis[3] * k, ry = p.axis[4] * k, rz = p.axis[5] * k;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  T.translation() = Eigen::Vector3d(p.axis[0], p.axis[1], p.axis[2]) / 1000.0;
-  return T;
+  return pvarToPose(PVar{p.axis[0], p.axis[1], p.axis[2], p.axis[3], p.axis[4], p.axis[5]});
 }
 
 bool decodeStatus(const std::vector<std::uint8_t>& d, Status& out) {

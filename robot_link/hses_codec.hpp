@@ -1,8 +1,8 @@
 #pragma once
 /// \file hses_codec.hpp
 /// PC-side encoder/decoder of Yaskawa HSES packets (UDP 10040), byte-exact per
-/// /work/shared/reference/YASKAWA.md "HSES": every field little-endian, 32-byte header,
-/// 52-byte position block. Pure functions; no sockets.
+/// docs/yaskawa.md "HSES: the High Speed Ethernet Server": every field little-endian, 32-byte
+/// header, 52-byte position block. Pure functions; no sockets.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -20,7 +20,7 @@ constexpr std::size_t kAlarmSize = 60;
 constexpr std::uint8_t kDivisionRobot = 1;
 constexpr std::uint32_t kBlockAnswer = 0x80000000u;
 
-/// Commands and services named in YASKAWA.md.
+/// Commands and services named in docs/yaskawa.md ("Commands", "Services").
 enum Command : std::uint16_t {
   kCmdAlarm = 0x70,
   kCmdStatus = 0x72,
@@ -86,11 +86,11 @@ struct Position {
 std::array<std::uint8_t, kPositionSize> encodePosition(const Position& p);
 bool decodePosition(const std::uint8_t* buf, std::size_t len, Position& out);
 
-/// Pose (mm) -> X Y Z (um) and Rx Ry Rz (0.0001 deg) with R = Rz*Ry*Rx, rounded half away
-/// from zero like mpFrameToZYXeuler; type/tool/user/figure/external axes kept from `inout`.
-/// False when a value does not fit an i32 or is not finite.
+/// Pose (mm) -> the position variable of poseToPVar (core/pose.hpp: X Y Z in 0.001 mm, Rx Ry Rz
+/// in 0.0001 deg, R = Rz*Ry*Rx, its gimbal-lock rule); type/tool/user/figure/external axes kept
+/// from `inout`. False when a value does not fit an i32 or is not finite.
 bool poseToPosition(const Eigen::Isometry3d& T_mm, Position& inout);
-/// The inverse (mm, R = Rz*Ry*Rx).
+/// The inverse: pvarToPose of the first six axes.
 Eigen::Isometry3d positionToPose(const Position& p);
 
 /// 0x72 status: two u32 words (fs100.py get_status bit meanings).

@@ -10,7 +10,7 @@
 #include <memory>
 #include <string>
 
-#include "binpick/robot.hpp"
+#include "robot_link/robot.hpp"
 #include "robot_link/hses_codec.hpp"
 #include "robot_link/robot_link_config.hpp"
 

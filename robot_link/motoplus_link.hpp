@@ -15,7 +15,7 @@
 #include <memory>
 #include <string>
 
-#include "binpick/robot.hpp"
+#include "robot_link/robot.hpp"
 #include "robot_link/robot_link_config.hpp"
 
 namespace binpick {

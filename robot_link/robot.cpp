@@ -1,4 +1,4 @@
-#include "binpick/robot.hpp"
+#include "robot_link/robot.hpp"
 
 #include <stdexcept>
 

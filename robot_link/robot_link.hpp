@@ -4,7 +4,7 @@
 
 #include <memory>
 
-#include "binpick/robot.hpp"
+#include "robot_link/robot.hpp"
 #include "robot_link/robot_link_config.hpp"
 
 namespace binpick {

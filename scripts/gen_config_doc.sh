@@ -4,7 +4,7 @@
 #   scripts/gen_config_doc.sh [path/to/binpick]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin="${1:-build/binpick}"
+bin="${1:-build/tools/binpick}"
 {
   cat docs/configuration.head.md
   "$bin" config --markdown

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The packaging phase of the test command (issue 7), as root (or via sudo):
+# The packaging phase of the test command, as root (or via sudo):
 #   1. builds binpick_<version>_amd64.deb and binpick-dev_<version>_amd64.deb from the Release
 #      tree in build/ (cpack reuses its objects) and checks their control data: Depends with
 #      runtime packages only, /etc/binpick/cell.yaml a conffile, the maintainer scripts;
@@ -86,8 +86,8 @@ for f in ./usr/bin/binpick ./usr/bin/binpick-controller-sim ./lib/systemd/system
 done
 if grep -E '\./usr/(include|lib/cmake)' "$work/contents"; then fail "headers or CMake files in the runtime package"; fi
 dpkg-deb -c "$devdeb" > "$work/devcontents"
-for f in ./usr/lib/cmake/binpick/binpickConfig.cmake ./usr/include/stages/localize.hpp \
-         ./usr/include/binpick/types.hpp ./usr/lib/libbinpick_stages.a; do
+for f in ./usr/lib/cmake/binpick/binpickConfig.cmake ./usr/include/binpick/stages/localize.hpp \
+         ./usr/include/binpick/cloud/types.hpp ./usr/lib/libbinpick_stages.a; do
   grep -q " $f\$" "$work/devcontents" || fail "$devdeb lacks $f"
 done
 
@@ -169,7 +169,7 @@ target_compile_features(consumer PRIVATE cxx_std_17)
 target_link_libraries(consumer PRIVATE binpick::binpick_stages)
 EOF
 cat > "$work/consumer/main.cpp" <<'EOF'
-#include <binpick/pose.hpp>
+#include <core/pose.hpp>
 #include <cstdio>
 int main() {
   binpick::PVar p;

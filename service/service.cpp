@@ -1,7 +1,7 @@
 /// \file service.cpp
 /// HTTP status endpoint (with the status page of status_page.cpp) and systemd notifications.
 
-#include "binpick/service.hpp"
+#include "service/service.hpp"
 
 #include <httplib.h>
 

@@ -5,7 +5,7 @@
 /// inline SVG. Data attributes (data-loaded, data-points, data-polls) let a headless browser
 /// test check what the page really showed.
 
-#include "binpick/service.hpp"
+#include "service/service.hpp"
 
 namespace binpick {
 

@@ -3,7 +3,7 @@
 /// and a z-buffer renderer with exact per-pixel ray-plane depth, grazing-angle dropouts and
 /// Gaussian range noise.
 
-#include "stages/synth.hpp"
+#include "sim/synth.hpp"
 
 #include <pcl/surface/convex_hull.h>
 
@@ -16,8 +16,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "binpick/mesh.hpp"
-#include "stages/raster.hpp"
+#include "cloud/mesh.hpp"
+#include "cloud/raster.hpp"
 
 namespace binpick {
 namespace {

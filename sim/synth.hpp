@@ -4,7 +4,7 @@
 /// looks straight down into a bin with a floor and four walls; identical parts lie in resting
 /// poses, stacked without interpenetration; a z-buffer makes occlusion real.
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 #include <cstdint>
 #include <filesystem>

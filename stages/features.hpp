@@ -3,7 +3,7 @@
 /// Local surface description (thesis sec. 6.1, steps 7-9): normals, keypoints, BOARD local
 /// reference frames and SHOT descriptors.
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 #include <pcl/point_types.h>
 

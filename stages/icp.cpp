@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "binpick/pose.hpp"
+#include "core/pose.hpp"
 #include "stages/refine.hpp"
 
 namespace binpick {
@@ -61,9 +61,9 @@ namespace {
 /// behind another part of the model (the inside of an L shades itself, and a shaded point would
 /// pull the model onto the face in front of it): for a mesh model the mesh rendered at T
 /// (visibleOnMesh), otherwise an orthographic z-buffer along the ray to the part's centre. The
-/// z-buffer's 3 mm cells hide a band of up to a cell beside each occluding edge, and the deeper
-/// points of each cell on a steep face; on the suites (bench/RESULTS.md) the render brought the
-/// median error of the correct poses from 0.21-0.28 mm to 0.16-0.21 mm.
+/// z-buffer's cells (icp.visibility_cell_mm) hide a band of up to a cell beside each occluding
+/// edge, and the deeper points of each cell on a steep face, whose pull the pose then lacks; the
+/// render, exact to half a pixel, keeps them, and so settles the pose more precisely.
 struct Oriented {
   std::vector<Eigen::Vector3d> p, n;
   std::size_t size() const { return p.size(); }

@@ -1,13 +1,19 @@
 #pragma once
 /// \file localize.hpp
 /// The whole localization (thesis sec. 6.1, steps 3-13) as one call over the stages, plus the
-/// ranking step: detections best first, duplicates (two hypotheses on one part) merged.
+/// ranking step: detections best first, duplicates (two hypotheses on one part) merged. Its
+/// configuration, and the steps a caller may run one by one (prepareScene, searchCluster,
+/// gatherDetections). The result types are in detection.hpp, the region search in
+/// region_search.hpp, the ranking in rank.hpp; all three are included here.
 
+#include "stages/detection.hpp"
 #include "stages/features.hpp"
 #include "stages/matching.hpp"
 #include "stages/model.hpp"
 #include "stages/preprocess.hpp"
+#include "stages/rank.hpp"
 #include "stages/refine.hpp"
+#include "stages/region_search.hpp"
 #include "stages/verify.hpp"
 
 #include <optional>
@@ -25,35 +31,6 @@ void describe(V& v, VoxelConfig& c) {
   v("leaf_mm", c.leaf_mm, "mm", "voxel grid leaf after cropping; 0 keeps every point (thesis)");
 }
 CloudPtr downsampleVoxel(const Cloud& in, const VoxelConfig& config);
-
-/// Step 14 (ranking): best score first; a detection whose model centre lies within
-/// merge_fraction * diameter of a better one is the same part and is merged into it. When a
-/// merged rival scores nearly as well with a clearly different rotation (an L seen from the
-/// side it shares with its mirror pose, say), the part is ambiguous and rejected: better no
-/// pick than a wrong one.
-struct RankConfig {
-  double merge_fraction = 0.3;
-  int max_detections = 50;
-  double ambiguity_ratio = 0.8;     ///< a rival pose on the same part scoring this close ...
-  double ambiguity_deg = 10.0;      ///< ... and this far off in rotation makes a part ambiguous
-  double max_interpenetration = 1.0;  ///< of a detection's surface inside another's; 1: no test
-  double interpenetration_mm = 1.5;   ///< inside: deeper than this below the other's surface
-};
-template <class V>
-void describe(V& v, RankConfig& c) {
-  v("merge_fraction", c.merge_fraction, "", "duplicates: centres closer than this x diameter");
-  v("max_detections", c.max_detections, "", "report at most this many accepted detections");
-  v("ambiguity_ratio", c.ambiguity_ratio, "",
-    "reject a part when a rival pose on it scores at least this fraction of the best");
-  v("ambiguity_deg", c.ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
-  v("max_interpenetration", c.max_interpenetration, "",
-    "two accepted detections whose parts would overlap, one with more than this fraction of its "
-    "surface inside the other (rigid parts cannot): the weaker one is rejected, or both when it "
-    "scores at least ambiguity_ratio of the other; 1 disables");
-  v("interpenetration_mm", c.interpenetration_mm, "mm",
-    "a surface point counts as inside another part when it lies deeper than this below its "
-    "surface");
-}
 
 /// Which matcher produces the pose hypotheses of a cluster.
 struct MatcherConfig {
@@ -119,54 +96,6 @@ void describe(V& v, LocalizeConfig& c) {
   v.section("model", c.model, "model preparation");
 }
 
-struct Detection {
-  Eigen::Isometry3d T_cam_obj = Eigen::Isometry3d::Identity();  ///< T (eq. 18), model -> camera
-  Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();     ///< Hough hypothesis
-  Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();      ///< ICP correction
-  double score = 0, inlier_fraction = 0, coverage = 0, rmse_mm = 0;
-  int supported = 0, violated = 0, occluded = 0, judged = 0;  ///< verification counts
-  int correspondences = 0;   ///< votes of the Hough bin
-  int cluster = -1;
-  bool accepted = false;
-  bool refined = false;      ///< its own ICP converged (not a duplicate of another's result)
-  bool verified = false;     ///< ... and passed verification (ranking may still reject it)
-  bool rescued = false;      ///< passed only after the polish (a near miss or a rival)
-  bool coarse_only = false;  ///< stopped after the coarse ICP pass (T_cam_obj: where it ended)
-  std::string reason;        ///< why rejected / merged
-};
-
-struct StageTiming {
-  std::string stage;
-  double ms = 0;
-};
-
-struct LocalizeResult {
-  std::vector<Detection> detections;   ///< accepted, best first, duplicates merged
-  std::vector<Detection> rejected;     ///< failed verification or merged
-  std::vector<StageTiming> timings;    ///< in pipeline order, summed over clusters
-  std::string reason;                  ///< why there is nothing (empty input, no clusters...)
-  std::size_t input_points = 0, preprocessed_points = 0, clusters = 0, hypotheses = 0;
-  std::size_t scene_keypoints = 0;   ///< with a finite descriptor, over all clusters
-  std::size_t matches = 0;           ///< descriptor correspondences, over all clusters
-  double wall_ms = 0;                ///< elapsed, start to end (stages of parallel clusters overlap)
-  double total_ms() const;           ///< sum of the stage timings (CPU-side work; >= wall_ms when parallel)
-};
-
-/// Steps 3-6 of one scene, shared read-only by the searches of its clusters.
-struct PreparedScene {
-  std::vector<CloudPtr> clusters;   ///< step 6, each searched on its own
-  SceneView view;                   ///< for verification (whole filtered scene)
-  CloudPtr searched;                ///< after plane removal (clusters' source): the residual
-                                    ///< search and the polish (icp.polish_on_scene)
-  CloudPtr dropped;                 ///< what outlier removal dropped, off the removed planes
-                                    ///< (icp.polish_unfiltered_final; null when unused)
-  std::vector<pcl::Indices> cluster_indices;  ///< each cluster's points in `searched`
-  std::optional<Intrinsics> grid;   ///< of the camera grid the points came from (subsampled):
-                                    ///< clusters and normals search its pixel windows
-  std::vector<StageTiming> timings;
-  std::string reason;               ///< non-empty when there is nothing to search
-  std::size_t input_points = 0, preprocessed_points = 0;
-};
 /// Crop, voxel, outliers, planes, clusters and the verification view (and, for the polish,
 /// what the outlier filter dropped off the planes: icp.polish_unfiltered_final). Never throws on
 /// bad clouds: empty or all-NaN input gives no clusters and a reason.
@@ -175,32 +104,8 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
 
 /// Steps 7-13 on one cluster: normals, hypotheses (SHOT + Hough or PPF), ICP, verification.
 /// Independent per cluster: the cell runs the clusters of a frame in parallel.
-struct ClusterSearch {
-  std::vector<Detection> accepted, rejected;
-  ScenePatch patch;                 ///< the cluster's kd-tree, reused by the polish when it
-                                    ///< searches the region (icp.polish_on_scene: false)
-  NormalCloudPtr normals;           ///< the cluster's normals, reused by the residual search
-  std::vector<StageTiming> timings;
-  std::size_t hypotheses = 0, scene_keypoints = 0, matches = 0;
-};
 ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, const Model& model,
                             const LocalizeConfig& config);
-/// The normals of every point of `scene.searched` (the residual search's region, and the
-/// polish's with icp.polish_on_scene) from those the
-/// cluster searches computed, the points in no cluster (fragments, parts too large) estimated on
-/// their own; nullptr when that would not give the normals of the whole cloud. It does when the
-/// normals' neighbourhood (a radius) is no wider than the clusters' tolerance: a point's
-/// neighbours then lie in its own cluster, are summed in the same (index) order, and so give
-/// the same normal.
-NormalCloudPtr searchedNormals(const PreparedScene& scene,
-                               const std::vector<ClusterSearch>& searches,
-                               const LocalizeConfig& config);
-
-/// The indices of the points of `scene` farther than radius_mm from the model surface
-/// (model.verify_points) of every detection in `accepted`: what they leave unexplained, in
-/// order. Non-finite points are left out.
-pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>& accepted,
-                               const Model& model, double radius_mm);
 
 /// Step 14 and the polish: with matcher.residual_hypotheses, first searches the points the
 /// clusters' detections leave unexplained as one more region; then ranks and merges the
@@ -212,7 +117,8 @@ pcl::Indices unexplainedPoints(const Cloud& scene, const std::vector<Detection>&
 /// icp.rival_coverage_ratio, so is the best rival of each accepted detection (on the same part,
 /// turned more than rank.ambiguity_deg, failed verification, covering at least that ratio of the
 /// detection's coverage). Those that pass are ranked with the others, so the better of a detection
-/// and its rival is kept.
+/// and its rival is kept. The steps: searchResidual (region_search.hpp), rankDetections
+/// (rank.hpp), polishDetections (polish.hpp).
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config);
 
@@ -222,9 +128,5 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
 LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
                         const LocalizeConfig& config,
                         std::optional<Intrinsics> intrinsics = std::nullopt);
-
-/// The ranking step alone (sorted, merged), exposed for tests and the cell's pick choice.
-void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& rejected,
-                    const Model& model, const RankConfig& config);
 
 }  // namespace binpick

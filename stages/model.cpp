@@ -12,7 +12,8 @@
 #include <vector>
 
 #include "stages/localize.hpp"
-#include "stages/raster.hpp"
+#include "cloud/mesh.hpp"
+#include "cloud/raster.hpp"
 
 namespace binpick {
 
@@ -119,6 +120,58 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
                                 "' yields no SHOT descriptors: check its units and shot radii");
   m.index = buildDescriptorIndex(m.features);
   return m;
+}
+
+void samplePolishPoints(Model& m, const Mesh& mesh, const LocalizeConfig& config) {
+  const double spacing = config.model.sample_spacing_mm;
+  const double polish = config.model.polish_spacing_mm;
+  if (polish > 0 && polish < spacing && config.icp.polish_iterations > 0) {
+    const double area = meshArea(mesh);
+    // The polish's sample: four random points per polish_spacing^2, thinned to the one
+    // nearest each voxel's centre. A random sample alone is clumpy, and clumps at the edges of
+    // a face bias the polish: the pose along a face rests on the points at its edges.
+    const auto dense = static_cast<std::size_t>(
+        std::clamp(4.0 * area / (polish * polish), 100.0,
+                   4.0 * static_cast<double>(config.model.max_samples)));
+    const SurfaceSample p = sampleSurface(mesh, dense, 2);
+    std::vector<int> keep = voxelSample(*p.points, *p.normals, polish);
+    const double band = config.model.polish_edge_band_mm;
+    const double interior = config.model.polish_interior_spacing_mm;
+    const bool banded_sample = band > 0 && interior > polish;
+    PpfLines own_edges;  // when verification did not need the model's edges
+    if (banded_sample && m.edges.size() == 0)
+      own_edges = modelEdges(*m.points, *m.normals, config.model.verify_spacing_mm,
+                             config.ppf.edge_angle_deg);
+    const PpfLines& edges = m.edges.size() > 0 ? m.edges : own_edges;
+    if (banded_sample && edges.size() > 0) {  // no edges: the even sample
+      // Dense along the edges, sparse inside the faces (model.polish_edge_band_mm): inside a
+      // face the nearest scene point of a model point lies up to half the scene's spacing
+      // along the face, a pull that averages out only over many points, while the pose
+      // along the face rests on the pull of the points at its edges. Fewer interior points
+      // drown that pull less, and the polish runs on fewer points.
+      auto edge_cloud = std::make_shared<Cloud>();
+      for (const auto& e : edges.points)
+        edge_cloud->push_back(Point(static_cast<float>(e.x()), static_cast<float>(e.y()),
+                                    static_cast<float>(e.z())));
+      const PointIndex edge_index(edge_cloud);
+      const auto near_edge = [&](int i) {
+        std::size_t j = 0;
+        double d2 = 0;
+        return edge_index.nearestWithin(
+            (*p.points)[static_cast<std::size_t>(i)].getVector3fMap().cast<double>(),
+            band * band, j, d2);
+      };
+      std::vector<int> banded;
+      for (const int i : keep)
+        if (near_edge(i)) banded.push_back(i);
+      for (const int i : voxelSample(*p.points, *p.normals, interior))
+        if (!near_edge(i)) banded.push_back(i);
+      std::sort(banded.begin(), banded.end());  // the two lists never share a point
+      if (banded.size() >= 10) keep = std::move(banded);
+    }
+    m.polish_points = std::make_shared<Cloud>(*p.points, keep);
+    m.polish_normals = std::make_shared<NormalCloud>(*p.normals, keep);
+  }
 }
 
 pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,

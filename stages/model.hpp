@@ -84,6 +84,16 @@ struct LocalizeConfig;
 Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& normals,
                    const LocalizeConfig& config, std::string name = "model");
 
+/// The polish's surface sample of a mesh model (model.polish_spacing_mm): sets
+/// m.polish_points and m.polish_normals, which polishIcp's point-to-point pass uses, to an even
+/// sample of `mesh` (one point per voxel of polish_spacing_mm), or, with
+/// model.polish_edge_band_mm, to that sample within the band of the model's convex edges and a
+/// sparser one (polish_interior_spacing_mm) elsewhere. `m` is prepareModel's result for a sample
+/// of `mesh` (its edges, or its points and normals to find them). Leaves `m` as it is unless
+/// polish_spacing_mm is above 0 and below sample_spacing_mm and the polish runs
+/// (icp.polish_iterations > 0).
+void samplePolishPoints(Model& m, const Mesh& mesh, const LocalizeConfig& config);
+
 /// The points of a dense surface sample visible from direction `view` (unit, pointing from the
 /// camera into the scene): front-facing and nearest in a z-buffer of `cell_mm` cells.
 pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,

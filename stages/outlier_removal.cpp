@@ -21,9 +21,9 @@ namespace binpick {
 // household environments", sec. 4), with exactly the statistic of PCL's
 // StatisticalOutlierRemoval: each point's mean distance to its mean_k nearest neighbours, and a
 // point is kept when that mean is at most the average over all points plus stddev_mult sample
-// standard deviations. Not PCL's class because its k-d tree queries cost 10 s on a 1920x1200
-// frame (nanoflann: a fraction of that), and its loop is serial; the neighbour searches here run
-// in parallel (each point independent, so the result does not depend on the schedule).
+// standard deviations. Not PCL's class: its k-d tree queries are far slower than nanoflann's
+// on a full camera frame, and its loop is serial; the neighbour searches here run in parallel
+// (each point independent, so the result does not depend on the schedule).
 // A large cloud is split at the median x into two halves whose k-d trees are built at the same
 // time (nanoflann builds one tree on one thread). A point searches its own half, and the other
 // one too when its k-th distance reaches across the split; the two sorted lists then merge into
@@ -184,7 +184,8 @@ std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, 
   st.beyond = beyond.size();
   if (!beyond.empty() && beyond.size() <= 100) {
     // A few sparse points (flying pixels, a lone speck): each against every pixel, which costs
-    // less than building a k-d tree (about 190 ns per point, against 1-2 ns per pair here).
+    // less than building a k-d tree (a pair compared here is far cheaper than a point's share of
+    // building one).
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, beyond.size(), 1),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                         Smallest best(others);

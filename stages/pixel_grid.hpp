@@ -9,13 +9,15 @@
 /// x_q/z_q - x/z = ((x_q - x) z - x (z_q - z)) / (z z_q), whose numerator is at most
 /// r sqrt(x^2 + z^2) (Cauchy-Schwarz), and z_q >= z - r. A window of that size holds every
 /// neighbour, so the searches give exactly what a k-d tree gives, without building one.
+/// Also the grid's own intrinsics, estimated from an organized cloud (estimateIntrinsics).
 
 #include <algorithm>
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <vector>
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 namespace binpick {
 
@@ -90,6 +92,10 @@ class PixelGrid {
   double margin_ = 1.001;  ///< 2 rounding() + 1e-3 (for the rounding of the bound itself)
   bool ok_ = false;
 };
+
+/// Pinhole intrinsics of an organized cloud by least squares on u = fx * x/z + cx (and v), or
+/// nothing when the cloud is unorganized, too sparse, or not a pinhole image (residual > 0.5 px).
+std::optional<Intrinsics> estimateIntrinsics(const Cloud& organized);
 
 /// PixelGrid::nearestK's distances for point i of an organized cloud, which is its own grid
 /// (point (a, b) at index b * width + a, NaN for none), without building a PixelGrid:

@@ -338,8 +338,8 @@ bool MovingNearest::find(std::size_t i, const Eigen::Vector3d& p, std::size_t& i
   }
   // Search: within 1.5 times the radius, or where the nearest cached point now is when farther.
   // A wider search lets an answer serve more rounds, but costs more each time, above all for
-  // the points with nothing near (the pixel windows grow with the square of the bound): on the
-  // full-frame benchmark 1.5 took the ICP passes 8 % less time than 2 (and 1.2 more).
+  // the points with nothing near (the pixel windows grow with the square of the bound): 1.5
+  // weighs the one against the other.
   double bound = 1.5 * radius_;
   if (s.known && s.count > 0) bound = std::max(bound, std::sqrt(static_cast<double>(best)) + slack);
   std::size_t found_index[kCached + 1];

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 namespace binpick {
 
@@ -96,9 +96,9 @@ class MovingNearest {
   std::size_t searches() const { return searches_; }
 
  private:
-  /// Neighbours kept per point. With one kept (and D its second nearest), the full-frame
-  /// benchmark's ICP passes searched 1.46 M times; with 4, 0.77 M, and it ran 5-10 % faster; 8
-  /// and 16 were slower than 1 (each search and each check costs more).
+  /// Neighbours kept per point. More of them let an answer serve longer, so the tree is searched
+  /// less often, but make each search and each check cost more; 4 weighs the one against the
+  /// other.
   static constexpr std::size_t kCached = 4;
   struct State {
     Eigen::Vector3d origin;  ///< where the point was at its last search

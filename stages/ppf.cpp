@@ -385,9 +385,9 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   const std::size_t references = (n + stride - 1) / stride;
   std::vector<std::vector<Vote>> peaks_of(references);
   // The most crowded cells hold the pairs of two points on one flat face: each one fits every
-  // point of every face at every angle. Leaving them out made the voting 26x faster at 960x600
-  // and 13x at full frame, and found more parts on the suites (bench/RESULTS.md); a likely
-  // reason is that their mass buried the peaks of the pairs that span two faces.
+  // point of every face at every angle. Leaving them out (ppf.max_cell_pairs) spares most of the
+  // voting, and their mass would bury the peaks of the pairs that span two faces, which are the
+  // ones that tell the poses apart.
   const std::uint32_t max_cell = config.max_cell_pairs > 0
                                      ? static_cast<std::uint32_t>(config.max_cell_pairs)
                                      : std::numeric_limits<std::uint32_t>::max();

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 #include "stages/matching.hpp"
 
 namespace binpick {

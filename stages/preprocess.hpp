@@ -4,7 +4,7 @@
 /// removal, RANSAC plane removal, Euclidean clustering. Each is a free function over clouds
 /// with a plain config struct; PCL's filter objects stay inside the functions.
 
-#include "binpick/types.hpp"
+#include "cloud/types.hpp"
 
 #include <optional>
 #include <vector>
@@ -13,8 +13,8 @@ namespace binpick {
 
 /// Before step 3 (not in the thesis): keep every f-th pixel of every f-th row of an organized
 /// cloud, as a camera's subsampling mode does, so that a full-resolution frame is searched at the
-/// point spacing the parts need (measured: averaging the block instead found fewer parts on the
-/// full-frame suite, bench/RESULTS.md). f = round(target / the grid's spacing).
+/// point spacing the parts need. Each kept point is one the camera measured: an average of the
+/// block would mix two surfaces at a depth jump. f = round(target / the grid's spacing).
 struct SubsampleConfig {
   double target_spacing_mm = 0.0;  ///< 0: off
 };
@@ -87,8 +87,8 @@ struct GridSearchStats {
 /// distances, but most points search rings of pixels around them (nearestKOnOrganized, whose
 /// bound, PixelGrid's, proves that no point outside the rings can be nearer) and no k-d tree is
 /// built. A point still unsure at `max_half` rings is compared with every point (up to 100 such
-/// points; more share one k-d tree). A grid that fits no pinhole within 4 px (stages/verify.hpp,
-/// estimateIntrinsics) goes to meanNeighbourDistances whole.
+/// points; more share one k-d tree). A grid that fits no pinhole within 4 px
+/// (estimateIntrinsics, stages/pixel_grid.hpp) goes to meanNeighbourDistances whole.
 std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& organized, std::size_t k,
                                                 int max_half = 48,
                                                 GridSearchStats* stats = nullptr);
@@ -124,7 +124,7 @@ struct PlaneRemovalResult {
 /// inliers (PCL's SACSegmentation with optimized coefficients). With `sample_points`, RANSAC
 /// and the fit run on an evenly strided subset and the inliers are then every point within
 /// distance_mm of the fitted plane: the same test PCL applies after its fit, on a plane whose
-/// parameters come from fewer points (the floor's 100 k+ points gain nothing over 20 k).
+/// parameters come from fewer points (a large plane's fit gains nothing from all of them).
 PlaneRemovalResult removePlanes(const Cloud& in, const PlaneConfig& config);
 /// The points of `in` farther than `distance_mm` from every plane (unit normals), in order: the
 /// test removePlanes applies to the points of each plane it removes.

@@ -2,43 +2,9 @@
 
 #include <cmath>
 
-namespace binpick {
+#include "stages/pixel_grid.hpp"
 
-std::optional<Intrinsics> estimateIntrinsics(const Cloud& organized) {
-  if (!organized.isOrganized() || organized.width < 8 || organized.height < 8 ||
-      organized.size() != static_cast<std::size_t>(organized.width) * organized.height)
-    return std::nullopt;  // too small, or its point list does not fill the grid
-  // Least squares for u = fx * (x/z) + cx and v = fy * (y/z) + cy over a grid of valid pixels.
-  const int step = std::max(1, static_cast<int>(std::sqrt(organized.size() / 20000.0)));
-  double su[5] = {0, 0, 0, 0, 0}, sv[5] = {0, 0, 0, 0, 0};  // n, sum a, sum a^2, sum b, sum ab
-  std::vector<Eigen::Vector4d> samples;
-  for (int v = 0; v < static_cast<int>(organized.height); v += step)
-    for (int u = 0; u < static_cast<int>(organized.width); u += step) {
-      const auto& p = organized.at(u, v);
-      if (!pcl::isFinite(p) || p.z <= 0) continue;
-      const double a = p.x / p.z, b = p.y / p.z;
-      su[0] += 1; su[1] += a; su[2] += a * a; su[3] += u; su[4] += a * u;
-      sv[0] += 1; sv[1] += b; sv[2] += b * b; sv[3] += v; sv[4] += b * v;
-      samples.emplace_back(a, b, u, v);
-    }
-  if (samples.size() < 100) return std::nullopt;
-  auto fit = [](const double* s, double& f, double& c) {
-    const double det = s[0] * s[2] - s[1] * s[1];
-    if (std::abs(det) < 1e-12) return false;
-    f = (s[0] * s[4] - s[1] * s[3]) / det;
-    c = (s[3] - f * s[1]) / s[0];
-    return std::isfinite(f) && f > 0;
-  };
-  Intrinsics k;
-  if (!fit(su, k.fx, k.cx) || !fit(sv, k.fy, k.cy)) return std::nullopt;
-  k.width = static_cast<int>(organized.width);
-  k.height = static_cast<int>(organized.height);
-  double worst = 0;
-  for (const auto& s : samples)
-    worst = std::max({worst, std::abs(k.fx * s[0] + k.cx - s[2]), std::abs(k.fy * s[1] + k.cy - s[3])});
-  if (worst > 0.5) return std::nullopt;  // not a pinhole grid: verification falls back to 3D
-  return k;
-}
+namespace binpick {
 
 SceneView makeSceneView(const CloudConstPtr& raw, const CloudConstPtr& preprocessed,
                         std::optional<Intrinsics> intrinsics,

@@ -8,6 +8,7 @@
 /// front of it, or a free-space violation (the camera sees through where the part would be).
 
 #include "stages/model.hpp"
+#include "stages/pixel_grid.hpp"  // estimateIntrinsics, for makeSceneView and verify.hpp's users
 
 #include <pcl/search/kdtree.h>
 
@@ -62,10 +63,6 @@ struct SceneView {
 SceneView makeSceneView(const CloudConstPtr& raw, const CloudConstPtr& preprocessed,
                         std::optional<Intrinsics> intrinsics,
                         const std::vector<Eigen::Vector4d>& planes = {});
-
-/// Pinhole intrinsics of an organized cloud by least squares on u = fx * x/z + cx (and v), or
-/// nothing when the cloud is unorganized, too sparse, or not a pinhole image (residual > 0.5 px).
-std::optional<Intrinsics> estimateIntrinsics(const Cloud& organized);
 
 struct Verification {
   bool accepted = false;

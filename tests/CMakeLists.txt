@@ -1,29 +1,80 @@
+# The GoogleTest suite, one file per unit (test_<layer>_<unit>.cpp or test_<unit>.cpp), and the
+# doc/help checks. Tests may use every layer; support/ holds what several tests share.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# test_<name> from the given sources, linked to the given layers.
+#   binpick_test(NAME SOURCES a.cpp LINK binpick_app ... [PREFIX motoplus.] [TIMEOUT s] [LABELS l])
 function(binpick_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE binpick_app GTest::gtest GTest::gtest_main)
+  cmake_parse_arguments(T "" "PREFIX;TIMEOUT;LABELS" "SOURCES;LINK" ${ARGN})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LINK} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE BINPICK_TEST_DATA_DIR="${BINPICK_DATA_DIR}"
-    BINPICK_BINARY="$<TARGET_FILE:binpick>")
+    BINPICK_BINARY="$<TARGET_FILE:binpick>"
+    BINPICK_SIM_BINARY="$<TARGET_FILE:binpick-controller-sim>"
+    BINPICK_MP_JOBS_DIR="${PROJECT_SOURCE_DIR}/motoplus/jobs"
+    BINPICK_MP_SRC_DIR="${PROJECT_SOURCE_DIR}/motoplus/src")
   binpick_warnings(${name})
-  binpick_use_pch(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} TEST_PREFIX "${T_PREFIX}" DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
 endfunction()
 
-binpick_test(test_pose test_pose.cpp test_config.cpp)
-binpick_test(test_mesh test_mesh.cpp test_synth.cpp)
-binpick_test(test_stages test_stages.cpp test_point_index.cpp)
-binpick_test(test_localize test_localize.cpp)
-binpick_test(test_bad_input test_bad_input.cpp)
-binpick_test(test_cli test_cli.cpp)
+# Localization, synthesis, config, calibration, the CLI.
+binpick_test(test_pose SOURCES test_pose.cpp test_config.cpp LINK binpick_app)
+binpick_test(test_mesh SOURCES test_mesh.cpp test_synth.cpp LINK binpick_app)
+binpick_test(test_stages SOURCES test_stages.cpp test_point_index.cpp LINK binpick_app)
+binpick_test(test_localize SOURCES test_localize.cpp LINK binpick_app)
+binpick_test(test_bad_input SOURCES test_bad_input.cpp LINK binpick_app)
+binpick_test(test_cli SOURCES test_cli.cpp LINK binpick_app)
+binpick_test(test_calibration SOURCES test_calibration.cpp LINK binpick_calib)
+binpick_test(test_teach SOURCES test_teach.cpp LINK binpick_calib)
+foreach(t test_pose test_mesh test_stages test_localize test_bad_input test_cli test_calibration
+          test_teach)
+  binpick_use_pch(${t})
+endforeach()
 add_dependencies(test_cli binpick)
-binpick_test(test_calibration test_calibration.cpp)
-target_link_libraries(test_calibration PRIVATE binpick_calib)
-binpick_test(test_teach test_teach.cpp)
-target_link_libraries(test_teach PRIVATE binpick_calib)
 add_dependencies(test_teach binpick)
-include(${CMAKE_CURRENT_SOURCE_DIR}/cell_tests.cmake)
+
+# The controller application on its host shim, and the simulator.
+set(BINPICK_MP_TESTS
+  test_motoplus_parser test_motoplus_pose test_motoplus_session test_motoplus_hses
+  test_motoplus_jobs test_motoplus_loopback)
+foreach(name ${BINPICK_MP_TESTS})
+  binpick_test(${name} SOURCES ${name}.cpp LINK binpick_controller_sim_core PREFIX "motoplus."
+    TIMEOUT 120)
+endforeach()
+add_custom_target(binpick_motoplus_tests DEPENDS ${BINPICK_MP_TESTS} binpick-controller-sim)
+
+# The PC side of the robot link against the controller application.
+set(BINPICK_RL_TESTS test_robot_link_codec test_robot_link_motoplus test_robot_link_hses)
+foreach(name ${BINPICK_RL_TESTS})
+  binpick_test(${name} SOURCES ${name}.cpp LINK binpick_robot_link binpick_controller_sim_core
+    PREFIX "robot_link." TIMEOUT 60)
+endforeach()
+add_custom_target(binpick_robot_link_tests DEPENDS ${BINPICK_RL_TESTS} binpick-controller-sim)
+
+# The cell, and the status page (label `browser`: a headless Chromium reads it; the Chromium
+# test skips itself only when /usr/bin/chromium is absent).
+binpick_test(test_cell SOURCES test_cell.cpp LINK binpick_app binpick_service
+  binpick_controller_sim_core PkgConfig::HTTPLIB TIMEOUT 120)
+binpick_test(test_cell_run SOURCES test_cell_run.cpp LINK binpick_app binpick_controller_sim_core PkgConfig::HTTPLIB
+  TIMEOUT 120)
+binpick_test(test_status_page SOURCES test_status_page.cpp LINK binpick_app PkgConfig::HTTPLIB
+  TIMEOUT 240 LABELS browser)
+foreach(t test_cell test_cell_run test_status_page)
+  binpick_use_pch(${t})
+endforeach()
+foreach(t ${BINPICK_MP_TESTS} ${BINPICK_RL_TESTS})
+  add_dependencies(${t} binpick-controller-sim)
+endforeach()
+foreach(t test_cell test_cell_run test_status_page)
+  add_dependencies(${t} binpick binpick-controller-sim)
+endforeach()
+
 add_test(NAME Docs.ConfigurationReferenceIsCurrent
   COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick>
     -D HEAD=${PROJECT_SOURCE_DIR}/docs/configuration.head.md
@@ -31,3 +82,24 @@ add_test(NAME Docs.ConfigurationReferenceIsCurrent
 add_test(NAME Cli.EverySubcommandHasHelpWithAnExampleAndVersion
   COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick> -D VERSION=${PROJECT_VERSION}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_help.cmake)
+
+# The layers point down only: a file of a layer that includes a header of a layer above it does
+# not compile. Each probe is a one-line source built (on demand) against one layer; the test
+# passes when the compiler says it cannot find the upper layer's header.
+foreach(pair "core;cloud/types.hpp" "cloud;stages/localize.hpp" "stages;sim/synth.hpp"
+             "stages;cell/cell.hpp" "robot_link;cloud/types.hpp" "cell;app/app_config.hpp"
+             "service;cell/cell.hpp" "app;calib/teach.hpp")
+  list(GET pair 0 layer)
+  list(GET pair 1 header)
+  get_filename_component(upper "${header}" DIRECTORY)
+  set(id "${layer}_${upper}")
+  set(src "${CMAKE_CURRENT_BINARY_DIR}/layer_probes/${id}.cpp")
+  file(WRITE "${src}" "#include \"${header}\"\n")
+  add_library(layer_probe_${id} OBJECT EXCLUDE_FROM_ALL "${src}")
+  target_link_libraries(layer_probe_${id} PRIVATE binpick_${layer})
+  add_test(NAME Layers.${layer}_cannot_include_${upper}
+    COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layer_probe_${id})
+  # One build tool at a time in the build tree.
+  set_tests_properties(Layers.${layer}_cannot_include_${upper} PROPERTIES
+    PASS_REGULAR_EXPRESSION "${header}: No such file or directory" RESOURCE_LOCK build_tree)
+endforeach()

@@ -1,8 +1,8 @@
 // Bad input gets a clear message or an empty result, never a crash (also run under ASan/UBSan).
-#include "binpick/app_config.hpp"
-#include "binpick/cloud_io.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/model_io.hpp"
+#include "app/app_config.hpp"
+#include "cloud/cloud_io.hpp"
+#include "cloud/mesh.hpp"
+#include "app/model_io.hpp"
 
 #include <gtest/gtest.h>
 

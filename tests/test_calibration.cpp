@@ -10,9 +10,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
-#include "binpick/calibration.hpp"
-#include "binpick/pose.hpp"
-#include "binpick/report.hpp"
+#include "calib/calibration.hpp"
+#include "core/pose.hpp"
+#include "app/report.hpp"
 
 using namespace binpick;
 namespace fs = std::filesystem;
@@ -37,7 +37,7 @@ std::string messageOf(const std::function<void()>& f) {
   return "";
 }
 
-/// The thesis' P500 as a frame (YASKAWA.md).
+/// The thesis' P500 as a frame (docs/yaskawa.md "Reference vectors").
 Eigen::Matrix4d p500() {
   Eigen::Matrix4d M;
   M << -0.173616, -0.984814, 0.000089, 513.422, -0.984814, 0.173616, 0.000022, -147.647, -0.000037,
@@ -339,7 +339,7 @@ TEST(PoseFormats, EveryFormatReadsTheThesisP500) {
   const Eigen::Matrix4d want = p500();
   for (const char* f : {"pos01.yaml", "ros_pose_m.yaml", "ros_pose_mm_flat.yaml", "p500.txt",
                         "p500.yaml", "p500_pendant.txt", "matrix.yaml"}) {
-    const Eigen::Isometry3d T = loadRobotPose(calibData(f));
+    const Eigen::Isometry3d T = loadPoseFile(calibData(f));
     EXPECT_LT((T.matrix() - want).cwiseAbs().maxCoeff(), 1e-4) << f << "\n" << T.matrix();
   }
 }
@@ -354,8 +354,8 @@ TEST(PoseFormats, WrittenFormatsReadBack) {
   writePoseRos(dir / "c.yaml", T, false);
   writePosePVar(dir / "d.txt", T);
   for (const char* f : {"a.yaml", "b.yaml", "c.yaml"})
-    EXPECT_LT(errorOf(loadRobotPose(dir / f), T).mm, 1e-6) << f;
-  const Errors e = errorOf(loadRobotPose(dir / "d.txt"), T);  // 1 um, 0.0001 deg
+    EXPECT_LT(errorOf(loadPoseFile(dir / f), T).mm, 1e-6) << f;
+  const Errors e = errorOf(loadPoseFile(dir / "d.txt"), T);  // 1 um, 0.0001 deg
   EXPECT_LT(e.mm, 1e-3);
   EXPECT_LT(e.deg, 1e-4);
   std::ifstream in(dir / "a.yaml");
@@ -365,20 +365,20 @@ TEST(PoseFormats, WrittenFormatsReadBack) {
 }
 
 TEST(PoseFormats, BadFilesAreNamed) {
-  auto msg = messageOf([] { loadRobotPose(calibData("bad_not_rigid.yaml")); });
+  auto msg = messageOf([] { loadPoseFile(calibData("bad_not_rigid.yaml")); });
   EXPECT_NE(msg.find("bad_not_rigid.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("not a rotation"), std::string::npos) << msg;
-  msg = messageOf([] { loadRobotPose(calibData("bad_3x3.yaml")); });
+  msg = messageOf([] { loadPoseFile(calibData("bad_3x3.yaml")); });
   EXPECT_NE(msg.find("expected 4x4"), std::string::npos) << msg;
-  msg = messageOf([] { loadRobotPose(calibData("missing.yaml")); });
+  msg = messageOf([] { loadPoseFile(calibData("missing.yaml")); });
   EXPECT_NE(msg.find("missing.yaml"), std::string::npos) << msg;
   const auto dir = tmpDir("bad");
   std::ofstream(dir / "five.txt") << "1,2,3,4,5\n";
-  msg = messageOf([&] { loadRobotPose(dir / "five.txt"); });
+  msg = messageOf([&] { loadPoseFile(dir / "five.txt"); });
   EXPECT_NE(msg.find("6 values"), std::string::npos) << msg;
   std::ofstream(dir / "q.yaml")
       << "position: {x: 0.5, y: 0, z: 0.2}\norientation: {x: 0, y: 0, z: 0, w: 2}\n";
-  msg = messageOf([&] { loadRobotPose(dir / "q.yaml"); });
+  msg = messageOf([&] { loadPoseFile(dir / "q.yaml"); });
   EXPECT_NE(msg.find("unit length"), std::string::npos) << msg;
 }
 
@@ -413,7 +413,7 @@ TEST(Dataset, RenderedDatasetCalibratesFromEveryFlavour) {
       const Capture cap = loadCapture(s.capture_file, ds.cloud_scale);
       if (!camera && cap.cloud) camera = CameraModel{intrinsicsFromCloud(*cap.cloud), {}};
       std::string reason;
-      const auto o = observe(cap, loadRobotPose(s.pose_file), s.name, cfg, ds.camera, &reason);
+      const auto o = observe(cap, loadPoseFile(s.pose_file), s.name, cfg, ds.camera, &reason);
       ASSERT_TRUE(o) << reason;
       obs.push_back(*o);
     }

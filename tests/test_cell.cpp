@@ -4,12 +4,13 @@
 // config errors naming the key.
 #include <gtest/gtest.h>
 
-#include "binpick/app_config.hpp"
-#include "binpick/camera.hpp"
-#include "binpick/cell.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/service.hpp"
-#include "binpick/sim_robot.hpp"
+#include "app/app_config.hpp"
+#include "cell/camera.hpp"
+#include "cell/cell.hpp"
+#include "support/truth_localizer.hpp"
+#include "cloud/mesh.hpp"
+#include "service/service.hpp"
+#include "cell/sim_robot.hpp"
 
 #include <httplib.h>
 #include <spdlog/sinks/null_sink.h>
@@ -369,7 +370,7 @@ TEST(CellFrames, PickPoseMapsBackToTheDetection) {
   const PickFrames f = resolvePickFrames(CellConfig{});
   Detection d;
   d.T_cam_obj = Eigen::Translation3d(10, -20, 950) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX());
-  const Eigen::Isometry3d back = detectionFromPick(f, pickPose(f, d));
+  const Eigen::Isometry3d back = detectionFromPick(f, pickPose(f, d.T_cam_obj));
   EXPECT_LT((back.matrix() - d.T_cam_obj.matrix()).cwiseAbs().maxCoeff(), 1e-9);
   // the default synthetic cell: camera 1 m above the floor, floor at robot z = -400
   EXPECT_NEAR((f.T_rob_cam * Eigen::Vector3d(0, 0, 1000)).z(), -400.0, 1e-9);

@@ -3,13 +3,14 @@
 // with the real localizer on a small bin.
 #include <gtest/gtest.h>
 
-#include "binpick/app_config.hpp"
-#include "binpick/cell_rig.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/pose.hpp"
+#include "app/app_config.hpp"
+#include "app/cell_rig.hpp"
+#include "support/truth_localizer.hpp"
+#include "cloud/mesh.hpp"
+#include "core/pose.hpp"
 #include "robot_link/robot_link.hpp"
-#include "robot_link/testing/link_test_support.hpp"
-#include "run_process.hpp"
+#include "support/link_test_support.hpp"
+#include "support/run_process.hpp"
 
 #include <httplib.h>
 #include <spdlog/sinks/null_sink.h>

@@ -9,8 +9,8 @@
 #include <tuple>
 #include <utility>
 
-#include "binpick/cloud_io.hpp"
-#include "run_process.hpp"
+#include "cloud/cloud_io.hpp"
+#include "support/run_process.hpp"
 
 using namespace binpick;
 namespace fs = std::filesystem;

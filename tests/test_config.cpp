@@ -4,7 +4,7 @@
 #include <initializer_list>
 #include <sstream>
 
-#include "binpick/app_config.hpp"
+#include "app/app_config.hpp"
 
 using namespace binpick;
 

@@ -7,17 +7,17 @@
 #include <random>
 #include <utility>
 
-#include "binpick/app_config.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/model_io.hpp"
-#include "binpick/pose.hpp"
+#include "app/app_config.hpp"
+#include "cloud/mesh.hpp"
+#include "app/model_io.hpp"
+#include "core/pose.hpp"
 #include "stages/features.hpp"
 #include "stages/localize.hpp"
 #include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
 #include "stages/ppf.hpp"
 #include "stages/refine.hpp"
-#include "stages/synth.hpp"
+#include "sim/synth.hpp"
 
 using namespace binpick;
 

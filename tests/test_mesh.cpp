@@ -2,7 +2,7 @@
 /// Mesh loading, writing, area and surface sampling against the analytic shapes written by
 /// scripts/make_meshes.py (dimensions repeated below; see tests/data/README.md).
 
-#include "binpick/mesh.hpp"
+#include "cloud/mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -68,27 +68,6 @@ std::pair<double, Eigen::Vector3d> volumeCentroid(const Mesh& m) {
   return {vol, c / vol};
 }
 
-/// Point-in-mesh by ray parity (Moller-Trumbore intersections along a fixed skew direction,
-/// chosen so that rays do not run along the axis-aligned faces and edges of the test parts).
-bool insideMesh(const Mesh& m, const Eigen::Vector3d& p) {
-  const Eigen::Vector3d dir = Eigen::Vector3d(0.5773, 0.3141, 0.7071).normalized();
-  int hits = 0;
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d a = m.vertices[t[0]].cast<double>(), b = m.vertices[t[1]].cast<double>(),
-                          c = m.vertices[t[2]].cast<double>();
-    const Eigen::Vector3d e1 = b - a, e2 = c - a, pv = dir.cross(e2);
-    const double det = e1.dot(pv);
-    if (std::abs(det) < 1e-12) continue;
-    const Eigen::Vector3d tv = p - a;
-    const double u = tv.dot(pv) / det;
-    if (u < 0 || u > 1) continue;
-    const Eigen::Vector3d qv = tv.cross(e1);
-    const double v = dir.dot(qv) / det;
-    if (v < 0 || u + v > 1) continue;
-    if (e2.dot(qv) / det > 0) ++hits;
-  }
-  return hits % 2 == 1;
-}
 
 /// Closed and consistently wound: every directed edge (by vertex position, so this does not
 /// depend on whether the reader merged duplicate vertices) has exactly one reverse partner.

@@ -1,5 +1,5 @@
 // HSES packets of the controller simulator (tools/controller_sim/hses.c), byte-exact against
-// the layouts of YASKAWA.md "HSES: the High Speed Ethernet Server".
+// the layouts of docs/yaskawa.md "HSES: the High Speed Ethernet Server".
 #include <gtest/gtest.h>
 
 #include <arpa/inet.h>
@@ -33,7 +33,7 @@ void ascii(Bytes& b, const char* s) {
   while (*s) b.push_back(static_cast<std::uint8_t>(*s++));
 }
 
-// The 32-byte request header exactly as YASKAWA.md lists its fields.
+// The 32-byte request header exactly as docs/yaskawa.md "Request header" lists its fields.
 Bytes request_header(unsigned data_size, unsigned req_id, unsigned cmd, unsigned inst,
                      unsigned attr, unsigned svc) {
   Bytes b;

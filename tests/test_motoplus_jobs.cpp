@@ -1,5 +1,5 @@
-// INFORM jobs of motoplus/jobs: CRLF line endings, JBI section structure (YASKAWA.md "INFORM
-// jobs"), labels and called jobs that exist, and the handshake numbers of bp_config.h.
+// INFORM jobs of motoplus/jobs: CRLF line endings, JBI section structure (docs/yaskawa.md
+// "INFORM jobs"), labels and called jobs that exist, and the handshake numbers of bp_config.h.
 #include <gtest/gtest.h>
 
 #include <dirent.h>

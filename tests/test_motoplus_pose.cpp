@@ -1,5 +1,6 @@
 // Pose conversion of the MotoPlus application (motoplus/src/bp_pose.c) on the host build of the
-// mp ZYX Euler functions, against the two vectors the thesis' controller printed (YASKAWA.md).
+// mp ZYX Euler functions, against the two vectors the thesis' controller printed
+// (docs/yaskawa.md "Reference vectors").
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -23,7 +24,7 @@ MP_P_VAR_BUFF robot_var(long x, long y, long z, long rx, long ry, long rz) {
   return p;
 }
 
-// YASKAWA.md "Two real vectors printed by the thesis' controller"
+// docs/yaskawa.md "Reference vectors"
 const double kP500Matrix[12] = {-0.173616, -0.984814, 0.000089, 513.422,
                                 -0.984814, 0.173616,  0.000022, -147.647,
                                 -0.000037, -0.000084, -1.000000, -445.163};
@@ -60,7 +61,7 @@ TEST(MpPose, ThesisPickVariableToMatrix) {
   MP_P_VAR_BUFF p = robot_var(kPick[0], kPick[1], kPick[2], kPick[3], kPick[4], kPick[5]);
   double m[12];
   ASSERT_EQ(bpPVarToMatrix(&p, m), OK);
-  // the ICP matrix is orthonormal only to about 1e-5 (YASKAWA.md): entries within 1e-4
+  // the ICP matrix is orthonormal only to about 1e-5 (docs/yaskawa.md): entries within 1e-4
   for (int k = 0; k < 12; ++k) {
     const double tol = (k % 4 == 3) ? 0.001 : 1e-4;
     EXPECT_NEAR(m[k], kPickMatrix[k], tol) << "entry " << k;

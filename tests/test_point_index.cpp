@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-#include "binpick/memory.hpp"
+#include "core/memory.hpp"
 #include "stages/point_index.hpp"
 
 #if defined(__GLIBC__)

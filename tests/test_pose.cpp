@@ -1,5 +1,5 @@
 // Pose conventions, the thesis' chain (eqs. 17-19) and Yaskawa position variables.
-#include "binpick/pose.hpp"
+#include "core/pose.hpp"
 
 #include <gtest/gtest.h>
 
@@ -138,7 +138,7 @@ TEST(Rotation, NearestRotationIsOrthonormal) {
 }
 
 // Pose files for --hand-eye / --reference and the pick pose of a detection.
-#include "binpick/report.hpp"
+#include "app/report.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -161,7 +161,7 @@ TEST(PoseFiles, MatrixAndPVarFormsAndErrors) {
   EXPECT_NEAR(T_rob_ref.translation().x(), 500.0, 1e-9);
   // A detection at identity picks exactly the taught pose (eqs. 17 and 19).
   Detection d;
-  const auto pick = pickPose(PickFrames{T_rob_cam, T_rob_ref}, d);
+  const auto pick = pickPose(PickFrames{T_rob_cam, T_rob_ref}, d.T_cam_obj);
   EXPECT_TRUE(pick.isApprox(T_rob_ref, 1e-12));
   const auto bad = writeTemp("binpick_bad.yaml", "T_rob_cam: [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n");
   try {

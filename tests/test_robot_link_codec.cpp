@@ -1,12 +1,13 @@
-// Pure parts of robot_link/: HSES codec byte-exact against YASKAWA.md (cross-checked with the
-// simulator's C codec), robot units, the line protocol formatter/parser (cross-checked with
+// Pure parts of robot_link/: HSES codec byte-exact against docs/yaskawa.md (cross-checked with
+// the simulator's C codec), robot units, the line protocol formatter/parser (cross-checked with
 // the controller's parser), the PC pose check, the config description and the factory.
 #include <gtest/gtest.h>
 
 #include <clocale>
 #include <random>
 
-#include "binpick/config_io.hpp"
+#include "core/config_io.hpp"
+#include "core/pose.hpp"
 #include "robot_link/hses_codec.hpp"
 #include "robot_link/line_protocol.hpp"
 #include "robot_link/pose_check.hpp"
@@ -120,7 +121,7 @@ TEST(HsesCodec, AnswersWithAndWithoutErrorStatus) {
   EXPECT_EQ(a.status, 0);
   EXPECT_EQ(a.data, Bytes{3});
   n = hses_encode_answer(buf, sizeof(buf), &rq, 0x1F, 0xB001, nullptr, 0);
-  // bytes 24..31 of an error answer, per YASKAWA.md
+  // bytes 24..31 of an error answer, per docs/yaskawa.md "Answer header"
   EXPECT_EQ(Bytes(buf + 24, buf + 32), (Bytes{0x8E, 0x1F, 0x01, 0x00, 0x01, 0xB0, 0x00, 0x00}));
   ASSERT_EQ(hses::decodeAnswer(buf, n, a), hses::DecodeError::None);
   EXPECT_EQ(a.status, 0x1F);
@@ -179,7 +180,8 @@ TEST(HsesCodec, StatusAndAlarmBlocks) {
 // ------------------------------------------------------------------------------ robot units
 
 TEST(HsesUnits, ThesisVectors) {
-  // P500 as printed by the thesis' controller (YASKAWA.md): matches to every printed digit
+  // P500 as printed by the thesis' controller (docs/yaskawa.md "Reference vectors"): matches to
+  // every printed digit
   const double p500[12] = {-0.173616, -0.984814, 0.000089,  513.422,   -0.984814, 0.173616,
                            0.000022,  -147.647,  -0.000037, -0.000084, -1.000000, -445.163};
   hses::Position p;
@@ -239,6 +241,49 @@ TEST(HsesUnits, SameAsTheControllersZyxConversion) {
   Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
   far.translation().x() = 3e6;  // 3 km does not fit the i32 in um
   EXPECT_FALSE(hses::poseToPosition(far, p));
+}
+
+// At and near Ry = +-90 deg the decomposition is ill-conditioned and a convention decides which of
+// Rx and Rz carries the rotation about the vertical. The pose `binpick pose` prints
+// (poseToPVar), the one the cell writes over HSES (poseToPosition) and the controller's own
+// (mpFrameToZYXeuler, motoplus/host) must be the same position variable.
+TEST(HsesUnits, GimbalLockIsOneRuleOnThePcAndTheController) {
+  int at_lock = 0;
+  for (const double ry_deg : {90.0, -90.0, 89.99999, -89.99999, 89.9999, -89.9999, 89.99, -89.99}) {
+    for (const double rx_deg : {0.0, 35.0, -120.0, 179.0}) {
+      for (const double rz_deg : {0.0, 12.5, -75.0, 160.0}) {
+        Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+        T.linear() = zyxToRotation(Eigen::Vector3d(deg2rad(rx_deg), deg2rad(ry_deg), deg2rad(rz_deg)));
+        T.translation() = Eigen::Vector3d(512.25, -147.5, 445.125);
+        const PVar pc = poseToPVar(T);
+        hses::Position wire;
+        ASSERT_TRUE(hses::poseToPosition(T, wire));
+        MP_FRAME f;
+        f.nx = T(0, 0), f.ox = T(0, 1), f.ax = T(0, 2), f.px = T(0, 3) * 1000.0;
+        f.ny = T(1, 0), f.oy = T(1, 1), f.ay = T(1, 2), f.py = T(1, 3) * 1000.0;
+        f.nz = T(2, 0), f.oz = T(2, 1), f.az = T(2, 2), f.pz = T(2, 3) * 1000.0;
+        MP_COORD c{};
+        ASSERT_EQ(mpFrameToZYXeuler(&f, &c), 0);
+        const std::int32_t mine[6] = {pc.x, pc.y, pc.z, pc.rx, pc.ry, pc.rz};
+        const long theirs[6] = {c.x, c.y, c.z, c.rx, c.ry, c.rz};
+        for (int a = 0; a < 6; ++a) {
+          EXPECT_EQ(wire.axis[a], mine[a]) << "HSES vs binpick pose, Ry " << ry_deg << " axis " << a;
+          // The SVD projection of poseToPVar may move a value across a rounding boundary.
+          EXPECT_LE(std::abs(theirs[a] - mine[a]), 1)
+              << "controller vs PC, Ry " << ry_deg << " Rx " << rx_deg << " Rz " << rz_deg
+              << " axis " << a;
+        }
+        if (pc.rx == 0 && std::abs(std::abs(ry_deg) - 90.0) < 1e-9) ++at_lock;
+        // Whatever the split, the position variable is the same frame.
+        EXPECT_LT(rotationDistance(T, pvarToPose(pc)), deg2rad(2e-4)) << "Ry " << ry_deg;
+        MP_FRAME g;
+        MP_COORD back{c};
+        ASSERT_EQ(mpZYXeulerToFrame(&back, &g), 0);
+        EXPECT_LT(std::abs(g.oy - T(1, 1)) + std::abs(g.ox - T(0, 1)) + std::abs(g.nz - T(2, 0)), 1e-5);
+      }
+    }
+  }
+  EXPECT_EQ(at_lock, 2 * 4 * 4) << "at Ry = +-90 deg every decomposition puts the rotation in Rz";
 }
 
 // ------------------------------------------------------------------------------ line protocol

@@ -9,7 +9,7 @@
 #include "job_runner.hpp"
 #include "robot_link/hses_link.hpp"
 #include "robot_link/robot_link.hpp"
-#include "robot_link/testing/link_test_support.hpp"
+#include "support/link_test_support.hpp"
 #include "sim_controller.hpp"
 
 extern "C" {
@@ -78,7 +78,8 @@ TEST_F(HsesSim, FullCycleWritesTheThesisPickIntoP501AndP502) {
   Recorder rec;
   link->setListener(rec.listener());
   ASSERT_TRUE(waitUntil([&] { return link->ready(); }, 1s)) << link->describeState();
-  // the thesis' ICP pick (YASKAWA.md) -> X=647683 Y=-545 Z=-444563 Rx=-1561878 Ry=48306 Rz=-1340989
+  // the thesis' ICP pick (docs/yaskawa.md "Reference vectors")
+  // -> X=647683 Y=-545 Z=-444563 Rx=-1561878 Ry=48306 Rz=-1340989
   PickRequest r;
   r.id = 7;
   r.T_rob_pick.linear() << -0.693440, -0.633349, 0.343557, -0.715602, 0.661083, -0.225637,

@@ -7,7 +7,7 @@
 #include "robot_link/line_protocol.hpp"
 #include "robot_link/motoplus_link.hpp"
 #include "robot_link/robot_link.hpp"
-#include "robot_link/testing/link_test_support.hpp"
+#include "support/link_test_support.hpp"
 
 namespace {
 

@@ -6,8 +6,8 @@
 #include <map>
 #include <random>
 
-#include "binpick/mesh.hpp"
-#include "binpick/pose.hpp"
+#include "cloud/mesh.hpp"
+#include "core/pose.hpp"
 #include "stages/localize.hpp"
 
 using namespace binpick;

@@ -4,8 +4,8 @@
 // colour, the plots, all changing as frames come in.
 #include <gtest/gtest.h>
 
-#include "binpick/app_config.hpp"
-#include "run_process.hpp"
+#include "app/app_config.hpp"
+#include "support/run_process.hpp"
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>

@@ -2,9 +2,9 @@
 /// Synthetic scenes: camera model, determinism, points on the true surfaces, no
 /// interpenetration, resting poses, visibility, dropouts, truth JSON, render speed.
 
-#include "stages/synth.hpp"
+#include "sim/synth.hpp"
 
-#include "binpick/mesh.hpp"
+#include "cloud/mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -85,26 +85,6 @@ double distanceToMesh(const Mesh& m, const Eigen::Vector3d& p) {
   return std::sqrt(best);
 }
 
-/// Point-in-mesh by ray parity along a skew direction (Moller-Trumbore intersections).
-bool insideMesh(const Mesh& m, const Eigen::Vector3d& p) {
-  const Eigen::Vector3d dir = Eigen::Vector3d(0.5773, 0.3141, 0.7071).normalized();
-  int hits = 0;
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d a = m.vertices[t[0]].cast<double>(), b = m.vertices[t[1]].cast<double>(),
-                          c = m.vertices[t[2]].cast<double>();
-    const Eigen::Vector3d e1 = b - a, e2 = c - a, pv = dir.cross(e2);
-    const double det = e1.dot(pv);
-    if (std::abs(det) < 1e-12) continue;
-    const Eigen::Vector3d tv = p - a;
-    const double u = tv.dot(pv) / det;
-    if (u < 0 || u > 1) continue;
-    const Eigen::Vector3d qv = tv.cross(e1);
-    const double v = dir.dot(qv) / det;
-    if (v < 0 || u + v > 1) continue;
-    if (e2.dot(qv) / det > 0) ++hits;
-  }
-  return hits % 2 == 1;
-}
 
 double meshRadius(const Mesh& m) {
   double r = 0;

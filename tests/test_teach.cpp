@@ -9,14 +9,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "binpick/app_config.hpp"
-#include "binpick/calibration.hpp"
-#include "binpick/cloud_io.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/report.hpp"
-#include "binpick/teach.hpp"
-#include "run_process.hpp"
-#include "stages/synth.hpp"
+#include "app/app_config.hpp"
+#include "calib/calibration.hpp"
+#include "cloud/cloud_io.hpp"
+#include "cloud/mesh.hpp"
+#include "app/report.hpp"
+#include "calib/teach.hpp"
+#include "support/run_process.hpp"
+#include "sim/synth.hpp"
 
 using namespace binpick;
 namespace fs = std::filesystem;
@@ -136,7 +136,7 @@ TEST(Teach, ReferencePosesFollowEquation17) {
   Detection d;
   d.T_cam_obj =
       Eigen::Translation3d(30, -20, 950) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ());
-  const Eigen::Isometry3d pick = pickPose(PickFrames{T_rob_cam, m.T_rob_ref}, d);
+  const Eigen::Isometry3d pick = pickPose(PickFrames{T_rob_cam, m.T_rob_ref}, d.T_cam_obj);
   EXPECT_LT(translationDistance(pick, T_rob_cam * d.T_cam_obj * G), 1e-9);
   EXPECT_LT(rotationDistance(pick, T_rob_cam * d.T_cam_obj * G), 1e-12);
 }
@@ -214,7 +214,7 @@ ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
                           loadPoseFile((dir / "taught" / "reference.yaml").string(), "T_rob_ref")};
   Detection ideal;
   ideal.T_cam_obj = s.later.instances[0].T_cam_obj * s.teach.instances[0].T_cam_obj.inverse();
-  const Eigen::Isometry3d chain = pickPose(frames, ideal);
+  const Eigen::Isometry3d chain = pickPose(frames, ideal.T_cam_obj);
   e.chain_mm = translationDistance(chain, truth);
   e.chain_deg = rad2deg(rotationDistance(chain, truth));
 
@@ -241,7 +241,7 @@ ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
   e.pick_deg = rad2deg(rotationDistance(pick, truth));
   Detection found;
   found.T_cam_obj = det;
-  e.json_vs_chain_mm = translationDistance(pick, pickPose(frames, found));
+  e.json_vs_chain_mm = translationDistance(pick, pickPose(frames, found.T_cam_obj));
   std::printf(
       "end to end: calibration %.4f mm %.5f deg; chain with the true motion %.4f mm %.5f deg; "
       "located pick %.3f mm %.3f deg from the truth\n",

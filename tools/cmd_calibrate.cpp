@@ -3,9 +3,9 @@
 #include <fstream>
 #include <iostream>
 
-#include "binpick/calibration.hpp"
-#include "binpick/config_io.hpp"
-#include "binpick/teach.hpp"
+#include "calib/calibration.hpp"
+#include "core/config_io.hpp"
+#include "calib/teach.hpp"
 #include "commands.hpp"
 
 namespace binpick::cli {
@@ -19,7 +19,11 @@ Action addCalibrate(CLI::App& app) {
       "Examples:\n"
       "  binpick calibrate --synthetic 15 --noise 0.1 --seed 1 --out calib_demo\n"
       "  binpick calibrate --dataset calib_demo/dataset.yaml --out hand_eye.yaml --png-dir check\n"
-      "  binpick calibrate --dataset captures/ --squares 9 6 --square-mm 20 --config cell.yaml\n"
+      "  binpick config --defaults > cell.yaml\n"
+      "  binpick calibrate --dataset calib_demo/dataset_png.yaml --squares 9 6 --square-mm 20 "
+      "--config cell.yaml\n"
+      "Board and method options not given keep the --settings value (without --settings: what\n"
+      "`binpick calibrate --defaults` prints); a dataset that names its board sets the board's.\n"
       "A dataset is a YAML file (samples: [{pose: pos01.yaml, capture: img01.pcd}, ...]) or a\n"
       "directory whose pose files and captures pair by number (pos01.yaml <-> img01.pcd).\n"
       "Exit status: 0 calibrated, 2 bad input (the message names the pose or file).");
@@ -65,10 +69,12 @@ Action addCalibrate(CLI::App& app) {
   cmd->add_option("--synthetic", a->synthetic, "write a synthetic dataset of N poses to --out")
       ->check(CLI::Range(3, 200));
   cmd->add_option("--noise", a->noise, "synthetic: depth noise of the clouds, mm (1 sigma)")
-      ->check(CLI::Range(0.0, 10.0));
-  cmd->add_option("--seed", a->seed, "synthetic: random seed");
-  cmd->add_option("--downscale", a->downscale, "synthetic: render at 1920x1200 / K (default 2)")
-      ->check(CLI::Range(1, 8));
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  cmd->add_option("--seed", a->seed, "synthetic: random seed")->capture_default_str();
+  cmd->add_option("--downscale", a->downscale, "synthetic: render at 1920x1200 / K")
+      ->check(CLI::Range(1, 8))
+      ->capture_default_str();
   cmd->add_flag("--defaults", a->defaults, "print every calibration setting with its default");
 
   return [a] {
@@ -124,7 +130,7 @@ Action addCalibrate(CLI::App& app) {
     std::vector<std::string> skipped;
     std::optional<CameraModel> camera = ds.camera;
     for (const auto& s : ds.samples) {
-      const Eigen::Isometry3d T = loadRobotPose(s.pose_file);
+      const Eigen::Isometry3d T = loadPoseFile(s.pose_file);
       Capture cap = loadCapture(s.capture_file, ds.cloud_scale);
       if (!camera && cap.cloud) {
         // Reprojection residuals and pictures of a cloud dataset: the cloud's own pinhole.

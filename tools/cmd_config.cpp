@@ -1,6 +1,6 @@
 #include "commands.hpp"
 
-#include "binpick/app_config.hpp"
+#include "app/app_config.hpp"
 
 #include <iostream>
 
@@ -9,7 +9,10 @@ namespace binpick::cli {
 Action addConfig(CLI::App& app) {
   auto* cmd = app.add_subcommand("config", "print or check a cell configuration");
   cmd->footer("Examples:\n  binpick config --defaults > cell.yaml\n  binpick config --check cell.yaml\n"
-              "  binpick config --markdown > docs/config.md");
+              "  binpick config --check config/cell_sim.yaml\n"
+              "  binpick config --markdown > config.md\n"
+              "docs/configuration.md is this table under docs/configuration.head.md "
+              "(scripts/gen_config_doc.sh).");
   auto defaults = std::make_shared<bool>(false);
   auto markdown = std::make_shared<bool>(false);
   auto check = std::make_shared<std::string>();

@@ -1,10 +1,10 @@
 #include "commands.hpp"
 
-#include "binpick/app_config.hpp"
-#include "binpick/cell_rig.hpp"
-#include "binpick/model_io.hpp"
-#include "binpick/picture.hpp"
-#include "stages/synth.hpp"
+#include "app/app_config.hpp"
+#include "app/cell_rig.hpp"
+#include "app/model_io.hpp"
+#include "app/picture.hpp"
+#include "sim/synth.hpp"
 
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
@@ -116,14 +116,19 @@ int runCellDemo(const CellDemoArgs& a) {
     }
     const auto x = p.T_rob_pick.translation();
     const Eigen::Vector3d r = rotationToZyx(p.T_rob_pick.linear()) * (180.0 / kPi);
-    const char* what = p.outcome == PickOutcome::Placed   ? "placed"
-                       : p.outcome == PickOutcome::Failed ? "FAILED"
-                                                          : "rejected";
-    std::printf("  pick %2d: part %2d (frame %llu #%d, score %.3f, %.2f mm / %.2f deg from truth) "
-                "at (%.1f, %.1f, %.1f) mm (%.1f, %.1f, %.1f) deg -> %s%s%s, cycle %.0f ms\n",
-                ++n, part, static_cast<unsigned long long>(p.frame_seq), p.rank, p.score, err_mm,
-                err_deg, x.x(), x.y(), x.z(), r.x(), r.y(), r.z(), what,
-                p.reason.empty() ? "" : ": ", p.reason.c_str(), p.cycle_ms);
+    // One numbered line per part picked; a failed or refused attempt gets an unnumbered line, so
+    // the count of "pick N" lines is the summary's count of parts picked.
+    const bool placed = p.outcome == PickOutcome::Placed;
+    const char* what = placed ? "placed" : p.outcome == PickOutcome::Failed ? "FAILED" : "rejected";
+    const std::string label = placed ? "pick " + std::to_string(++n) : std::string("attempt");
+    const std::string cycle =
+        p.cycle_ms > 0 ? ", cycle " + std::to_string(std::lround(p.cycle_ms)) + " ms"
+                       : std::string(placed && n == 1 ? ", first pick" : "");
+    std::printf("  %-8s: part %2d (frame %llu #%d, score %.3f, %.2f mm / %.2f deg from truth) "
+                "at (%.1f, %.1f, %.1f) mm (%.1f, %.1f, %.1f) deg -> %s%s%s%s\n",
+                label.c_str(), part, static_cast<unsigned long long>(p.frame_seq), p.rank, p.score,
+                err_mm, err_deg, x.x(), x.y(), x.z(), r.x(), r.y(), r.z(), what,
+                p.reason.empty() ? "" : ": ", p.reason.c_str(), cycle.c_str());
     std::fflush(stdout);
   };
   auto rig = buildCell(cfg, opt);

@@ -1,10 +1,10 @@
 #include "commands.hpp"
 
-#include "binpick/app_config.hpp"
-#include "binpick/cloud_io.hpp"
-#include "binpick/model_io.hpp"
-#include "binpick/picture.hpp"
-#include "binpick/report.hpp"
+#include "app/app_config.hpp"
+#include "cloud/cloud_io.hpp"
+#include "app/model_io.hpp"
+#include "app/picture.hpp"
+#include "app/report.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -52,8 +52,10 @@ int runLocate(const LocateArgs& a) {
 
 Action addLocate(CLI::App& app) {
   auto* cmd = app.add_subcommand("locate", "find every part in one scene cloud");
-  cmd->footer("Example:\n  binpick locate --model tests/data/bracket.stl --scene scene.pcd "
-              "--png found.png --json found.json");
+  cmd->footer("Examples:\n  binpick locate --model tests/data/bracket.stl --scene tests/data/bin_bracket.pcd "
+              "--config config/bin_mm.yaml --png found.png --json found.json\n"
+              "  binpick locate --config config/milk_m.yaml "
+              "--scene tests/data/pcl/milk_cartoon_all_small_clorox.pcd --png milk.png");
   auto a = std::make_shared<LocateArgs>();
   auto scene_units = std::make_shared<std::string>();
   auto model_units = std::make_shared<std::string>();

@@ -1,7 +1,7 @@
 #include "commands.hpp"
 
-#include "binpick/pose.hpp"
-#include "binpick/report.hpp"
+#include "core/pose.hpp"
+#include "app/report.hpp"
 
 #include <iostream>
 

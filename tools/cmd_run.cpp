@@ -1,10 +1,10 @@
 // binpick run: the cell as a service (systemd Type=notify), until SIGTERM/SIGINT.
 #include "commands.hpp"
 
-#include "binpick/app_config.hpp"
-#include "binpick/cell_rig.hpp"
-#include "binpick/picture.hpp"
-#include "binpick/service.hpp"
+#include "app/app_config.hpp"
+#include "app/cell_rig.hpp"
+#include "app/picture.hpp"
+#include "service/service.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -224,7 +224,9 @@ Action addRun(CLI::App& app) {
               "  curl -s 127.0.0.1:8090/status");
   auto a = std::make_shared<RunArgs>();
   cmd->add_option("--config", a->config, "cell config YAML")->required();
-  cmd->add_option("--port", a->port, "status port (overrides service.port; 0 = any free)")
+  cmd->add_option("--port", a->port,
+                  "status port (default: the config's service.port; 0 = any free, -1 = no "
+                  "status endpoint)")
       ->check(CLI::Range(-1, 65535));
   return [a] { return runService(*a); };
 }

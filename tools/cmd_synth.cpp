@@ -1,8 +1,8 @@
 #include "commands.hpp"
 
-#include "binpick/cloud_io.hpp"
-#include "binpick/mesh.hpp"
-#include "stages/synth.hpp"
+#include "cloud/cloud_io.hpp"
+#include "cloud/mesh.hpp"
+#include "sim/synth.hpp"
 
 #include <iostream>
 
@@ -12,6 +12,8 @@ Action addSynth(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "render a synthetic Eye-to-Hand bin scene with known truth");
   cmd->footer("Example:\n  binpick synth --model tests/data/bracket.stl --count 5 --seed 7 "
               "--out scene.pcd --truth truth.json --downscale 2");
+  // Every option below shows the value it has when not given (CLI11 prints it as =VALUE).
+  cmd->option_defaults()->always_capture_default();
   struct Args {
     std::string model, out, truth, units = "mm";
     SynthConfig cfg;
@@ -21,7 +23,7 @@ Action addSynth(CLI::App& app) {
   cmd->add_option("--count", a->cfg.count, "parts in the bin")->check(CLI::Range(0, 200));
   cmd->add_option("--seed", a->cfg.seed, "random seed (same seed, same scene)");
   cmd->add_option("--out", a->out, "organized scene cloud to write (PCD, mm)")->required();
-  cmd->add_option("--truth", a->truth, "truth JSON to write");
+  cmd->add_option("--truth", a->truth, "truth JSON to write (default: none)");
   cmd->add_option("--downscale", a->cfg.downscale, "image is 1920x1200 / K")->check(CLI::Range(1, 16));
   cmd->add_option("--noise", a->cfg.noise_mm, "Gaussian depth noise, mm (1 sigma)")->check(CLI::Range(0.0, 10.0));
   cmd->add_option("--model-units", a->units, "unit of the mesh file")->check(CLI::IsMember({"m", "mm"}));

@@ -2,13 +2,13 @@
 #include <filesystem>
 #include <iostream>
 
-#include "binpick/app_config.hpp"
-#include "binpick/calibration.hpp"
-#include "binpick/cloud_io.hpp"
-#include "binpick/mesh.hpp"
-#include "binpick/pose.hpp"
-#include "binpick/report.hpp"
-#include "binpick/teach.hpp"
+#include "app/app_config.hpp"
+#include "calib/calibration.hpp"
+#include "cloud/cloud_io.hpp"
+#include "cloud/mesh.hpp"
+#include "core/pose.hpp"
+#include "app/report.hpp"
+#include "calib/teach.hpp"
 #include "commands.hpp"
 
 namespace binpick::cli {
@@ -20,9 +20,13 @@ Action addTeach(CLI::App& app) {
                                  "teach a part: model cloud from one capture (or a mesh) "
                                  "and the reference pose T_rob_ref / T_cam_ref");
   cmd->footer(
-      "Examples:\n"
+      "Examples (hand_eye.yaml is the result of `binpick calibrate`, see its help):\n"
+      "  binpick synth --model tests/data/bracket.stl --count 1 --seed 3 --downscale 2 --out part.pcd\n"
       "  binpick teach --capture part.pcd --hand-eye hand_eye.yaml --pvar 513422 -147647 -445163 "
       "-1799952 21 -999981 --out-dir taught\n"
+      "  binpick teach --capture part.pcd --hand-eye hand_eye.yaml "
+      "--reference-file tests/data/calib/p500.yaml --out-dir taught\n"
+      "  binpick config --defaults > cell.yaml\n"
       "  binpick teach --mesh tests/data/bracket.stl --hand-eye hand_eye.yaml --grasp-xyz 0 0 5 "
       "--grasp-rxyz 180 0 0 --out-dir taught --config cell.yaml\n"
       "The reference (--pvar in Yaskawa units, or --reference-file with T_rob_ref 4x4 / any robot\n"
@@ -44,17 +48,23 @@ Action addTeach(CLI::App& app) {
       ->expected(6);
   cmd->add_option("--reference-file", a->reference_file,
                   "taught TCP: YAML with T_rob_ref (4x4) / T_rob_ref_pvar, or any robot pose file");
-  cmd->add_option("--grasp-xyz", a->grasp_xyz, "mesh: grasp offset in the CAD frame, mm")
+  cmd->add_option("--grasp-xyz", a->grasp_xyz,
+                  "mesh: grasp offset in the CAD frame, mm (default: 0 0 0)")
       ->expected(3);
-  cmd->add_option("--grasp-rxyz", a->grasp_rxyz, "mesh: grasp rotation, deg, R = Rz*Ry*Rx")
+  cmd->add_option("--grasp-rxyz", a->grasp_rxyz,
+                  "mesh: grasp rotation, deg, R = Rz*Ry*Rx (default: 0 0 0)")
       ->expected(3);
   cmd->add_option("--out-dir", a->out_dir,
-                  "where part_model.pcd, part_model.png, reference.yaml go");
-  cmd->add_option("--name", a->name, "file name stem of the model (default: part)");
-  cmd->add_option("--units", a->units, "unit of the capture")->check(CLI::IsMember({"mm", "m"}));
+                  "where <name>_model.pcd, <name>_model.png, reference.yaml go")
+      ->capture_default_str();
+  cmd->add_option("--name", a->name, "file name stem of the model")->capture_default_str();
+  cmd->add_option("--units", a->units, "unit of the capture")
+      ->check(CLI::IsMember({"mm", "m"}))
+      ->capture_default_str();
   cmd->add_option("--config", a->config,
                   "cell config: its localize settings are used, and part.model and "
-                  "cell.reference.file are set in place (a .bak copy is kept)");
+                  "cell.reference.file are set in place (a .bak copy is kept); "
+                  "default: config/bin_mm.yaml's localize settings, nothing set");
   return [a] {
     if (a->capture.empty() == a->mesh.empty())
       throw std::runtime_error("give exactly one of --capture or --mesh");
@@ -72,7 +82,7 @@ Action addTeach(CLI::App& app) {
         try {
           T_rob_ref = loadPoseFile(a->reference_file, "T_rob_ref");
         } catch (const std::exception&) {
-          T_rob_ref = loadRobotPose(a->reference_file);
+          T_rob_ref = loadPoseFile(a->reference_file);
         }
       } else {
         throw std::runtime_error(

@@ -1,7 +1,7 @@
 // binpick: bin picking with a fixed 3D camera and a Yaskawa robot. See README.md.
 #include "commands.hpp"
 
-#include "binpick/memory.hpp"
+#include "core/memory.hpp"
 
 #include <pcl/console/print.h>
 

@@ -2,9 +2,9 @@
  * mp_host.c - the used subset of the MotoPlus API on POSIX (C99 + pthreads).
  *
  * Sockets map 1:1 onto BSD sockets, tasks onto pthreads, variables and I/O onto an in-memory
- * table guarded by one mutex. The ZYX Euler functions use the units of YASKAWA.md ("Units and
- * the rotation convention"): X, Y, Z and the frame's p in micrometres, Rx, Ry, Rz in 0.0001 deg,
- * R = Rz(rz) * Ry(ry) * Rx(rx).
+ * table guarded by one mutex. The ZYX Euler functions use the units of docs/yaskawa.md ("Units
+ * and the rotation convention"): X, Y, Z and the frame's p in micrometres, Rx, Ry, Rz in
+ * 0.0001 deg, R = Rz(rz) * Ry(ry) * Rx(rx).
  */
 #define _GNU_SOURCE
 #include "mp_host.h"
@@ -306,7 +306,7 @@ int mpHostLastBoundPort(void)
 
 static int io_writable(unsigned long addr)
 {
-    /* YASKAWA.md: FS100 general outputs 10010-11287, network inputs 25010-26287. */
+    /* docs/yaskawa.md "Universal I/O": general outputs 10010-11287, network inputs 25010-26287. */
     return (addr >= 10010 && addr <= 11287) || (addr >= 25010 && addr <= 26287);
 }
 
@@ -665,12 +665,15 @@ int mpFrameToZYXeuler(MP_FRAME *frame, MP_COORD *coord)
         return ERROR;
     cy = sqrt(frame->nx * frame->nx + frame->ny * frame->ny);
     ry = atan2(-frame->nz, cy);
-    if (cy > 1e-9) {
+    /* The PC side's rule (core/pose.cpp, rotationToZyx): below 1e-7 of cos(ry), less than the
+     * 0.0001 deg resolution, only rz - rx (ry = +90) or rz + rx (ry = -90) is defined; rx = 0
+     * and rz carries the rotation, from ox = -sin rz and oy = cos rz. */
+    if (cy >= 1e-7) {
         rz = atan2(frame->ny, frame->nx);
         rx = atan2(frame->oz, frame->az);
-    } else { /* gimbal lock: put the whole rotation about x into rx */
-        rz = 0.0;
-        rx = atan2(-frame->ay, frame->oy);
+    } else {
+        rx = 0.0;
+        rz = atan2(-frame->ox, frame->oy);
     }
     memset(&c, 0, sizeof(c));
     if (to_long(frame->px, &c.x) || to_long(frame->py, &c.y) || to_long(frame->pz, &c.z) ||

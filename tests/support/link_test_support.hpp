@@ -21,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "binpick/robot.hpp"
+#include "robot_link/robot.hpp"
 
 namespace binpick::testing {
 

@@ -2,7 +2,7 @@
  * fuzz_hses.c - libFuzzer target for the HSES codec and request handler (hses.c).
  * Every input is decoded as a request and as an answer; requests are executed against the host
  * controller state, and any answer produced must decode, echo the request id and be at most
- * HSES_MAX_PACKET bytes (YASKAWA.md: max data 479 bytes).
+ * HSES_MAX_PACKET bytes (docs/yaskawa.md "Transport": max data 479 bytes).
  */
 #include <stdint.h>
 #include <stdlib.h>

@@ -1,4 +1,7 @@
-/** hses.c - see hses.h. Offsets are those of YASKAWA.md's request and answer layouts. */
+/**
+ * hses.c - see hses.h. Offsets are those of docs/yaskawa.md "Request header" and "Answer
+ * header".
+ */
 #include "hses.h"
 
 #include <string.h>

@@ -1,6 +1,6 @@
 /**
  * hses.h - Yaskawa High Speed Ethernet Server (HSES, UDP 10040) packets, byte-exact per
- * YASKAWA.md "HSES: the High Speed Ethernet Server" (sources named there: hsinkoyu/fs100
+ * docs/yaskawa.md "HSES: the High Speed Ethernet Server" (sources named there: hsinkoyu/fs100
  * fs100.py, fizyr/yaskawa_ethernet, Yaskawa-Global/HSES_Dissector, moto-hses docs). All fields
  * little-endian, even on the FS100. The codec is pure C99; hses_handle executes a request
  * against the host build's in-memory controller (motoplus/host).
@@ -25,28 +25,29 @@ extern "C" {
 #define HSES_DIVISION_FILE 2
 #define HSES_BLOCK_ANSWER 0x80000000u
 
-/** Commands (YASKAWA.md). */
+/** Commands (docs/yaskawa.md "Commands"). */
 #define HSES_CMD_ALARM 0x70
 #define HSES_CMD_STATUS 0x72
 #define HSES_CMD_IO 0x78
 #define HSES_CMD_BVAR 0x7A
 #define HSES_CMD_PVAR 0x7F
 
-/** Services (YASKAWA.md). */
+/** Services (docs/yaskawa.md "Services"). */
 #define HSES_SVC_GET_ALL 0x01
 #define HSES_SVC_SET_ALL 0x02
 #define HSES_SVC_GET_SINGLE 0x0E
 #define HSES_SVC_SET_SINGLE 0x10
 
-/** Answer status: 0 OK, 0x1F error with an added status (YASKAWA.md). */
+/** Answer status: 0 OK, 0x1F error with an added status (docs/yaskawa.md "Status codes"). */
 #define HSES_STATUS_OK 0x00
 #define HSES_STATUS_ERROR 0x1F
-/** Added status codes named in YASKAWA.md. */
+/** Added status codes named in docs/yaskawa.md. */
 #define HSES_ADD_SERVO_OFF 0x2070
 #define HSES_ADD_UNDEFINED_PVAR 0xB001
 /**
- * Added status codes the simulator chose for cases YASKAWA.md does not list; a PC must treat
- * any non-zero status as an error and only log the added status.
+ * Added status codes the simulator chose for cases the public sources do not cover
+ * (docs/yaskawa.md "Status codes"); a PC must treat any non-zero status as an error and only
+ * log the added status.
  */
 #define HSES_ADD_BAD_COMMAND 0x0008
 #define HSES_ADD_BAD_SERVICE 0x0009
@@ -54,7 +55,7 @@ extern "C" {
 #define HSES_ADD_BAD_DATA 0x0014
 #define HSES_ADD_READ_ONLY 0x0029
 
-/** Position block types (YASKAWA.md: 0 pulse, 16 base, 17 robot, 18 user, 19 tool). */
+/** Position block types (docs/yaskawa.md: 0 pulse, 16 base, 17 robot, 18 user, 19 tool). */
 #define HSES_POS_PULSE 0
 #define HSES_POS_BASE 16
 #define HSES_POS_ROBOT 17

@@ -34,7 +34,7 @@ void seed_controller_state() {
   clear.data[0] = 300000; clear.data[1] = 500000; clear.data[2] = 200000;
   clear.data[3] = 1800000;
   mpHostSetP(BP_PVAR_CLEAR, &clear);
-  // P500 as the thesis printed it (YASKAWA.md): what signal 10030 sends
+  // P500 as the thesis printed it (docs/yaskawa.md "Reference vectors"): what 10030 sends
   MP_P_VAR_BUFF p500 = p;
   p500.data[0] = 513422; p500.data[1] = -147647; p500.data[2] = -445163;
   p500.data[3] = -1799952; p500.data[4] = 21; p500.data[5] = -999981;

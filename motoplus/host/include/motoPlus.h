@@ -3,10 +3,10 @@
  * application uses, implemented on POSIX by motoplus/host/mp_host.c.
  *
  * Yaskawa's real header is not public. Names and signatures follow what public code agrees on
- * (YASKAWA.md, "MotoPlus C API": MotoROS1 mpMain.c/Controller.c/IoServer.c, the NIST stand-in
+ * (docs/yaskawa.md, "MotoPlus C API": MotoROS1 mpMain.c/Controller.c/IoServer.c, the NIST stand-in
  * motoPlus.h of harmanpa/crcl, Yaskawa's UserVariableAccess sample). Numeric values of enums
  * (MP_VAR_*, MP_*_DTYPE) are this file's choice: application code uses the names only, never
- * the numbers or the byte layout of a buffer (YASKAWA.md: "code against field names").
+ * the numbers or the byte layout of a buffer (docs/yaskawa.md: "code against field names").
  *
  * Written to compile under -std=c89 -pedantic so the application sources that include it prove
  * their C89 compatibility on the host.
@@ -58,7 +58,7 @@ typedef unsigned short UINT16;
 #define NO_WAIT (0)
 #define WAIT_FOREVER (-1)
 
-/** Task creation (YASKAWA.md: mpCreateTask returns ERROR on failure). */
+/** Task creation (docs/yaskawa.md "Tasks and time": mpCreateTask returns ERROR on failure). */
 #ifdef __cplusplus
 typedef int (*FUNCPTR)(...);
 #else
@@ -72,7 +72,7 @@ int mpCreateTask(int priority, int stackSize, FUNCPTR entry, int arg1, int arg2,
                  int arg4, int arg5, int arg6, int arg7, int arg8, int arg9, int arg10);
 STATUS mpDeleteTask(int tid);
 STATUS mpTaskDelay(int ticks);
-/** Milliseconds per tick (YASKAWA.md: "ticks, not ms: ms / mpGetRtc()"). */
+/** Milliseconds per tick (docs/yaskawa.md "Tasks and time": ticks = ms / mpGetRtc()). */
 int mpGetRtc(void);
 
 /** Semaphores (VxWorks binary semaphores as MotoROS uses them). */
@@ -85,7 +85,7 @@ STATUS mpSemTake(SEM_ID sem, int timeoutTicks);
 STATUS mpSemGive(SEM_ID sem);
 STATUS mpSemDelete(SEM_ID sem);
 
-/** Sockets (YASKAWA.md: mpRecv <= 0 means the peer closed or an error). */
+/** Sockets (docs/yaskawa.md: mpRecv <= 0 means the peer closed or an error). */
 int mpSocket(int domain, int type, int protocol);
 int mpBind(int s, struct sockaddr *name, int namelen);
 int mpListen(int s, int backlog);
@@ -99,19 +99,22 @@ int mpSetsockopt(int s, int level, int optname, char *optval, int optlen);
 unsigned short mpHtons(unsigned short v);
 unsigned long mpHtonl(unsigned long v);
 
-/** I/O (YASKAWA.md: universal outputs 10010-11287, network inputs 25010-26287). */
+/** I/O (docs/yaskawa.md "Universal I/O": outputs 10010-11287, network inputs 25010-26287). */
 typedef struct { ULONG ulAddr; } MP_IO_INFO;
 typedef struct { ULONG ulAddr; ULONG ulValue; } MP_IO_DATA;
 LONG mpReadIO(MP_IO_INFO *addrs, USHORT *values, LONG num);
 LONG mpWriteIO(MP_IO_DATA *data, LONG num);
 
-/** Cartesian coordinates and frames (YASKAWA.md "Units": um and 0.0001 deg, R=Rz*Ry*Rx). */
+/**
+ * Cartesian coordinates and frames (docs/yaskawa.md "Units and the rotation convention": um and
+ * 0.0001 deg, R = Rz*Ry*Rx).
+ */
 typedef struct { long x, y, z; long rx, ry, rz; long ex1, ex2; } MP_COORD;
 typedef struct { double nx, ny, nz, ox, oy, oz, ax, ay, az, px, py, pz; } MP_FRAME;
 int mpZYXeulerToFrame(MP_COORD *coord, MP_FRAME *frame);
 int mpFrameToZYXeuler(MP_FRAME *frame, MP_COORD *coord);
 
-/** User variables (YASKAWA.md: MP_USR_VAR_INFO with var_type, var_no and a union val). */
+/** User variables (docs/yaskawa.md: MP_USR_VAR_INFO with var_type, var_no and a union val). */
 #define MP_VAR_B 0
 #define MP_VAR_I 1
 #define MP_VAR_D 2
@@ -161,7 +164,7 @@ LONG mpPutUserVars(MP_USR_VAR_INFO *info);
 void mpUsrRoot(int arg1, int arg2, int arg3, int arg4, int arg5, int arg6, int arg7, int arg8,
                int arg9, int arg10);
 
-/** Alarms (YASKAWA.md: MotoROS raises mpSetAlarm(8000+n, "text", subcode)). */
+/** Alarms (docs/yaskawa.md "Alarms": MotoROS raises mpSetAlarm(8000+n, "text", subcode)). */
 int mpSetAlarm(short alm_code, char *alm_msg, UCHAR sub_code);
 
 #ifdef __cplusplus

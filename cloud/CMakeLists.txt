@@ -1,0 +1,7 @@
+# cloud: PCL point types, meshes and their rasterizer, point cloud and mesh I/O. Uses core, PCL.
+binpick_layer(cloud SOURCES mesh.cpp cloud_io.cpp PUBLIC binpick_core ${PCL_LIBRARIES})
+target_include_directories(binpick_cloud SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_compile_definitions(binpick_cloud PUBLIC ${PCL_DEFINITIONS})
+if(BINPICK_PCH)
+  target_precompile_headers(binpick_cloud PRIVATE ${BINPICK_PCH_HEADERS})
+endif()

@@ -1,0 +1,12 @@
+# service: the HTTP status server (/status, /healthz, /metrics, the status page) and systemd
+# notification. Knows nothing of the cell: it serves what it is handed. Uses cpp-httplib,
+# libsystemd.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
+binpick_layer(service SOURCES service.cpp status_page.cpp PRIVATE PkgConfig::HTTPLIB)
+if(SYSTEMD_FOUND)
+  message(STATUS "libsystemd found: sd_notify READY/WATCHDOG enabled")
+  target_compile_definitions(binpick_service PRIVATE BINPICK_HAVE_SYSTEMD=1)
+  target_link_libraries(binpick_service PRIVATE PkgConfig::SYSTEMD)
+endif()
