@@ -10,8 +10,15 @@
 #      against the installed CMake package (find_package(binpick));
 #   3. purges both and checks that nothing is left: no file of the packages, no new file under
 #      /usr /etc /lib /opt /var (apt's and dpkg's own bookkeeping aside), no binpick user/group.
-# Idempotent: an earlier install is purged first, and the packages are purged again on any
-# failure, so the machine is left as it was.
+# It purges only what it installed itself. When it installs, it records that in
+# /var/lib/binpick-package-test/installed (version, build tree, and per package dpkg's version,
+# status and file-list time after the install) and removes the record after its own purge. A
+# binpick or binpick-dev package known to dpkg without a matching record is someone else's (a
+# cell PC's: purging it would delete /etc/binpick/cell.yaml and the binpick user), and the
+# script refuses to run (exit 3) before building anything; BINPICK_NO_PACKAGE=1 scripts/test.sh
+# skips this phase. Packages a crashed earlier run left behind, with their record, are purged
+# first; on a failure the script purges what it installed in this run, so the machine is left
+# as it was.
 #   scripts/package_test.sh                  uses build/ (BINPICK_BUILD_DIR overrides)
 #   BINPICK_DEMO_SECONDS=N                   the demo's cell time limit (default 20)
 set -euo pipefail
@@ -33,28 +40,110 @@ version=$(sed -n 's/^CMAKE_PROJECT_VERSION:STATIC=//p' "$build/CMakeCache.txt")
 deb="$build/binpick_${version}_amd64.deb"
 devdeb="$build/binpick-dev_${version}_amd64.deb"
 
-purge() {
-  local p=()
+# --- what this script installed: the record ---------------------------------------------------
+marker_dir=/var/lib/binpick-package-test
+marker="$marker_dir/installed"
+# The binpick packages dpkg knows (installed, half-installed or only their conffiles left).
+present() {
+  local n st
   for n in binpick binpick-dev; do
-    local st
     st=$(dpkg-query -W -f='${Status}' "$n" 2>/dev/null || true)
-    if [ -n "$st" ] && [[ "$st" != *not-installed* ]]; then p+=("$n"); fi
+    if [ -n "$st" ] && [[ "$st" != *not-installed* ]]; then echo "$n"; fi
   done
-  if [ ${#p[@]} -gt 0 ]; then $SUDO apt-get purge -y -q "${p[@]}" >/dev/null; fi
 }
+# What identifies one installation of a package: a reinstall (by anyone) rewrites the file list.
+identity() { dpkg-query -W -f='${Version} ${Status} ${db-fsys:Last-Modified}' "$1" 2>/dev/null || true; }
+# Writes the record: this run's version and build tree, and the identity of each binpick
+# package present now (none yet when written before the install).
+record() {
+  local n
+  {
+    echo "# scripts/package_test.sh installed the binpick packages below and purges them itself."
+    echo "# Packages without a matching line here are not the script's: it never purges them."
+    echo "version=$version"
+    echo "build=$build"
+    echo "pid=$$"
+    echo "date=$(date -Is)"
+    for n in $(present); do echo "$n=$(identity "$n")"; done
+  } | $SUDO sh -c "mkdir -p '$marker_dir' && cat > '$marker'"
+}
+unrecord() {
+  $SUDO rm -f "$marker"
+  $SUDO rmdir "$marker_dir" 2>/dev/null || true
+}
+# True when every binpick package present is one this script installed (the record names it
+# with the identity it has now).
+all_ours() {
+  local n rec
+  [ -f "$marker" ] || return 1
+  for n in $(present); do
+    rec=$(sed -n "s/^$n=//p" "$marker")
+    [ -n "$rec" ] && [ "$rec" = "$(identity "$n")" ] || return 1
+  done
+}
+# Before the install: packages a crashed earlier run of this script left (with their record)
+# are purged; any other binpick package is the operator's, and the script stops untouched.
+check_preinstalled() {
+  local p
+  p=$(present | tr '\n' ' ')
+  p=${p% }
+  if [ -z "$p" ]; then
+    if [ -f "$marker" ]; then say "removing a stale $marker (no binpick package installed)"; unrecord; fi
+    return 0
+  fi
+  if all_ours; then
+    say "purging $p, left installed by an earlier run of this script ($marker)"
+    # shellcheck disable=SC2086
+    $SUDO apt-get purge -y -q $p >/dev/null
+    unrecord
+    return 0
+  fi
+  local n
+  {
+    echo "package_test: REFUSED: this machine has binpick packages this script did not install:"
+    for n in $p; do echo "package_test:   $n $(dpkg-query -W -f='${Version} (${Status})' "$n")"; done
+    if [ -f "$marker" ]; then
+      echo "package_test: ($marker exists but does not match them: they were installed or"
+      echo "package_test: reinstalled since, or an earlier run stopped during its install)"
+    else
+      echo "package_test: (no $marker: they were not installed by this script)"
+    fi
+    echo "package_test: the packaging check installs binpick and binpick-dev and purges them at its end;"
+    echo "package_test: purging these would delete /etc/binpick/cell.yaml and the binpick user, so it"
+    echo "package_test: does not run here. Skip it: BINPICK_NO_PACKAGE=1 scripts/test.sh (or run it on a"
+    echo "package_test: machine without binpick installed)."
+  } >&2
+  exit 3
+}
+
 work=$(mktemp -d /tmp/binpick_package_test.XXXXXX)
 run_pid=""
+installed_here=0  # 1 from the moment this run starts apt-get install until its own purge
 cleanup() {
   local rc=$?
   if [ -n "$run_pid" ]; then kill "$run_pid" 2>/dev/null || true; fi
-  if [ $rc -ne 0 ]; then
-    say "cleaning up after the failure: purging the packages"
-    purge || true
+  if [ $rc -ne 0 ] && [ "$installed_here" = 1 ]; then
+    local p
+    p=$(present | tr '\n' ' ')
+    p=${p% }
+    if [ -n "$p" ]; then
+      say "cleaning up after the failure: purging $p (installed by this run)"
+      record || true  # should the purge fail, the next run knows these are its own
+      # shellcheck disable=SC2086
+      if $SUDO apt-get purge -y -q $p >/dev/null; then unrecord; else
+        echo "package_test: the purge failed; $marker names what this run installed" >&2
+      fi
+    else
+      unrecord
+    fi
   fi
   rm -rf "$work"
   exit $rc
 }
 trap cleanup EXIT
+
+check_preinstalled
+getent passwd binpick >/dev/null && fail "a binpick user exists before the install (not made by these packages)"
 
 # --- 1. build the packages -------------------------------------------------------------------
 say "building the installed targets and the packages ($build)"
@@ -92,18 +181,22 @@ for f in ./usr/lib/cmake/binpick/binpickConfig.cmake ./usr/include/binpick/stage
 done
 
 # --- 2. install and use -------------------------------------------------------------------
-purge
+check_preinstalled  # again: the build took a while
 snapshot() {
   find /usr /etc /lib /opt /var -xdev \( -path /var/lib/dpkg -o -path /var/lib/apt -o \
     -path /var/cache -o -path /var/log -o -path /var/tmp -o -path /var/backups -o \
-    -path /var/lib/systemd/deb-systemd-helper-enabled -o -path /var/lib/systemd/deb-systemd-user-helper-enabled \) \
+    -path /var/lib/systemd/deb-systemd-helper-enabled -o -path /var/lib/systemd/deb-systemd-user-helper-enabled -o \
+    -path "$marker_dir" \) \
     -prune -o -print 2>/dev/null | grep -v -E '^/etc/(passwd|group|shadow|gshadow)-$|^/etc/ld\.so\.cache$' | sort
 }
 snapshot > "$work/before"
 getent passwd binpick >/dev/null && fail "a binpick user exists before the install"
 
-say "installing $deb $devdeb"
+say "installing $deb $devdeb (recorded in $marker until the purge)"
+record
+installed_here=1
 $SUDO apt-get install -y -q "$deb" "$devdeb" >"$work/apt.log" 2>&1 || { cat "$work/apt.log"; fail "apt-get install"; }
+record  # with the identity of what was installed
 dpkg -L binpick > "$work/files"
 [ "$(/usr/bin/binpick --version)" = "binpick $version" ] || fail "binpick --version: $(/usr/bin/binpick --version)"
 getent passwd binpick >/dev/null || fail "postinst made no binpick user"
@@ -188,6 +281,8 @@ cd "$src"
 # --- 3. purge and look for leftovers ----------------------------------------------------------
 say "purging"
 $SUDO apt-get purge -y -q binpick binpick-dev >"$work/apt.log" 2>&1 || { cat "$work/apt.log"; fail "apt-get purge"; }
+installed_here=0
+unrecord
 left=0
 while read -r f; do
   if [ -e "$f" ] && [ ! -d "$f" ]; then echo "left behind: $f"; left=1; fi

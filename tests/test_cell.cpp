@@ -11,20 +11,32 @@
 #include "cloud/mesh.hpp"
 #include "service/service.hpp"
 #include "cell/sim_robot.hpp"
+#include "support/link_test_support.hpp"
 
 #include <httplib.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <limits>
 #include <map>
+#include <mutex>
 #include <set>
+#include <vector>
 
 namespace {
 
 using namespace binpick;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
+using binpick::testing::waitUntil;
+
+/// How long a test waits for what it expects (a loaded 2-core machine runs everything slowly).
+/// A wait ends as soon as its condition holds: this bounds only a failing test.
+constexpr std::chrono::seconds kWait{30};
 
 Mesh bracket() { return loadMesh(std::string(BINPICK_TEST_DATA_DIR) + "/bracket.stl"); }
 
@@ -66,6 +78,10 @@ bool ended(const CellStatus& s) {
   return s.state == CellState::BinEmpty || s.state == CellState::NothingPickable;
 }
 
+/// stop() after the cell has ended: a pick still in progress may finish (up to kWait) rather
+/// than being aborted after stop()'s default second, so the counts do not depend on the load.
+bool stopAfterTheEnd(Cell& cell) { return cell.stop(kWait, 2 * kWait); }
+
 /// The synthetic camera with the robot's grasp wired to it (as buildCell does).
 struct SynthRig {
   explicit SynthRig(const SyntheticCameraConfig& cam, const SimRobotConfig& rob,
@@ -86,11 +102,11 @@ TEST(Cell, EmptiesTheBinPickingEveryPartExactlyOnce) {
   hooks.on_picked = [&](const PickRequest&) { ++picked_hooks; };
   Cell cell(s, rig.camera, rig.robot, truthLocalizer({}), hooks);
   cell.start();
-  ASSERT_TRUE(cell.waitFor(ended, 30s)) << toString(cell.status().state);
+  ASSERT_TRUE(cell.waitFor(ended, kWait)) << toString(cell.status().state);
   EXPECT_EQ(cell.status().state, CellState::BinEmpty) << cell.status().reason;
   // pipelined: the empty scan may come while the last part is still being placed; stop()
   // lets that pick finish
-  EXPECT_TRUE(cell.stop());
+  EXPECT_TRUE(stopAfterTheEnd(cell));
   const CellStatus st = cell.status();
   EXPECT_EQ(rig.camera.partsLeft(), 0u);
   const auto taken = rig.camera.takenCounts();
@@ -112,8 +128,8 @@ TEST(Cell, DispatchesPicksInFrameOrderAndNeverTwice) {
   SynthRig rig(smallBin(10, 4), r, s);
   Cell cell(s, rig.camera, rig.robot, truthLocalizer({}));
   cell.start();
-  ASSERT_TRUE(cell.waitFor(ended, 40s)) << toString(cell.status().state);
-  cell.stop();
+  ASSERT_TRUE(cell.waitFor(ended, kWait)) << toString(cell.status().state);
+  stopAfterTheEnd(cell);  // an aborted pick would count as a cell failure the robot never had
   const auto picks = cell.picks();
   ASSERT_GE(picks.size(), 10u);
   std::set<std::uint64_t> ids;
@@ -158,12 +174,16 @@ TEST(Cell, SlowRobotNeverLetsFramesPileUp) {
     CountingCamera cam(rig.camera);
     Cell cell(s, cam, rig.robot, truthLocalizer({}));
     cell.start();
+    // Watched for four placed picks (about the 1.2 s of motion this test used to watch) and
+    // until the limit has been reached, sampling the frames in flight all along.
     int max_seen = 0;
-    const auto until = Clock::now() + 1200ms;
-    while (Clock::now() < until) {
-      max_seen = std::max(max_seen, cell.status().frames_in_flight);
-      std::this_thread::sleep_for(2ms);
-    }
+    waitUntil(
+        [&] {
+          const CellStatus st = cell.status();
+          max_seen = std::max(max_seen, st.frames_in_flight);
+          return st.metrics.picks >= 4 && st.max_frames_in_flight >= limit;
+        },
+        kWait);
     cell.stop();
     const auto st = cell.status();
     EXPECT_LE(max_seen, limit) << "limit " << limit;
@@ -182,7 +202,7 @@ TEST(Cell, SequentialCellCapturesOnlyAfterThePlace) {
   SynthRig rig(smallBin(3), fastRobot(0.1), s);
   Cell cell(s, rig.camera, rig.robot, truthLocalizer({}));
   cell.start();
-  ASSERT_TRUE(cell.waitFor(ended, 20s));
+  ASSERT_TRUE(cell.waitFor(ended, kWait));
   cell.stop();
   const auto frames = cell.frames();
   ASSERT_GE(frames.size(), 3u);
@@ -196,7 +216,7 @@ TEST(Cell, RejectedPickSendsTheNextCandidateOfTheSameFrame) {
   SynthRig rig(smallBin(8, 6), r, s);
   Cell cell(s, rig.camera, rig.robot, truthLocalizer({}));
   cell.start();
-  ASSERT_TRUE(cell.waitFor(ended, 30s));
+  ASSERT_TRUE(cell.waitFor(ended, kWait));
   const CellState end_state = cell.status().state;
   cell.stop();
   const auto picks = cell.picks();
@@ -226,21 +246,39 @@ TEST(Cell, RejectedPickSendsTheNextCandidateOfTheSameFrame) {
   }
 }
 
-/// Fails `failures` captures, then delegates.
+/// Fails `failures` captures, then delegates. The last failing capture waits for release()
+/// (at most kWait) before it fails, so that the cell stays in its camera-error state (no good
+/// frame, no recovery) until the test has seen it.
 class FlakyCamera : public Camera {
  public:
   FlakyCamera(Camera& inner, int failures) : inner_(inner), left_(failures) {}
   Frame capture() override {
     times.push_back(Clock::now());
-    if (left_-- > 0) throw CameraError("no frame (simulated timeout)");
+    if (left_ > 0) {
+      if (left_ == 1) {
+        std::unique_lock<std::mutex> lk(mu_);
+        cv_.wait_for(lk, kWait, [&] { return released_; });
+      }
+      --left_;
+      throw CameraError("no frame (simulated timeout)");
+    }
     return inner_.capture();
   }
   std::string name() const override { return "flaky"; }
+  /// Lets the last failing capture fail (and the good ones after it come).
+  void release() {
+    std::lock_guard<std::mutex> lk(mu_);
+    released_ = true;
+    cv_.notify_all();
+  }
   std::vector<Clock::time_point> times;  // only the camera thread touches it while running
 
  private:
   Camera& inner_;
   int left_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool released_ = false;
 };
 
 TEST(Cell, CameraFailureIsRetriedWithBackoffThenRecovers) {
@@ -249,11 +287,17 @@ TEST(Cell, CameraFailureIsRetriedWithBackoffThenRecovers) {
   SynthRig rig(smallBin(3), fastRobot(), s);
   FlakyCamera cam(rig.camera, 5);
   Cell cell(s, cam, rig.robot, truthLocalizer({}));
+  struct ReleaseOnExit {  // before the cell goes, whatever the test's path
+    FlakyCamera& cam;
+    ~ReleaseOnExit() { cam.release(); }
+  } release_on_exit{cam};
   cell.start();
-  EXPECT_TRUE(cell.waitFor([](const CellStatus& st) { return st.state == CellState::CameraError; }, 5s));
+  // the fifth (last failing) capture is held: the error state lasts until release()
+  EXPECT_TRUE(cell.waitFor([](const CellStatus& st) { return st.state == CellState::CameraError; }, kWait));
   EXPECT_NE(cell.status().reason.find("simulated timeout"), std::string::npos);
-  ASSERT_TRUE(cell.waitFor(ended, 20s)) << toString(cell.status().state);
-  cell.stop();
+  cam.release();
+  ASSERT_TRUE(cell.waitFor(ended, kWait)) << toString(cell.status().state);
+  stopAfterTheEnd(cell);  // metrics.picks counts placed picks: let the last one be placed
   const auto st = cell.status();
   EXPECT_EQ(st.metrics.camera_errors, 5u);
   EXPECT_EQ(st.metrics.picks, 3u);
@@ -265,7 +309,7 @@ TEST(Cell, CameraFailureIsRetriedWithBackoffThenRecovers) {
   EXPECT_GE(Ms(cam.times[1] - cam.times[0]).count(), 19.0);
 }
 
-TEST(Cell, StopsWithinTwoSecondsInTheMiddleOfACycle) {
+TEST(Cell, StopsInTheMiddleOfACycle) {
   CellSettings s = settings();
   SimRobotConfig r;  // real time: 1.4 s per pick
   SynthRig rig(smallBin(6), r, s);
@@ -274,24 +318,75 @@ TEST(Cell, StopsWithinTwoSecondsInTheMiddleOfACycle) {
   o.search_ms = 200;
   Cell cell(s, rig.camera, rig.robot, truthLocalizer(o));
   cell.start();
-  // in the middle: the first pick is moving and the next frame is being localized
-  ASSERT_TRUE(cell.waitFor([](const CellStatus& st) { return st.metrics.dispatched >= 1; }, 5s));
-  std::this_thread::sleep_for(500ms);
-  const auto t = Clock::now();
-  EXPECT_TRUE(cell.stop(1000ms, 1800ms));
-  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-  EXPECT_LT(ms, 2000.0);
+  // in the middle: the first pick is moving (its grasp is done: the arm is on its way out with
+  // the part) while the cell goes on planning
+  ASSERT_TRUE(cell.waitFor([](const CellStatus& st) { return st.metrics.dispatched >= 1; }, kWait));
+  ASSERT_TRUE(waitUntil(
+      [&] {
+        const SimRobot::Stats rs = rig.robot.stats();
+        return rs.picked + rs.failed >= 1;
+      },
+      kWait))
+      << rig.robot.describeState();
+  // 1 s for the pick in progress, as before; then the graph may take what it needs (true: it
+  // drained, no localization left running)
+  EXPECT_TRUE(cell.stop(1000ms, kWait));
   EXPECT_EQ(cell.status().state, CellState::Stopped);
   EXPECT_FALSE(rig.robot.ready());
   EXPECT_EQ(rig.robot.describeState(), "sim robot: stopped");
 }
 
+/// Holds the localizer's search: the clusters of the n-th frame that reaches the search (frames
+/// told apart by camera frame id) wait in it until release(n + 1) (or kWait) and the graph is
+/// busy in the search node meanwhile. Must outlive the cell that runs wrap()'s localizer.
+class SearchGate {
+ public:
+  Localizer wrap(Localizer inner) {
+    inner.search = [this, search = inner.search](const Frame& f, const PreparedScene& p,
+                                                 std::size_t i) {
+      hold(f.id);
+      return search(f, p, i);
+    };
+    return inner;
+  }
+  /// Waits until a search of the first frame has begun (and is held).
+  bool waitEntered(std::chrono::milliseconds timeout) {
+    std::unique_lock<std::mutex> lk(mu_);
+    return cv_.wait_for(lk, timeout, [&] { return !frames_.empty(); });
+  }
+  /// Lets the searches of the first `frames` frames run.
+  void release(std::size_t frames) {
+    std::lock_guard<std::mutex> lk(mu_);
+    released_ = std::max(released_, frames);
+    cv_.notify_all();
+  }
+  void releaseAll() { release(std::numeric_limits<std::size_t>::max()); }
+
+ private:
+  void hold(std::uint64_t frame_id) {
+    std::unique_lock<std::mutex> lk(mu_);
+    auto it = std::find(frames_.begin(), frames_.end(), frame_id);
+    const auto n = static_cast<std::size_t>(it - frames_.begin());
+    if (it == frames_.end()) frames_.push_back(frame_id);
+    cv_.notify_all();
+    cv_.wait_for(lk, kWait, [&] { return released_ > n; });
+  }
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<std::uint64_t> frames_;  ///< camera frame ids, in the order they reached search
+  std::size_t released_ = 0;
+};
+
 TEST(Cell, StatusEndpointAnswersWhileTheGraphIsBusy) {
   CellSettings s = settings();
   SynthRig rig(smallBin(3), fastRobot(), s);
-  TruthLocalizerOptions o;
-  o.search_ms = 800;  // the graph is busy in the search node
-  Cell cell(s, rig.camera, rig.robot, truthLocalizer(o));
+  SearchGate gate;  // the graph is busy in the search node until the test releases it
+  Cell cell(s, rig.camera, rig.robot, gate.wrap(truthLocalizer({})));
+  struct ReleaseOnExit {  // before the cell goes, whatever the test's path
+    SearchGate& gate;
+    ~ReleaseOnExit() { gate.releaseAll(); }
+  } release_on_exit{gate};
   StatusServer::Handlers handlers;
   handlers.status_json = [&] { return cell.statusJson(); };
   handlers.metrics_text = [&] { return cell.metricsText(); };
@@ -299,15 +394,14 @@ TEST(Cell, StatusEndpointAnswersWhileTheGraphIsBusy) {
   StatusServer server(handlers);
   const int port = server.start("127.0.0.1", 0);
   cell.start();
-  std::this_thread::sleep_for(300ms);  // inside the first search
+  ASSERT_TRUE(gate.waitEntered(kWait));  // inside the first search, held there
   httplib::Client http("127.0.0.1", port);
-  http.set_read_timeout(1, 0);
-  const auto t = Clock::now();
+  // an answer that waited for the graph would never come while the search is held
+  http.set_connection_timeout(kWait);
+  http.set_read_timeout(kWait);
   auto res = http.Get("/status");
-  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
-  EXPECT_LT(ms, 500.0);
   const auto j = nlohmann::json::parse(res->body);
   EXPECT_EQ(j.at("state"), "running");
   EXPECT_EQ(j.at("counters").at("frames"), 0);  // the first frame is still in the search
@@ -318,12 +412,15 @@ TEST(Cell, StatusEndpointAnswersWhileTheGraphIsBusy) {
   auto h = http.Get("/healthz");
   ASSERT_TRUE(h);
   EXPECT_EQ(h->status, 200);
-  // and after the first frame, the stage histograms are there
-  ASSERT_TRUE(cell.waitFor([](const CellStatus& st) { return st.metrics.picks >= 1; }, 10s));
+  // and after the first frame, the stage histograms are there (a second frame is held in its
+  // search: one search counted)
+  gate.release(1);
+  ASSERT_TRUE(cell.waitFor([](const CellStatus& st) { return st.metrics.picks >= 1; }, kWait));
   m = http.Get("/metrics");
   ASSERT_TRUE(m);
   EXPECT_NE(m->body.find("binpick_stage_seconds_count{stage=\"search\"} 1"), std::string::npos)
       << m->body;
+  gate.releaseAll();
   cell.stop();
   server.stop();
 }

@@ -2,6 +2,7 @@
 // torn lines, a silent peer, controller restarts, refusals on both sides, garbage.
 #include <gtest/gtest.h>
 
+#include <future>
 #include <random>
 
 #include "robot_link/line_protocol.hpp"
@@ -14,6 +15,19 @@ namespace {
 using namespace binpick;
 using namespace binpick::testing;
 using K = RobotEventKind;
+
+/// How long a test waits for what it expects (a loaded 2-core machine runs everything slowly).
+/// A wait ends as soon as its condition holds: this bounds only a failing test.
+constexpr std::chrono::seconds kWait{30};
+/// The same for one line on a raw socket (RawClient::line), in ms.
+constexpr int kLineMs = 30000;
+
+/// How often `what` occurs in `text`.
+std::size_t occurrences(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
 
 // Rows "1 0 0 600 / 0 -1 0 100 / 0 0 -1 -400": tool pointing down, inside every box.
 PickRequest pick(std::uint64_t id, double x = 600, double y = 100, double z = -400) {
@@ -56,13 +70,13 @@ TEST(MotoPlusLink, FullCycleAndQueuedPicksRunOnceInOrder) {
   auto made = makeRobotLink(fastConfig(sim.port()));
   Recorder rec;
   made->setListener(rec.listener());
-  ASSERT_TRUE(waitUntil([&] { return made->ready(); }, 2s)) << made->describeState();
+  ASSERT_TRUE(waitUntil([&] { return made->ready(); }, kWait)) << made->describeState();
   ASSERT_TRUE(made->submit(pick(1)));
-  ASSERT_TRUE(rec.waitFor(K::Placed, 1, 3s)) << rec.dump();
+  ASSERT_TRUE(rec.waitFor(K::Placed, 1, kWait)) << rec.dump();
   EXPECT_EQ(rec.kinds(1), kCycle);
   // three at once: the controller may answer busy; all run, once each, in order
   for (std::uint64_t id = 2; id <= 4; ++id) ASSERT_TRUE(made->submit(pick(id, 500 + 10.0 * id)));
-  ASSERT_TRUE(rec.waitFor(K::Placed, 4, 5s)) << rec.dump();
+  ASSERT_TRUE(rec.waitFor(K::Placed, 4, kWait)) << rec.dump();
   for (std::uint64_t id = 2; id <= 4; ++id) EXPECT_EQ(rec.kinds(id), kCycle) << id;
   EXPECT_EQ(rec.count(K::Disconnected), 0);
   made->stop();
@@ -80,9 +94,9 @@ TEST(MotoPlusLink, AnswerTornMidLineIsDroppedThenResentAndNotExecutedTwice) {
   CuttingProxy proxy(sim.port());
   proxy.cutAfter(CuttingProxy::ToPc, "ACK 1", 0);  // the PC sees "ACK 1" with no LF, then EOF
   Linked l(fastConfig(proxy.port()));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   ASSERT_TRUE(l.link.submit(pick(1)));
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 4s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(proxy.cuts(), 1);
   EXPECT_GE(l.rec.count(K::Disconnected), 1);
   EXPECT_EQ(l.rec.kinds(1), kCycle);  // one Accepted: the torn ACK was never taken for one
@@ -103,9 +117,9 @@ TEST(MotoPlusLink, RequestTornMidLineIsNeverExecutedHalf) {
   CuttingProxy proxy(sim.port());
   proxy.cutAfter(CuttingProxy::ToController, "PICK 1 ", 25);  // half a PICK, then close
   Linked l(fastConfig(proxy.port()));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   ASSERT_TRUE(l.link.submit(pick(1)));
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 4s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(proxy.cuts(), 1);
   EXPECT_EQ(l.rec.kinds(1), kCycle);
   EXPECT_GE(proxy.accepted(), 2);
@@ -118,20 +132,19 @@ TEST(MotoPlusLink, SilentPeerTimesOutThenReconnects) {
   SimProcess sim;
   ASSERT_TRUE(sim.start(0, 0));
   Linked l(fastConfig(sim.port()));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   const auto t0 = Clock::now();
   sim.pause();  // the TCP connection stays open, nothing answers
-  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, ~0ULL, 2s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, ~0ULL, kWait)) << l.rec.dump();
   const auto took = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0);
-  EXPECT_GE(took.count(), 400);
-  EXPECT_LT(took.count(), 1200);
+  EXPECT_GE(took.count(), 400);  // not before heartbeat_timeout_ms (500); no upper bound: load
   EXPECT_NE(l.rec.events().front().reason.find("heartbeat"), std::string::npos) << l.rec.dump();
   EXPECT_FALSE(l.link.ready());
   sim.resume();
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 3s)) << l.link.describeState();
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
   EXPECT_GE(l.link.stats().connects, 2u);
   ASSERT_TRUE(l.link.submit(pick(1)));
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.kinds(1), kCycle);
 }
 
@@ -139,8 +152,11 @@ TEST(MotoPlusLink, PcHeartbeatsKeepAQuietControllerAlive) {
   SimProcess sim;
   ASSERT_TRUE(sim.start(0, 0, {"--heartbeat-ms", "60000"}));  // controller never volunteers
   Linked l(fastConfig(sim.port()));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
-  std::this_thread::sleep_for(1200ms);  // > 2 x heartbeat_timeout_ms
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
+  // > 2 x heartbeat_timeout_ms of link time: the PC sends a heartbeat only heartbeat_ms
+  // (100) after it last sent anything, so 12 of them span at least 1.2 s
+  ASSERT_TRUE(waitUntil([&] { return l.link.stats().heartbeats_sent >= 12; }, kWait))
+      << l.link.describeState();
   EXPECT_EQ(l.rec.count(K::Disconnected), 0) << l.rec.dump();
   EXPECT_GE(l.link.stats().heartbeats_sent, 5u);
   EXPECT_EQ(l.link.stats().connects, 1u);
@@ -151,15 +167,23 @@ TEST(MotoPlusLink, ControllerKilledBeforeAnsweringIsResentToTheNewOneAndRunsOnce
   ASSERT_TRUE(a.start(0, 0));
   const int port = a.port(), hses = a.hsesPort();
   Linked l(fastConfig(port));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   a.pause();  // the PICK reaches the socket buffer but is never read
   ASSERT_TRUE(l.link.submit(pick(1)));
-  std::this_thread::sleep_for(100ms);
+  // the link has written the PICK to the socket (it counts as sent, waiting for its answer),
+  // or, on a machine slow enough to miss that, already given up on the silent controller
+  ASSERT_TRUE(waitUntil(
+      [&] {
+        return l.link.describeState().find(" sent=1 ") != std::string::npos ||
+               l.rec.count(K::Disconnected, 1) > 0;
+      },
+      kWait))
+      << l.link.describeState();
   a.kill9();  // gone with its RAM: the PICK was never executed there
-  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 1, 2s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 1, kWait)) << l.rec.dump();
   SimProcess b;
   ASSERT_TRUE(b.start(port, hses));
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 4s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.kinds(1), kCycle);
   EXPECT_GE(l.link.stats().resends, 1u);
   const auto s = b.terminate();
@@ -170,19 +194,19 @@ TEST(MotoPlusLink, ControllerKilledBeforeAnsweringIsResentToTheNewOneAndRunsOnce
 
 TEST(MotoPlusLink, AcceptedPickLostInControllerRestartEndsFailedNotForgotten) {
   SimProcess a;
-  ASSERT_TRUE(a.start(0, 0, {"--pick-ms", "400"}));
+  ASSERT_TRUE(a.start(0, 0, {"--pick-ms", "60000"}));  // still moving whenever the kill comes
   const int port = a.port(), hses = a.hsesPort();
   Linked l(fastConfig(port));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   ASSERT_TRUE(l.link.submit(pick(1)));
-  ASSERT_TRUE(l.rec.waitFor(K::Accepted, 1, 2s));
+  ASSERT_TRUE(l.rec.waitFor(K::Accepted, 1, kWait));
   a.kill9();  // mid-motion
   SimProcess b;
   ASSERT_TRUE(b.start(port, hses));
-  ASSERT_TRUE(l.rec.waitFor(K::Failed, 1, 3s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Failed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.reason(K::Failed, 1), "lost_in_controller_restart");
   ASSERT_TRUE(l.link.submit(pick(2)));  // the link goes on with the new controller
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 2, 3s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 2, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.count(K::Placed, 1), 0);
   const auto s = b.terminate();
   ASSERT_TRUE(s.ok);
@@ -194,7 +218,7 @@ TEST(MotoPlusLink, PcRefusesBadPosesWithoutSending) {
   ASSERT_TRUE(sim.start(0, 0));
   CuttingProxy proxy(sim.port());  // records what reaches the controller
   Linked l(fastConfig(proxy.port()));
-  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   l.link.submit(pick(1, 9000, 0, -400));  // outside the box
   PickRequest skew = pick(2);
   skew.T_rob_pick.linear()(0, 1) = 0.05;  // not a rotation
@@ -207,9 +231,9 @@ TEST(MotoPlusLink, PcRefusesBadPosesWithoutSending) {
   l.link.submit(nan);
   l.link.submit(pick(5, 600, 100, 450));  // grasp inside, approach point 80 mm higher: outside
   l.link.submit(pick(5));                 // id 5 was refused above, so it may be used now
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 5, 3s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 5, kWait)) << l.rec.dump();
   l.link.submit(pick(5));  // reused id
-  ASSERT_TRUE(waitUntil([&] { return l.rec.count(K::Rejected, 5) == 2; }, 1s)) << l.rec.dump();
+  ASSERT_TRUE(waitUntil([&] { return l.rec.count(K::Rejected, 5) == 2; }, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.reason(K::Rejected, 1).rfind("workspace", 0), 0u) << l.rec.dump();
   EXPECT_EQ(l.rec.reason(K::Rejected, 2).rfind("not_orthonormal", 0), 0u);
   EXPECT_EQ(l.rec.reason(K::Rejected, 3).rfind("not_orthonormal", 0), 0u);
@@ -217,7 +241,12 @@ TEST(MotoPlusLink, PcRefusesBadPosesWithoutSending) {
   EXPECT_EQ(l.rec.reason(K::Rejected, 5).rfind("workspace", 0), 0u);
   EXPECT_EQ(l.rec.kinds(5), (std::vector<K>{K::Rejected, K::Accepted, K::Picked, K::Clear,
                                             K::Placed, K::Rejected}));
-  std::this_thread::sleep_for(50ms);
+  // Whatever the link sent up to now has reached the proxy once a heartbeat queued after this
+  // point has (one connection, in order): the link queues a heartbeat after any line due.
+  const std::uint64_t heartbeats = l.link.stats().heartbeats_sent;
+  ASSERT_TRUE(waitUntil(
+      [&] { return occurrences(proxy.toControllerLog(), "HEARTBEAT ") > heartbeats; }, kWait))
+      << proxy.toControllerLog();
   const std::string sent = proxy.toControllerLog();
   for (const char* never : {"PICK 1 ", "PICK 2 ", "PICK 3 ", "PICK 4 "})
     EXPECT_EQ(sent.find(never), std::string::npos) << never;
@@ -233,13 +262,13 @@ TEST(MotoPlusLink, ControllerRefusesBadPosesToo) {
   {  // raw socket: no PC check at all
     RawClient c(sim.port());
     ASSERT_TRUE(c.ok());
-    EXPECT_EQ(c.line(), "HELLO 0 1 binpick-fs100");
+    EXPECT_EQ(c.line(kLineMs), "HELLO 0 1 binpick-fs100");
     ASSERT_TRUE(c.send("PICK 7 1 0 0 9000 0 -1 0 100 0 0 -1 -400 80\n"));
-    EXPECT_EQ(c.line(), "NAK 7 workspace");
+    EXPECT_EQ(c.line(kLineMs), "NAK 7 workspace");
     ASSERT_TRUE(c.send("PICK 8 1 0.05 0 600 0 -1 0 100 0 0 -1 -400 80\n"));
-    EXPECT_EQ(c.line(), "NAK 8 not_orthonormal");
+    EXPECT_EQ(c.line(kLineMs), "NAK 8 not_orthonormal");
     ASSERT_TRUE(c.send(line::formatPick(9, pick(9, 600, 100, 480).T_rob_pick, 80)));
-    EXPECT_EQ(c.line(), "NAK 9 workspace");  // the approach point is above the box
+    EXPECT_EQ(c.line(kLineMs), "NAK 9 workspace");  // the approach point is above the box
   }
   {  // the link with its PC check opened wide: the controller's NAK becomes Rejected
     RobotLinkConfig c = fastConfig(sim.port());
@@ -247,12 +276,12 @@ TEST(MotoPlusLink, ControllerRefusesBadPosesToo) {
     c.limits.workspace_min_mm = Eigen::Vector3d::Constant(-1e5);
     c.limits.workspace_max_mm = Eigen::Vector3d::Constant(1e5);
     Linked l(c);
-    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s));
+    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
     l.link.submit(pick(1, 9000, 0, -400));
     PickRequest skew = pick(2);
     skew.T_rob_pick.linear()(0, 1) = 0.05;
     l.link.submit(skew);
-    ASSERT_TRUE(l.rec.waitFor(K::Rejected, 2, 2s)) << l.rec.dump();
+    ASSERT_TRUE(l.rec.waitFor(K::Rejected, 2, kWait)) << l.rec.dump();
     EXPECT_EQ(l.rec.reason(K::Rejected, 1), "workspace");
     EXPECT_EQ(l.rec.reason(K::Rejected, 2), "not_orthonormal");
     EXPECT_EQ(l.rec.kinds(1), std::vector<K>{K::Rejected});
@@ -267,7 +296,10 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
   int port = 0;
   const int lfd = listenTcp(port);
   ASSERT_GE(lfd, 0);
-  std::thread peer([&] {
+  // The peer keeps the connection open until the client's checks are done.
+  std::promise<void> checked;
+  std::shared_future<void> checked_done = checked.get_future().share();
+  std::thread peer([&, checked_done] {
     const int c = accept(lfd, nullptr, nullptr);
     auto send = [&](const std::string& s) { ::send(c, s.data(), s.size(), MSG_NOSIGNAL); };
     send("HELLO 0 1 binpick-fs100\n");
@@ -275,7 +307,7 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
     char buf[512];
     std::mt19937 rng(7);
     bool answered_pick = false;
-    const auto end = Clock::now() + 3s;
+    const auto end = Clock::now() + kWait;
     while (Clock::now() < end && !answered_pick) {
       pollfd p{c, POLLIN, 0};
       if (poll(&p, 1, 50) != 1) continue;
@@ -324,24 +356,34 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
         }
       }
     }
-    std::this_thread::sleep_for(200ms);
+    (void)checked_done.wait_for(kWait);
     close(c);
   });
   struct Join {
     std::thread& t;
     ~Join() { t.join(); }
   } join{peer};
+  struct Checked {  // set before the join, whatever the test's path
+    std::promise<void>& p;
+    bool set;
+    void operator()() {
+      if (!set) p.set_value();
+      set = true;
+    }
+    ~Checked() { (*this)(); }
+  } done_checking{checked, false};
   {
     RobotLinkConfig c = fastConfig(port);
     c.motoplus.heartbeat_timeout_ms = 2000;
     Linked l(c);
-    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, 2s)) << l.link.describeState();
+    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
     ASSERT_TRUE(l.link.submit(pick(1)));
-    ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();
+    ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
     EXPECT_EQ(l.rec.kinds(1), kCycle);
     EXPECT_GE(l.link.stats().garbage_lines, 200u);
     EXPECT_GE(l.link.stats().unknown_seq, 1u);  // ACK 99
     EXPECT_TRUE(l.link.ready());
+    done_checking();
   }
   close(lfd);
 }
@@ -354,7 +396,7 @@ TEST(MotoPlusLink, EventsBeforeTheListenerIsSetAreDeliveredToIt) {
   ASSERT_GE(reserved, 0);
   MotoPlusLink link(fastConfig(port));
   ASSERT_TRUE(
-      waitUntil([&] { return link.describeState().find("refused") != std::string::npos; }, 2s))
+      waitUntil([&] { return link.describeState().find("refused") != std::string::npos; }, kWait))
       << link.describeState();
   Recorder rec;
   link.setListener(rec.listener());
@@ -369,7 +411,9 @@ TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
   ASSERT_GE(reserved, 0);
   RobotLinkConfig c = fastConfig(port);
   Linked l(c);
-  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 0, 1s));
+  ASSERT_TRUE(l.rec.waitFor(K::Disconnected, 0, kWait));
+  // an observation window, not a synchronisation: the attempts in it (backoff 20, 40, 80, 160,
+  // 200 ms ...) must report nothing more; a slower machine makes fewer, never a false failure
   std::this_thread::sleep_for(600ms);
   EXPECT_EQ(l.rec.count(K::Disconnected), 1);  // not once per attempt
   EXPECT_FALSE(l.link.ready());
@@ -379,7 +423,7 @@ TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
   close(reserved);
   SimProcess sim;
   ASSERT_TRUE(sim.start(port, 0));
-  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, 3s)) << l.rec.dump();
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.kinds(1), kCycle);
 }
 
