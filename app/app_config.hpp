@@ -13,13 +13,13 @@ namespace binpick {
 
 /// What is known about the parts: the model file and its unit.
 struct PartConfig {
-  std::string model;           ///< mesh (STL/PLY with faces) or cloud (PCD/PLY), relative to the config
-  std::string units = "mm";    ///< unit of the model file: mm or m
+  std::string model;
+  std::string units = "mm";
 };
 template <class V>
 void describe(V& v, PartConfig& c) {
-  v("model", c.model, "", "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
-  v("units", c.units, "", "unit of the model file: mm or m");
+  BINPICK_KEY(v, c, model, "", "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
+  BINPICK_KEY(v, c, units, "", "unit of the model file: mm or m");
 }
 
 /// The scene source's unit (a camera or file replay).
@@ -28,13 +28,13 @@ struct SceneConfig {
 };
 template <class V>
 void describe(V& v, SceneConfig& c) {
-  v("units", c.units, "", "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
+  BINPICK_KEY(v, c, units, "", "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
 }
 
 /// A cell: the part, the scene unit and the localization (every tool), plus the camera, robot,
 /// flow graph and service sections that `binpick run` and `binpick demo` use.
 struct AppConfig {
-  std::string base;  ///< a profile this file extends: loaded first, keys here override it
+  std::string base;
   PartConfig part;
   SceneConfig scene;
   LocalizeConfig localize;
@@ -45,15 +45,15 @@ struct AppConfig {
 };
 template <class V>
 void describe(V& v, AppConfig& c) {
-  v("base", c.base, "",
-    "profile this file extends, relative to it (loaded first; keys given here override)");
-  v.section("part", c.part, "the part to pick");
-  v.section("scene", c.scene, "scene clouds");
-  v.section("localize", c.localize, "localization pipeline, one section per stage");
-  v.section("camera", c.camera, "camera source of `binpick run`");
-  v.section("robot", c.robot, "robot backend of `binpick run`: sim | motoplus | hses");
-  v.section("cell", c.cell, "flow graph and pick logic of `binpick run`");
-  v.section("service", c.service, "status endpoint, logging and shutdown of `binpick run`");
+  BINPICK_KEY(v, c, base, "",
+              "profile this file extends, relative to it (loaded first; keys given here override)");
+  BINPICK_SECTION(v, c, part, "the part to pick");
+  BINPICK_SECTION(v, c, scene, "scene clouds");
+  BINPICK_SECTION(v, c, localize, "localization pipeline, one section per stage");
+  BINPICK_SECTION(v, c, camera, "camera source of `binpick run`");
+  BINPICK_SECTION(v, c, robot, "robot backend of `binpick run`: sim | motoplus | hses");
+  BINPICK_SECTION(v, c, cell, "flow graph and pick logic of `binpick run`");
+  BINPICK_SECTION(v, c, service, "status endpoint, logging and shutdown of `binpick run`");
 }
 
 /// Loads and validates a cell config. Paths inside it are resolved relative to its folder;

@@ -1,14 +1,16 @@
 #include "app/picture.hpp"
 
-#include "stages/verify.hpp"
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <vector>
+
+#include "core/pose.hpp"
+#include "stages/verify.hpp"
 
 namespace binpick {
 
@@ -26,28 +28,73 @@ cv::Scalar colourFor(std::size_t i) {
   return {static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2])};
 }
 
+/// Outlines where the posed model's points fall: the silhouette of their dots, closed and drawn
+/// as a contour, so the part's own depth shading stays visible inside it.
 void drawModel(cv::Mat& img, const Model& model, const Detection& d, const Projector& project,
-               const cv::Scalar& colour, double alpha, int radius) {
-  cv::Mat overlay = img.clone();
+               const cv::Scalar& colour, int thickness, int radius) {
+  cv::Mat mask = cv::Mat::zeros(img.size(), CV_8U);
   for (const auto& p : *model.verify_points) {
     cv::Point2d px;
     if (project(d.T_cam_obj * p.getVector3fMap().cast<double>(), px))
-      cv::circle(overlay, px, radius, colour, cv::FILLED, cv::LINE_AA);
+      cv::circle(mask, px, radius, cv::Scalar(255), cv::FILLED);
   }
-  cv::addWeighted(overlay, alpha, img, 1.0 - alpha, 0.0, img);
+  const int k = 2 * radius + 1;
+  cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  cv::drawContours(img, contours, -1, colour, thickness, cv::LINE_AA);
 }
 
-void label(cv::Mat& img, const std::string& text, cv::Point2d at, const cv::Scalar& colour) {
-  const double scale = std::max(0.5, img.cols / 1400.0);
-  int base = 0;
-  const cv::Size sz = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 2, &base);
-  cv::Point org(static_cast<int>(at.x) - sz.width / 2, static_cast<int>(at.y) + sz.height / 2);
-  org.x = std::clamp(org.x, 2, std::max(2, img.cols - sz.width - 2));
-  org.y = std::clamp(org.y, sz.height + 2, std::max(sz.height + 2, img.rows - 4));
-  cv::rectangle(img, org + cv::Point(-3, base), org + cv::Point(sz.width + 3, -sz.height - 3),
-                cv::Scalar(0, 0, 0), cv::FILLED);
-  cv::putText(img, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 2, cv::LINE_AA);
-}
+/// Labels placed so far: a new one moves until it covers none of them.
+class LabelLayout {
+ public:
+  /// Draws `text` at `at`, or at the nearest free place around it (then with a leader line).
+  void place(cv::Mat& img, const std::string& text, cv::Point2d at, const cv::Scalar& colour) {
+    const double scale = std::max(0.5, img.cols / 1400.0);
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 2, &base);
+    const auto boxAt = [&](cv::Point2d c) {
+      cv::Point org(static_cast<int>(c.x) - sz.width / 2, static_cast<int>(c.y) + sz.height / 2);
+      org.x = std::clamp(org.x, 2, std::max(2, img.cols - sz.width - 2));
+      org.y = std::clamp(org.y, sz.height + 2, std::max(sz.height + 2, img.rows - 4));
+      return cv::Rect(org + cv::Point(-3, -sz.height - 3),
+                      cv::Size(sz.width + 6, sz.height + base + 6));
+    };
+    const auto free = [&](const cv::Rect& r) {
+      return std::none_of(placed_.begin(), placed_.end(),
+                          [&](const cv::Rect& o) { return (r & o).area() > 0; });
+    };
+    cv::Rect box = boxAt(at);
+    bool moved = false;
+    // Rings of candidate places around the anchor, nearest first.
+    const double step = sz.height + base + 8;
+    for (int ring = 1; ring <= 8 && !free(box); ++ring)
+      for (int a = 0; a < 8; ++a) {
+        const double t = a * kPi / 4 + (ring % 2) * kPi / 8;
+        const cv::Rect r =
+            boxAt(at + cv::Point2d(std::cos(t) * (sz.width / 2.0 + step * ring) * 0.8,
+                                   std::sin(t) * step * ring));
+        if (free(r)) {
+          box = r;
+          moved = true;
+          break;
+        }
+      }
+    if (moved) {
+      const cv::Point2d to(std::clamp(at.x, double(box.x), double(box.x + box.width)),
+                           std::clamp(at.y, double(box.y), double(box.y + box.height)));
+      cv::line(img, at, to, colour, 1, cv::LINE_AA);
+    }
+    cv::rectangle(img, box, cv::Scalar(0, 0, 0), cv::FILLED);
+    cv::putText(img, text, cv::Point(box.x + 3, box.y + 3 + sz.height), cv::FONT_HERSHEY_SIMPLEX,
+                scale, colour, 2, cv::LINE_AA);
+    placed_.push_back(box);
+  }
+
+ private:
+  std::vector<cv::Rect> placed_;
+};
 
 cv::Mat renderPicture(const Cloud& scene, const std::optional<Intrinsics>& given,
                       const Model& model, const LocalizeResult& result,
@@ -116,12 +163,25 @@ cv::Mat renderPicture(const Cloud& scene, const std::optional<Intrinsics>& given
   }
 
   const int radius = std::max(1, img.cols / 500);
+  const int line = std::max(1, img.cols / 600);
   if (options.draw_rejected)
     for (const auto& d : result.rejected)
-      drawModel(img, model, d, project, cv::Scalar(150, 150, 150), 0.25, radius);
+      drawModel(img, model, d, project, cv::Scalar(95, 95, 95), 1, radius);
   for (std::size_t i = 0; i < result.detections.size(); ++i)
-    drawModel(img, model, result.detections[i], project, colourFor(i), 0.75, radius);
-  for (std::size_t i = 0; i < result.detections.size(); ++i) {
+    drawModel(img, model, result.detections[i], project, colourFor(i), 2 * line, radius);
+  LabelLayout labels;
+  char summary[160];
+  std::snprintf(summary, sizeof summary, "%s  %zu found, %zu rejected, %.0f ms",
+                options.title.c_str(), result.detections.size(), result.rejected.size(),
+                result.wall_ms > 0 ? result.wall_ms : result.total_ms());
+  labels.place(img, summary, cv::Point2d(img.cols / 2.0, 18), cv::Scalar(255, 255, 255));
+  // The chosen part's label first: it keeps its place.
+  std::vector<std::size_t> order(result.detections.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  if (options.highlight >= 0 && static_cast<std::size_t>(options.highlight) < order.size())
+    std::rotate(order.begin(), order.begin() + options.highlight,
+                order.begin() + options.highlight + 1);
+  for (const std::size_t i : order) {
     const auto& d = result.detections[i];
     cv::Point2d c;
     if (!project(d.T_cam_obj * model.centroid, c)) continue;
@@ -130,16 +190,11 @@ cv::Mat renderPicture(const Cloud& scene, const std::optional<Intrinsics>& given
     std::snprintf(text, sizeof text, "%s#%zu %.2f", chosen ? "PICK " : "", i + 1, d.score);
     if (chosen)
       cv::circle(img, c, std::max(12, img.cols / 25), cv::Scalar(0, 255, 255), 3, cv::LINE_AA);
-    label(img, text, c, chosen ? cv::Scalar(0, 255, 255) : colourFor(i));
+    labels.place(img, text, c, chosen ? cv::Scalar(0, 255, 255) : colourFor(i));
   }
-  char summary[160];
-  std::snprintf(summary, sizeof summary, "%s  %zu found, %zu rejected, %.0f ms",
-                options.title.c_str(), result.detections.size(), result.rejected.size(),
-                result.wall_ms > 0 ? result.wall_ms : result.total_ms());
-  label(img, summary, cv::Point2d(img.cols / 2.0, 18), cv::Scalar(255, 255, 255));
   if (result.detections.empty())
-    label(img, "no detections: " + result.reason, cv::Point2d(img.cols / 2.0, img.rows / 2.0),
-          cv::Scalar(80, 80, 255));
+    labels.place(img, "no detections: " + result.reason,
+                 cv::Point2d(img.cols / 2.0, img.rows / 2.0), cv::Scalar(80, 80, 255));
   return img;
 }
 

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 /// The calibration board. Checkerboard: `squares_x` x `squares_y` squares (the thesis' Zivid
@@ -20,25 +22,25 @@ namespace binpick {
 /// Board frame: origin at the centre of the inner-corner grid, x along a row of corners, y along
 /// a column, z = x cross y (into the board when its printed face looks at the camera).
 struct BoardConfig {
-  std::string type = "checkerboard";        ///< "checkerboard" or "charuco"
-  int squares_x = 9;                        ///< squares along the board's x axis
-  int squares_y = 6;                        ///< squares along the board's y axis
-  double square_mm = 20.0;                  ///< side of one square
-  double marker_mm = 15.0;                  ///< ChArUco: side of one ArUco marker
-  std::string dictionary = "DICT_5X5_100";  ///< ChArUco: predefined ArUco dictionary
-  double margin_mm = 20.0;                  ///< white border around the squares (rendering)
+  std::string type = "checkerboard";
+  int squares_x = 9;
+  int squares_y = 6;
+  double square_mm = 20.0;
+  double marker_mm = 15.0;
+  std::string dictionary = "DICT_5X5_100";
+  double margin_mm = 20.0;
 };
 /// The board's config keys with their units and help texts, for the config visitors of
 /// core/config_io.hpp (YamlLoader, YamlWriter, MarkdownWriter).
 template <class V>
 void describe(V& v, BoardConfig& c) {
-  v("type", c.type, "", "calibration board: checkerboard | charuco");
-  v("squares_x", c.squares_x, "", "squares along the board's x axis (Zivid/thesis board: 9)");
-  v("squares_y", c.squares_y, "", "squares along the board's y axis (Zivid/thesis board: 6)");
-  v("square_mm", c.square_mm, "mm", "side of one square (thesis: 20)");
-  v("marker_mm", c.marker_mm, "mm", "charuco: side of one ArUco marker");
-  v("dictionary", c.dictionary, "", "charuco: ArUco dictionary, e.g. DICT_5X5_100, DICT_4X4_50");
-  v("margin_mm", c.margin_mm, "mm", "white border around the squares (synthetic renders)");
+  BINPICK_KEY(v, c, type, "", "calibration board: checkerboard | charuco");
+  BINPICK_KEY(v, c, squares_x, "", "squares along the board's x axis (Zivid/thesis board: 9)");
+  BINPICK_KEY(v, c, squares_y, "", "squares along the board's y axis (Zivid/thesis board: 6)");
+  BINPICK_KEY(v, c, square_mm, "mm", "side of one square (thesis: 20)");
+  BINPICK_KEY(v, c, marker_mm, "mm", "charuco: side of one ArUco marker");
+  BINPICK_KEY(v, c, dictionary, "", "charuco: ArUco dictionary, e.g. DICT_5X5_100, DICT_4X4_50");
+  BINPICK_KEY(v, c, margin_mm, "mm", "white border around the squares (synthetic renders)");
 }
 /// Throws std::invalid_argument naming the key for an impossible board (fewer than 3 squares,
 /// a checkerboard whose corner order is ambiguous, an unknown dictionary, marker >= square).

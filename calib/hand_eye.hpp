@@ -26,6 +26,7 @@
 
 #include "calib/board.hpp"
 #include "calib/dataset.hpp"
+#include "core/describe.hpp"
 
 namespace binpick {
 
@@ -43,47 +44,46 @@ struct Observation {
 
 /// Parameters of `binpick calibrate` (the board included).
 struct HandEyeConfig {
-  BoardConfig board;                     ///< the calibration board on the flange
-  std::string board_pose = "auto";       ///< cloud | pnp | auto (cloud when there is one)
-  std::string residual = "auto";         ///< 3d | reprojection | auto (3d with clouds)
-  std::string initial = "park";          ///< OpenCV method of the initial estimate
-  double min_pair_rotation_deg = 5.0;    ///< motion pairs rotating less are ill-conditioned
-  double max_pair_rotation_deg = 120.0;  ///< ... or more: opencv #24897
-  int lift_window = 3;                   ///< corners lifted with a plane over (2r+1)^2 points
-  int max_iterations = 100;              ///< Levenberg-Marquardt iterations
-  double outlier_mm = 0.5;               ///< per-pose RMS above this (and 3x the median): outlier
-  double outlier_px = 1.0;               ///< same for reprojection residuals
-  double similar_rotation_deg = 2.0;     ///< two poses closer than this in rotation ...
-  double similar_translation_mm = 5.0;   ///< ... and this in translation are too similar
-  double min_axis_spread = 0.02;         ///< second/first eigenvalue of the rotation axes
-  int min_corners = 6;                   ///< fewer detected corners: the pose is not used
+  BoardConfig board;
+  std::string board_pose = "auto";
+  std::string residual = "auto";
+  std::string initial = "park";
+  double min_pair_rotation_deg = 5.0;
+  double max_pair_rotation_deg = 120.0;
+  int lift_window = 3;
+  int max_iterations = 100;
+  double outlier_mm = 0.5;
+  double outlier_px = 1.0;
+  double similar_rotation_deg = 2.0;
+  double similar_translation_mm = 5.0;
+  double min_axis_spread = 0.02;
+  int min_corners = 6;
 };
 /// The solver's config keys (the board as the section `board`) with their units and help
 /// texts, for the config visitors of core/config_io.hpp.
 template <class V>
 void describe(V& v, HandEyeConfig& c) {
-  v.section("board", c.board, "the calibration board on the flange");
-  v("board_pose", c.board_pose, "",
-    "board pose per capture: cloud (corners lifted to 3D, rigid fit) | pnp | auto");
-  v("residual", c.residual, "", "refinement residual: 3d (mm) | reprojection (px) | auto");
-  v("initial", c.initial, "",
-    "initial estimate: tsai | park | horaud | andreff | daniilidis | shah | li");
-  v("min_pair_rotation_deg", c.min_pair_rotation_deg, "deg",
-    "pose pairs rotating less than this are left out of the initial estimate");
-  v("max_pair_rotation_deg", c.max_pair_rotation_deg, "deg",
-    "pose pairs rotating more than this are left out (OpenCV 4.6, opencv #24897)");
-  v("lift_window", c.lift_window, "px", "corner to 3D: local plane over (2r+1)^2 cloud points");
-  v("max_iterations", c.max_iterations, "", "Levenberg-Marquardt iterations of the refinement");
-  v("outlier_mm", c.outlier_mm, "mm",
-    "a pose whose RMS corner residual exceeds this is an outlier");
-  v("outlier_px", c.outlier_px, "px", "same for reprojection residuals");
-  v("similar_rotation_deg", c.similar_rotation_deg, "deg",
-    "two poses closer than this in rotation ...");
-  v("similar_translation_mm", c.similar_translation_mm, "mm",
-    "... and this in translation are reported as too similar");
-  v("min_axis_spread", c.min_axis_spread, "",
-    "rotation axes of the pose pairs must span 2D: 2nd/1st eigenvalue at least this");
-  v("min_corners", c.min_corners, "", "a capture with fewer detected corners is not used");
+  BINPICK_SECTION(v, c, board, "the calibration board on the flange");
+  BINPICK_KEY(v, c, board_pose, "",
+              "board pose per capture: cloud (corners lifted to 3D, rigid fit) | pnp | auto");
+  BINPICK_KEY(v, c, residual, "", "refinement residual: 3d (mm) | reprojection (px) | auto");
+  BINPICK_KEY(v, c, initial, "",
+              "initial estimate: tsai | park | horaud | andreff | daniilidis | shah | li");
+  BINPICK_KEY(v, c, min_pair_rotation_deg, "deg",
+              "pose pairs rotating less than this are left out of the initial estimate");
+  BINPICK_KEY(v, c, max_pair_rotation_deg, "deg",
+              "pose pairs rotating more than this are left out (OpenCV 4.6, opencv #24897)");
+  BINPICK_KEY(v, c, lift_window, "px", "corner to 3D: local plane over (2r+1)^2 cloud points");
+  BINPICK_KEY(v, c, max_iterations, "", "Levenberg-Marquardt iterations of the refinement");
+  BINPICK_KEY(v, c, outlier_mm, "mm",
+              "a pose whose RMS corner residual exceeds this is an outlier");
+  BINPICK_KEY(v, c, outlier_px, "px", "same for reprojection residuals");
+  BINPICK_KEY(v, c, similar_rotation_deg, "deg", "two poses closer than this in rotation ...");
+  BINPICK_KEY(v, c, similar_translation_mm, "mm",
+              "... and this in translation are reported as too similar");
+  BINPICK_KEY(v, c, min_axis_spread, "",
+              "rotation axes of the pose pairs must span 2D: 2nd/1st eigenvalue at least this");
+  BINPICK_KEY(v, c, min_corners, "", "a capture with fewer detected corners is not used");
 }
 /// Throws std::invalid_argument naming the key.
 void validate(const HandEyeConfig& config);

@@ -4,14 +4,18 @@
 ///
 /// A config struct `C` is described by a free function found by ADL:
 ///   template <class V> void describe(V& v, C& c) {
-///     v("mean_k", c.mean_k, "", "neighbours for the mean distance (thesis: 15)");
-///     v.section("crop_box", c.crop_box, "the region of interest");
+///     BINPICK_KEY(v, c, mean_k, "", "neighbours for the mean distance (thesis: 15)");
+///     BINPICK_SECTION(v, c, crop_box, "the region of interest");
 ///   }
-/// Loading (YamlLoader) reads every described key, rejects unknown keys by name, and checks types;
-/// dumping (YamlWriter) writes every key with its default and a comment; the reference generator
-/// lists key, type, default, unit and meaning.
+/// The key is the member's name and its unit and meaning are written there once: the struct's
+/// members carry no comments of their own, and docs/configuration.md is generated from these
+/// lines. Loading (YamlLoader) reads every described key, rejects unknown keys by name, and checks
+/// types; dumping (YamlWriter) writes every key with its default and a comment; the reference
+/// generator lists key, type, default, unit and meaning.
 
 #include <yaml-cpp/yaml.h>
+
+#include "core/describe.hpp"
 
 #include <Eigen/Core>
 

@@ -10,6 +10,8 @@
 #include <optional>
 #include <string>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 using DescriptorCloud = pcl::PointCloud<pcl::SHOT352>;
@@ -18,17 +20,19 @@ using FrameCloud = pcl::PointCloud<pcl::ReferenceFrame>;
 /// Step 7: surface normals by PCA of a neighbourhood (Hoppe et al. 1992), flipped towards the
 /// viewpoint (the camera at the origin of the camera frame).
 struct NormalConfig {
-  int k_neighbors = 0;          ///< > 0: k nearest neighbours; else radius
+  int k_neighbors = 0;
   double radius_mm = 3.0;
-  int threads = 1;              ///< unused: normals run on the TBB arena (the key stays for old files)
+  int threads = 1;
   Eigen::Vector3d viewpoint{0, 0, 0};
 };
 template <class V>
 void describe(V& v, NormalConfig& c) {
-  v("k_neighbors", c.k_neighbors, "", "k nearest neighbours for PCA; 0 uses radius_mm");
-  v("radius_mm", c.radius_mm, "mm", "neighbourhood radius for PCA when k_neighbors is 0");
-  v("threads", c.threads, "", "unused since normals run on the application's TBB arena; kept so older cell files load");
-  v("viewpoint", c.viewpoint, "mm", "normals are flipped to face this point (camera centre)");
+  BINPICK_KEY(v, c, k_neighbors, "", "k nearest neighbours for PCA; 0 uses radius_mm");
+  BINPICK_KEY(v, c, radius_mm, "mm", "neighbourhood radius for PCA when k_neighbors is 0");
+  BINPICK_KEY(
+      v, c, threads, "",
+      "unused since normals run on the application's TBB arena; kept so older cell files load");
+  BINPICK_KEY(v, c, viewpoint, "mm", "normals are flipped to face this point (camera centre)");
 }
 /// With `grid`, the intrinsics of the camera grid the points came from, the neighbourhoods come
 /// from pixel windows (PixelGrid: the k-d tree's neighbourhoods exactly, without building it);
@@ -43,7 +47,7 @@ struct KeypointConfig {
 };
 template <class V>
 void describe(V& v, KeypointConfig& c) {
-  v("radius_mm", c.radius_mm, "mm", "uniform sampling radius: one keypoint per voxel");
+  BINPICK_KEY(v, c, radius_mm, "mm", "uniform sampling radius: one keypoint per voxel");
 }
 CloudPtr sampleKeypoints(const Cloud& cloud, const KeypointConfig& config);
 
@@ -52,15 +56,16 @@ CloudPtr sampleKeypoints(const Cloud& cloud, const KeypointConfig& config);
 struct ShotConfig {
   double descriptor_radius_mm = 15.0;
   double frame_radius_mm = 12.0;
-  std::string frames = "board";  ///< "shot" (Tombari 2010 LRF) or "board" (Petrelli 2011)
+  std::string frames = "board";
   int threads = 1;
 };
 template <class V>
 void describe(V& v, ShotConfig& c) {
-  v("descriptor_radius_mm", c.descriptor_radius_mm, "mm", "SHOT support radius");
-  v("frame_radius_mm", c.frame_radius_mm, "mm", "local reference frame radius");
-  v("frames", c.frames, "", "local reference frames: \"shot\" (repeatable on flat parts) or \"board\"");
-  v("threads", c.threads, "", "OpenMP threads for SHOT (1 inside parallel nodes)");
+  BINPICK_KEY(v, c, descriptor_radius_mm, "mm", "SHOT support radius");
+  BINPICK_KEY(v, c, frame_radius_mm, "mm", "local reference frame radius");
+  BINPICK_KEY(v, c, frames, "",
+              "local reference frames: \"shot\" (repeatable on flat parts) or \"board\"");
+  BINPICK_KEY(v, c, threads, "", "OpenMP threads for SHOT (1 inside parallel nodes)");
 }
 
 /// Keypoints with a finite descriptor and frame (others are dropped: SHOT gives NaN where the

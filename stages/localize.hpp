@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 /// Optional voxel-grid downsampling after the crop (not in the thesis: 0 disables it).
@@ -28,29 +30,35 @@ struct VoxelConfig {
 };
 template <class V>
 void describe(V& v, VoxelConfig& c) {
-  v("leaf_mm", c.leaf_mm, "mm", "voxel grid leaf after cropping; 0 keeps every point (thesis)");
+  BINPICK_KEY(v, c, leaf_mm, "mm", "voxel grid leaf after cropping; 0 keeps every point (thesis)");
 }
 CloudPtr downsampleVoxel(const Cloud& in, const VoxelConfig& config);
 
 /// Which matcher produces the pose hypotheses of a cluster.
 struct MatcherConfig {
-  std::string method = "shot_hough";  ///< "shot_hough" (thesis) or "ppf" (Drost 2010)
-  int max_icp_per_part = 0;           ///< refine at most this many hypotheses per found part (0: all)
-  int residual_hypotheses = 0;        ///< ppf: > 0 searches the unexplained points once more
-  double explained_mm = 3.0;          ///< a point this close to an accepted pose is explained
+  std::string method = "shot_hough";
+  int max_icp_per_part = 0;
+  int residual_hypotheses = 0;
+  double explained_mm = 3.0;
 };
 template <class V>
 void describe(V& v, MatcherConfig& c) {
-  v("method", c.method, "", "hypotheses from \"shot_hough\" (keypoints, SHOT, Hough) or \"ppf\"");
-  v("max_icp_per_part", c.max_icp_per_part, "",
-    "ICP at most this many hypotheses near an accepted part, best supported first (0: every hypothesis, thesis)");
-  v("residual_hypotheses", c.residual_hypotheses, "",
-    "ppf: after the clusters, the points that no accepted detection explains (from every cluster, "
-    "and the fragments too small for one) are searched together once more, with at most this many "
-    "hypotheses: a part standing on end shows two faces that do not touch, which clusters split; "
-    "0: clusters only (thesis)");
-  v("explained_mm", c.explained_mm, "mm",
-    "a scene point closer than this to the model surface of an accepted detection is explained");
+  BINPICK_KEY(v, c, method, "",
+              "hypotheses from \"shot_hough\" (keypoints, SHOT, Hough) or \"ppf\"");
+  BINPICK_KEY(v, c, max_icp_per_part, "",
+              "ICP at most this many hypotheses near an accepted part, best supported first (0: "
+              "every hypothesis, thesis)");
+  BINPICK_KEY(
+      v, c, residual_hypotheses, "",
+      "ppf: after the clusters, the points that no accepted detection explains (from every "
+      "cluster, "
+      "and the fragments too small for one) are searched together once more, with at most this "
+      "many "
+      "hypotheses: a part standing on end shows two faces that do not touch, which clusters split; "
+      "0: clusters only (thesis)");
+  BINPICK_KEY(
+      v, c, explained_mm, "mm",
+      "a scene point closer than this to the model surface of an accepted detection is explained");
 }
 
 /// Every parameter of the localization, one section per stage.
@@ -76,24 +84,24 @@ struct LocalizeConfig {
 };
 template <class V>
 void describe(V& v, LocalizeConfig& c) {
-  v.section("subsample", c.subsample, "before step 3: one pixel per block of a fine organized grid");
-  v.section("crop_box", c.crop_box, "step 3: region of interest in the camera frame");
-  v.section("voxel", c.voxel, "optional downsampling after the crop");
-  v.section("outliers", c.outliers, "step 4: statistical outlier removal");
-  v.section("plane", c.plane, "step 5: RANSAC plane removal");
-  v.section("clusters", c.clusters, "step 6: Euclidean clustering");
-  v.section("normals", c.normals, "step 7: surface normals (model and scene)");
-  v.section("model_keypoints", c.model_keypoints, "step 8: keypoints on the model");
-  v.section("scene_keypoints", c.scene_keypoints, "step 8: keypoints on each scene cluster");
-  v.section("shot", c.shot, "step 9: SHOT descriptors and BOARD frames");
-  v.section("match", c.match, "step 10: descriptor matching");
-  v.section("hough", c.hough, "step 11: Hough 3D voting");
-  v.section("matcher", c.matcher, "steps 8-11 or point pair features");
-  v.section("ppf", c.ppf, "point pair features (matcher.method: ppf)");
-  v.section("icp", c.icp, "step 12: ICP refinement");
-  v.section("verify", c.verify, "step 13: hypothesis verification");
-  v.section("rank", c.rank, "step 14: ranking and duplicate merging");
-  v.section("model", c.model, "model preparation");
+  BINPICK_SECTION(v, c, subsample, "before step 3: one pixel per block of a fine organized grid");
+  BINPICK_SECTION(v, c, crop_box, "step 3: region of interest in the camera frame");
+  BINPICK_SECTION(v, c, voxel, "optional downsampling after the crop");
+  BINPICK_SECTION(v, c, outliers, "step 4: statistical outlier removal");
+  BINPICK_SECTION(v, c, plane, "step 5: RANSAC plane removal");
+  BINPICK_SECTION(v, c, clusters, "step 6: Euclidean clustering");
+  BINPICK_SECTION(v, c, normals, "step 7: surface normals (model and scene)");
+  BINPICK_SECTION(v, c, model_keypoints, "step 8: keypoints on the model");
+  BINPICK_SECTION(v, c, scene_keypoints, "step 8: keypoints on each scene cluster");
+  BINPICK_SECTION(v, c, shot, "step 9: SHOT descriptors and BOARD frames");
+  BINPICK_SECTION(v, c, match, "step 10: descriptor matching");
+  BINPICK_SECTION(v, c, hough, "step 11: Hough 3D voting");
+  BINPICK_SECTION(v, c, matcher, "steps 8-11 or point pair features");
+  BINPICK_SECTION(v, c, ppf, "point pair features (matcher.method: ppf)");
+  BINPICK_SECTION(v, c, icp, "step 12: ICP refinement");
+  BINPICK_SECTION(v, c, verify, "step 13: hypothesis verification");
+  BINPICK_SECTION(v, c, rank, "step 14: ranking and duplicate merging");
+  BINPICK_SECTION(v, c, model, "model preparation");
 }
 
 /// Crop, voxel, outliers, planes, clusters and the verification view (and, for the polish,

@@ -10,6 +10,8 @@
 #include <memory>
 #include <vector>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 /// A kd-tree over model descriptors, built once per model (FLANN, Muja & Lowe 2009).
@@ -20,14 +22,15 @@ std::shared_ptr<DescriptorIndex> buildDescriptorIndex(const Features& model);
 /// squared distance is below the threshold (PCL correspondence grouping tutorial: 0.25).
 struct MatchConfig {
   double max_squared_distance = 0.25;
-  int neighbors = 1;   ///< > 1: each scene descriptor may match this many model descriptors
+  int neighbors = 1;
 };
 template <class V>
 void describe(V& v, MatchConfig& c) {
-  v("max_squared_distance", c.max_squared_distance, "",
-    "accept a match below this squared SHOT distance (thesis/PCL tutorial: 0.25)");
-  v("neighbors", c.neighbors, "",
-    "model descriptors tried per scene descriptor (1: thesis; more helps multi-view models)");
+  BINPICK_KEY(v, c, max_squared_distance, "",
+              "accept a match below this squared SHOT distance (thesis/PCL tutorial: 0.25)");
+  BINPICK_KEY(
+      v, c, neighbors, "",
+      "model descriptors tried per scene descriptor (1: thesis; more helps multi-view models)");
 }
 /// index_query = model keypoint, index_match = scene keypoint.
 pcl::Correspondences matchDescriptors(const DescriptorIndex& model_index, const Features& scene,
@@ -42,9 +45,9 @@ struct HoughConfig {
 };
 template <class V>
 void describe(V& v, HoughConfig& c) {
-  v("bin_size_mm", c.bin_size_mm, "mm", "size of a Hough accumulator bin");
-  v("threshold", c.threshold, "votes", "minimum votes for an instance hypothesis");
-  v("max_hypotheses", c.max_hypotheses, "", "keep at most this many hypotheses per cluster");
+  BINPICK_KEY(v, c, bin_size_mm, "mm", "size of a Hough accumulator bin");
+  BINPICK_KEY(v, c, threshold, "votes", "minimum votes for an instance hypothesis");
+  BINPICK_KEY(v, c, max_hypotheses, "", "keep at most this many hypotheses per cluster");
 }
 
 struct Hypothesis {

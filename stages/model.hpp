@@ -13,40 +13,47 @@
 #include <optional>
 #include <string>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 struct ModelConfig {
-  double sample_spacing_mm = 1.0;   ///< mesh surface sampling: about one point per spacing^2
+  double sample_spacing_mm = 1.0;
   int max_samples = 200000;
-  double verify_spacing_mm = 2.0;   ///< voxel size of the verification subsample
-  std::string symmetry = "none";    ///< "none" or "axial_z" (rotationally symmetric about z)
-  int views = 40;                   ///< mesh models: describe the part as seen from this many directions
-  double view_cell_mm = 1.0;        ///< z-buffer cell of a view
-  double polish_spacing_mm = 0.5;   ///< mesh models: denser sample for the polish (0: none)
-  double polish_edge_band_mm = 0;   ///< ... only this close to a convex edge (0: everywhere)
-  double polish_interior_spacing_mm = 1.0;  ///< ... and this sparse beyond the band
+  double verify_spacing_mm = 2.0;
+  std::string symmetry = "none";
+  int views = 40;
+  double view_cell_mm = 1.0;
+  double polish_spacing_mm = 0.5;
+  double polish_edge_band_mm = 0;
+  double polish_interior_spacing_mm = 1.0;
 };
 template <class V>
 void describe(V& v, ModelConfig& c) {
-  v("sample_spacing_mm", c.sample_spacing_mm, "mm", "mesh models: surface sampling spacing");
-  v("max_samples", c.max_samples, "", "mesh models: at most this many surface samples");
-  v("verify_spacing_mm", c.verify_spacing_mm, "mm", "voxel size of the verification subsample");
-  v("symmetry", c.symmetry, "", "\"none\" or \"axial_z\": the part is symmetric about its z axis");
-  v("views", c.views, "", "mesh models: SHOT computed on this many simulated views (0: whole surface)");
-  v("view_cell_mm", c.view_cell_mm, "mm", "mesh models: z-buffer cell size of a simulated view");
-  v("polish_spacing_mm", c.polish_spacing_mm, "mm",
-    "mesh models: the polish's point-to-point pass uses a second, denser and even surface sample "
-    "(one point per voxel of this size; when below sample_spacing_mm and the polish runs): the "
-    "position in the plane of a face seen head on rests on the model points at its edges, which "
-    "the sparse random sample leaves ragged; 0: the model points");
-  v("polish_edge_band_mm", c.polish_edge_band_mm, "mm",
-    "the polish's sample is that dense only within this distance of the model's convex edges "
-    "(their points, one per verify_spacing_mm), and polish_interior_spacing_mm apart elsewhere: "
-    "inside a face each point pulls towards its nearest scene point, off by up to half the "
-    "scene's spacing along the face, and the fewer such pulls, the less they drown the edges' "
-    "pull that settles the pose along the face; 0: the dense sample everywhere");
-  v("polish_interior_spacing_mm", c.polish_interior_spacing_mm, "mm",
-    "the polish's sample beyond polish_edge_band_mm of an edge: one point per voxel of this size");
+  BINPICK_KEY(v, c, sample_spacing_mm, "mm", "mesh models: surface sampling spacing");
+  BINPICK_KEY(v, c, max_samples, "", "mesh models: at most this many surface samples");
+  BINPICK_KEY(v, c, verify_spacing_mm, "mm", "voxel size of the verification subsample");
+  BINPICK_KEY(v, c, symmetry, "",
+              "\"none\" or \"axial_z\": the part is symmetric about its z axis");
+  BINPICK_KEY(v, c, views, "",
+              "mesh models: SHOT computed on this many simulated views (0: whole surface)");
+  BINPICK_KEY(v, c, view_cell_mm, "mm", "mesh models: z-buffer cell size of a simulated view");
+  BINPICK_KEY(
+      v, c, polish_spacing_mm, "mm",
+      "mesh models: the polish's point-to-point pass uses a second, denser and even surface sample "
+      "(one point per voxel of this size; when below sample_spacing_mm and the polish runs): the "
+      "position in the plane of a face seen head on rests on the model points at its edges, which "
+      "the sparse random sample leaves ragged; 0: the model points");
+  BINPICK_KEY(
+      v, c, polish_edge_band_mm, "mm",
+      "the polish's sample is that dense only within this distance of the model's convex edges "
+      "(their points, one per verify_spacing_mm), and polish_interior_spacing_mm apart elsewhere: "
+      "inside a face each point pulls towards its nearest scene point, off by up to half the "
+      "scene's spacing along the face, and the fewer such pulls, the less they drown the edges' "
+      "pull that settles the pose along the face; 0: the dense sample everywhere");
+  BINPICK_KEY(v, c, polish_interior_spacing_mm, "mm",
+              "the polish's sample beyond polish_edge_band_mm of an edge: one point per voxel of "
+              "this size");
 }
 
 enum class Symmetry { None, AxialZ };

@@ -14,69 +14,74 @@
 
 #include "cloud/types.hpp"
 #include "stages/matching.hpp"
+#include "core/describe.hpp"
 
 namespace binpick {
 
 struct PpfConfig {
-  double sampling_fraction = 0.05;  ///< point sampling distance as a fraction of the diameter
-  int angle_bins = 30;              ///< quantization of the three angles (12 deg)
-  int reference_stride = 2;         ///< every n-th sampled scene point is a reference point
-  int max_bucket = 400;             ///< hash cells with more model pairs vote with weight max/size
-  int max_cell_pairs = 1500;        ///< cells with more model pairs do not vote at all (0: all vote)
-  bool spread_angles = false;  ///< a pair near a cell border votes in the angles' neighbours too
-  double cluster_translation_fraction = 0.1;  ///< pose clustering: translation, x diameter
-  double cluster_rotation_deg = 12.0;         ///< pose clustering: rotation
+  double sampling_fraction = 0.05;
+  int angle_bins = 30;
+  int reference_stride = 2;
+  int max_bucket = 400;
+  int max_cell_pairs = 1500;
+  bool spread_angles = false;
+  double cluster_translation_fraction = 0.1;
+  double cluster_rotation_deg = 12.0;
   int max_hypotheses = 20;
-  int peaks_per_reference = 1;  ///< accumulator peaks kept per scene reference point
-  double peak_ratio = 0.7;      ///< a further peak needs this fraction of the first's votes
-  bool sample_crowded = false;  ///< crowded cells: every k-th pair votes with weight 1
-  std::string boundary_regions = "none";  ///< surface-to-boundary pairs: "none", "residual", "all"
-  double boundary_weight = 1.0;           ///< weight of a surface-to-boundary pair's vote
-  double edge_angle_deg = 60.0;   ///< model: a convex crease whose faces turn by more is an edge
-  double boundary_jump_mm = 4.0;  ///< scene: a depth step this deep behind a point bounds it
+  int peaks_per_reference = 1;
+  double peak_ratio = 0.7;
+  bool sample_crowded = false;
+  std::string boundary_regions = "none";
+  double boundary_weight = 1.0;
+  double edge_angle_deg = 60.0;
+  double boundary_jump_mm = 4.0;
 };
 template <class V>
 void describe(V& v, PpfConfig& c) {
-  v("sampling_fraction", c.sampling_fraction, "",
-    "sampling distance / model diameter (Drost: 0.05)");
-  v("angle_bins", c.angle_bins, "", "quantization steps of each angle (30: 12 deg)");
-  v("reference_stride", c.reference_stride, "", "every n-th scene sample is a reference point");
-  v("max_bucket", c.max_bucket, "",
-    "feature cells with more model pairs than this vote with weight max_bucket / size");
-  v("max_cell_pairs", c.max_cell_pairs, "",
-    "feature cells with more model pairs than this do not vote (0: every cell votes); they hold "
-    "the face-to-face pairs of flat faces, which fit every face point at every angle");
-  v("spread_angles", c.spread_angles, "",
-    "a scene pair whose feature lies within a third of a step of a cell border also votes in the "
-    "neighbouring cell (Vidal et al. 2018): always along the distance; true: along the three "
-    "angles too (up to 16 cells instead of 2)");
-  v("cluster_translation_fraction", c.cluster_translation_fraction, "",
-    "pose clustering: same pose within this fraction of the diameter");
-  v("cluster_rotation_deg", c.cluster_rotation_deg, "deg",
-    "pose clustering: same pose within this rotation");
-  v("max_hypotheses", c.max_hypotheses, "",
-    "keep at most this many pose clusters per scene cluster");
-  v("peaks_per_reference", c.peaks_per_reference, "", "accumulator peaks kept per reference point");
-  v("peak_ratio", c.peak_ratio, "", "a further peak needs this fraction of the first one's votes");
-  v("sample_crowded", c.sample_crowded, "",
-    "a cell with more than max_bucket model pairs: every k-th of them votes with weight 1 (the "
-    "same "
-    "vote mass as weighting all of them, k times less work); false: all vote, weighted");
-  v("boundary_regions", c.boundary_regions, "",
-    "where surface-to-boundary pairs (Choi 2012) vote: a scene surface point and a point of the "
-    "region's silhouette vote for the model poses that put a model edge there (a part that shows "
-    "one flat face has no other pair that says how it is turned): \"none\", \"residual\" (only "
-    "in the second search of the points no detection explains, matcher.residual_hypotheses) or "
-    "\"all\" (the clusters too)");
-  v("boundary_weight", c.boundary_weight, "",
-    "weight of a surface-to-boundary pair's vote, against 1 for a surface pair's; 0: none");
-  v("edge_angle_deg", c.edge_angle_deg, "deg",
-    "model edges for the boundary pairs and the silhouette test (verify.max_edge_continued): "
-    "convex "
-    "creases whose two faces turn by more than this");
-  v("boundary_jump_mm", c.boundary_jump_mm, "mm",
-    "scene silhouette for the boundary pairs: a point is on it when the raw scene beside it "
-    "lies this much deeper, or holds no point (about 1 mm beside it)");
+  BINPICK_KEY(v, c, sampling_fraction, "", "sampling distance / model diameter (Drost: 0.05)");
+  BINPICK_KEY(v, c, angle_bins, "", "quantization steps of each angle (30: 12 deg)");
+  BINPICK_KEY(v, c, reference_stride, "", "every n-th scene sample is a reference point");
+  BINPICK_KEY(v, c, max_bucket, "",
+              "feature cells with more model pairs than this vote with weight max_bucket / size");
+  BINPICK_KEY(
+      v, c, max_cell_pairs, "",
+      "feature cells with more model pairs than this do not vote (0: every cell votes); they hold "
+      "the face-to-face pairs of flat faces, which fit every face point at every angle");
+  BINPICK_KEY(
+      v, c, spread_angles, "",
+      "a scene pair whose feature lies within a third of a step of a cell border also votes in the "
+      "neighbouring cell (Vidal et al. 2018): always along the distance; true: along the three "
+      "angles too (up to 16 cells instead of 2)");
+  BINPICK_KEY(v, c, cluster_translation_fraction, "",
+              "pose clustering: same pose within this fraction of the diameter");
+  BINPICK_KEY(v, c, cluster_rotation_deg, "deg", "pose clustering: same pose within this rotation");
+  BINPICK_KEY(v, c, max_hypotheses, "", "keep at most this many pose clusters per scene cluster");
+  BINPICK_KEY(v, c, peaks_per_reference, "", "accumulator peaks kept per reference point");
+  BINPICK_KEY(v, c, peak_ratio, "", "a further peak needs this fraction of the first one's votes");
+  BINPICK_KEY(
+      v, c, sample_crowded, "",
+      "a cell with more than max_bucket model pairs: every k-th of them votes with weight 1 (the "
+      "same "
+      "vote mass as weighting all of them, k times less work); false: all vote, weighted");
+  BINPICK_KEY(
+      v, c, boundary_regions, "",
+      "where surface-to-boundary pairs (Choi 2012) vote: a scene surface point and a point of the "
+      "region's silhouette vote for the model poses that put a model edge there (a part that shows "
+      "one flat face has no other pair that says how it is turned): \"none\", \"residual\" (only "
+      "in the second search of the points no detection explains, matcher.residual_hypotheses) or "
+      "\"all\" (the clusters too)");
+  BINPICK_KEY(
+      v, c, boundary_weight, "",
+      "weight of a surface-to-boundary pair's vote, against 1 for a surface pair's; 0: none");
+  BINPICK_KEY(
+      v, c, edge_angle_deg, "deg",
+      "model edges for the boundary pairs and the silhouette test (verify.max_edge_continued): "
+      "convex "
+      "creases whose two faces turn by more than this");
+  BINPICK_KEY(
+      v, c, boundary_jump_mm, "mm",
+      "scene silhouette for the boundary pairs: a point is on it when the raw scene beside it "
+      "lies this much deeper, or holds no point (about 1 mm beside it)");
 }
 
 /// Points on lines, each with the line's direction (unit, sign arbitrary): a model's convex

@@ -9,6 +9,8 @@
 #include <optional>
 #include <vector>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 /// Before step 3 (not in the thesis): keep every f-th pixel of every f-th row of an organized
@@ -16,13 +18,15 @@ namespace binpick {
 /// point spacing the parts need. Each kept point is one the camera measured: an average of the
 /// block would mix two surfaces at a depth jump. f = round(target / the grid's spacing).
 struct SubsampleConfig {
-  double target_spacing_mm = 0.0;  ///< 0: off
+  double target_spacing_mm = 0.0;
 };
 template <class V>
 void describe(V& v, SubsampleConfig& c) {
-  v("target_spacing_mm", c.target_spacing_mm, "mm",
-    "keep every f-th pixel of every f-th row, f = round(target / the grid's point spacing), when that "
-    "is 2 or more; 0 keeps every pixel (thesis); unorganized clouds are never subsampled");
+  BINPICK_KEY(
+      v, c, target_spacing_mm, "mm",
+      "keep every f-th pixel of every f-th row, f = round(target / the grid's point spacing), when "
+      "that "
+      "is 2 or more; 0 keeps every pixel (thesis); unorganized clouds are never subsampled");
 }
 /// Median distance between horizontally adjacent finite pixels (a sample of the rows), or 0
 /// for an unorganized cloud or one without such pairs.
@@ -42,9 +46,9 @@ struct CropBoxConfig {
 };
 template <class V>
 void describe(V& v, CropBoxConfig& c) {
-  v("enabled", c.enabled, "", "crop to the box; when false only non-finite points are dropped");
-  v("min", c.min, "mm", "lower corner of the region of interest, camera frame");
-  v("max", c.max, "mm", "upper corner of the region of interest, camera frame");
+  BINPICK_KEY(v, c, enabled, "", "crop to the box; when false only non-finite points are dropped");
+  BINPICK_KEY(v, c, min, "mm", "lower corner of the region of interest, camera frame");
+  BINPICK_KEY(v, c, max, "mm", "upper corner of the region of interest, camera frame");
 }
 /// The finite points inside the box, unorganized. With `keep_organized` and an organized input,
 /// the same grid instead, NaN wherever a point is dropped (pcl::CropBox::setKeepOrganized): the
@@ -60,9 +64,9 @@ struct OutlierConfig {
 };
 template <class V>
 void describe(V& v, OutlierConfig& c) {
-  v("enabled", c.enabled, "", "run statistical outlier removal");
-  v("mean_k", c.mean_k, "", "neighbours for each point's mean distance (thesis: 15)");
-  v("stddev_mult", c.stddev_mult, "sigma", "threshold above the mean distance (thesis: 1.0)");
+  BINPICK_KEY(v, c, enabled, "", "run statistical outlier removal");
+  BINPICK_KEY(v, c, mean_k, "", "neighbours for each point's mean distance (thesis: 15)");
+  BINPICK_KEY(v, c, stddev_mult, "sigma", "threshold above the mean distance (thesis: 1.0)");
 }
 /// The finite points of `in` that pass the filter, unorganized, in the order of `in` (all of
 /// them when disabled). An organized `in` is searched on its grid (meanNeighbourDistancesOnGrid:
@@ -106,15 +110,17 @@ struct PlaneConfig {
 };
 template <class V>
 void describe(V& v, PlaneConfig& c) {
-  v("enabled", c.enabled, "", "remove dominant planes (bin floor, table)");
-  v("distance_mm", c.distance_mm, "mm", "RANSAC inlier distance (thesis: 2 mm)");
-  v("max_iterations", c.max_iterations, "", "RANSAC iterations per plane");
-  v("max_planes", c.max_planes, "", "at most this many planes are removed");
-  v("min_fraction", c.min_fraction, "", "a plane is removed only with this fraction of the points");
-  v("sample_points", c.sample_points, "",
-    "RANSAC finds and fits the plane on every n-th point, at most this many; the plane's distance "
-    "is then tested once on every point (a plane of 20 % of 300 k points is still 4,000 sampled "
-    "points); 0: RANSAC scores every point");
+  BINPICK_KEY(v, c, enabled, "", "remove dominant planes (bin floor, table)");
+  BINPICK_KEY(v, c, distance_mm, "mm", "RANSAC inlier distance (thesis: 2 mm)");
+  BINPICK_KEY(v, c, max_iterations, "", "RANSAC iterations per plane");
+  BINPICK_KEY(v, c, max_planes, "", "at most this many planes are removed");
+  BINPICK_KEY(v, c, min_fraction, "", "a plane is removed only with this fraction of the points");
+  BINPICK_KEY(
+      v, c, sample_points, "",
+      "RANSAC finds and fits the plane on every n-th point, at most this many; the plane's "
+      "distance "
+      "is then tested once on every point (a plane of 20 % of 300 k points is still 4,000 sampled "
+      "points); 0: RANSAC scores every point");
 }
 struct PlaneRemovalResult {
   CloudPtr cloud;                          ///< what is left
@@ -139,10 +145,10 @@ struct ClusterConfig {
 };
 template <class V>
 void describe(V& v, ClusterConfig& c) {
-  v("enabled", c.enabled, "", "split the scene into clusters; when false one cluster is used");
-  v("tolerance_mm", c.tolerance_mm, "mm", "points closer than this join a cluster");
-  v("min_points", c.min_points, "", "smaller clusters are dropped");
-  v("max_points", c.max_points, "", "larger clusters are dropped");
+  BINPICK_KEY(v, c, enabled, "", "split the scene into clusters; when false one cluster is used");
+  BINPICK_KEY(v, c, tolerance_mm, "mm", "points closer than this join a cluster");
+  BINPICK_KEY(v, c, min_points, "", "smaller clusters are dropped");
+  BINPICK_KEY(v, c, max_points, "", "larger clusters are dropped");
 }
 /// Clusters, largest first. With `grid`, the intrinsics of the camera grid the points came from
 /// (any points, in any order), the neighbours come from pixel windows (PixelGrid) instead of a

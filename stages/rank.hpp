@@ -8,6 +8,7 @@
 
 #include "stages/detection.hpp"
 #include "stages/model.hpp"
+#include "core/describe.hpp"
 
 namespace binpick {
 
@@ -19,25 +20,27 @@ namespace binpick {
 struct RankConfig {
   double merge_fraction = 0.3;
   int max_detections = 50;
-  double ambiguity_ratio = 0.8;     ///< a rival pose on the same part scoring this close ...
-  double ambiguity_deg = 10.0;      ///< ... and this far off in rotation makes a part ambiguous
-  double max_interpenetration = 1.0;  ///< of a detection's surface inside another's; 1: no test
-  double interpenetration_mm = 1.5;   ///< inside: deeper than this below the other's surface
+  double ambiguity_ratio = 0.8;
+  double ambiguity_deg = 10.0;
+  double max_interpenetration = 1.0;
+  double interpenetration_mm = 1.5;
 };
 template <class V>
 void describe(V& v, RankConfig& c) {
-  v("merge_fraction", c.merge_fraction, "", "duplicates: centres closer than this x diameter");
-  v("max_detections", c.max_detections, "", "report at most this many accepted detections");
-  v("ambiguity_ratio", c.ambiguity_ratio, "",
-    "reject a part when a rival pose on it scores at least this fraction of the best");
-  v("ambiguity_deg", c.ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
-  v("max_interpenetration", c.max_interpenetration, "",
-    "two accepted detections whose parts would overlap, one with more than this fraction of its "
-    "surface inside the other (rigid parts cannot): the weaker one is rejected, or both when it "
-    "scores at least ambiguity_ratio of the other; 1 disables");
-  v("interpenetration_mm", c.interpenetration_mm, "mm",
-    "a surface point counts as inside another part when it lies deeper than this below its "
-    "surface");
+  BINPICK_KEY(v, c, merge_fraction, "", "duplicates: centres closer than this x diameter");
+  BINPICK_KEY(v, c, max_detections, "", "report at most this many accepted detections");
+  BINPICK_KEY(v, c, ambiguity_ratio, "",
+              "reject a part when a rival pose on it scores at least this fraction of the best");
+  BINPICK_KEY(v, c, ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
+  BINPICK_KEY(
+      v, c, max_interpenetration, "",
+      "two accepted detections whose parts would overlap, one with more than this fraction of its "
+      "surface inside the other (rigid parts cannot): the weaker one is rejected, or both when it "
+      "scores at least ambiguity_ratio of the other; 1 disables");
+  BINPICK_KEY(
+      v, c, interpenetration_mm, "mm",
+      "a surface point counts as inside another part when it lies deeper than this below its "
+      "surface");
 }
 
 /// The ranking step alone (sorted, merged), exposed for tests and the cell's pick choice: sorts

@@ -9,124 +9,140 @@
 #include "stages/model.hpp"
 #include "stages/point_index.hpp"
 #include "stages/verify.hpp"
+#include "core/describe.hpp"
 
 namespace binpick {
 
 struct IcpConfig {
-  int max_iterations = 30;               ///< coarse pass (on the 2 mm model subsample)
-  int fine_iterations = 15;              ///< fine and final passes
-  double coarse_distance_mm = 5.0;       ///< first pass: correspondences closer than this
-  double fine_distance_mm = 1.5;         ///< second pass
-  double final_distance_mm = 1.0;        ///< third pass; 0 skips it
-  double transformation_epsilon = 1e-6;  ///< converged: squared translation step below (mm^2)
-  double rotation_epsilon_deg = 0.001;   ///< ... and rotation step below (deg)
-  double max_incidence_deg = 75.0;       ///< model points seen more obliquely are left out
-  bool dense_fine_pass = true;      ///< fine pass on the full surface (false: on the subsample)
-  int polish_iterations = 0;        ///< accepted detections: a longer fine pass (0: none)
-  double rescue_inlier_fraction = 0;  ///< rejected ones this close to passing get the polish too
-  double rival_coverage_ratio = 0;  ///< a rejected rival this close in coverage gets it too (0: no)
-  double rival_inlier_fraction = 1;  ///< a polished rival failing this little, covering more: veto
-  bool near_miss_rivals = true;      ///< the near misses' rivals too (with rival_coverage_ratio)
-  bool polish_on_scene = true;       ///< the polish searches the whole scene, not the region
-  bool polish_unfiltered_final = true;  ///< ... and its final pass the outlier filter's drops too
-  double visibility_cell_mm = 3.0;   ///< z-buffer cell for the model's self-occlusion (clouds)
-  double visibility_pixel_mm = 0.35;  ///< mesh models: pixel of the rendered self-occlusion test
-  double observed_fraction =
-      0.1;  ///< final pass: directions weaker than this (of the best) stay put
-  double normal_compat_deg = 45.0;  ///< point to point: pairs whose normals differ more are dropped
-  double coarse_fit_fraction = 0.0;  ///< after the coarse pass: at least this much fits, or stop
-  double coarse_fit_hidden_mm =
-      0;  ///< ... of the points not hidden this deep in the scene (0: all)
-  double coarse_scene_spacing_mm = 0;  ///< coarse pass: the scene grid thinned to this (0: all)
-  double settled_mm = 1.0;           ///< after the coarse pass: this close to a rejected pose ...
-  double settled_deg = 3.0;          ///< ... and this close in rotation: stop (0: never)
+  int max_iterations = 30;
+  int fine_iterations = 15;
+  double coarse_distance_mm = 5.0;
+  double fine_distance_mm = 1.5;
+  double final_distance_mm = 1.0;
+  double transformation_epsilon = 1e-6;
+  double rotation_epsilon_deg = 0.001;
+  double max_incidence_deg = 75.0;
+  bool dense_fine_pass = true;
+  int polish_iterations = 0;
+  double rescue_inlier_fraction = 0;
+  double rival_coverage_ratio = 0;
+  double rival_inlier_fraction = 1;
+  bool near_miss_rivals = true;
+  bool polish_on_scene = true;
+  bool polish_unfiltered_final = true;
+  double visibility_cell_mm = 3.0;
+  double visibility_pixel_mm = 0.35;
+  double observed_fraction = 0.1;
+  double normal_compat_deg = 45.0;
+  double coarse_fit_fraction = 0.0;
+  double coarse_fit_hidden_mm = 0;
+  double coarse_scene_spacing_mm = 0;
+  double settled_mm = 1.0;
+  double settled_deg = 3.0;
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
-  v("max_iterations", c.max_iterations, "", "ICP iterations of the coarse pass (model subsample)");
-  v("fine_iterations", c.fine_iterations, "", "ICP iterations of the fine and final passes");
-  v("coarse_distance_mm", c.coarse_distance_mm, "mm", "max correspondence distance, first pass");
-  v("fine_distance_mm", c.fine_distance_mm, "mm", "max correspondence distance, second pass");
-  v("final_distance_mm", c.final_distance_mm, "mm",
-    "third pass (scene to model, point to plane); 0 skips it");
-  v("transformation_epsilon", c.transformation_epsilon, "mm^2",
-    "converged when the squared translation step is below this ...");
-  v("rotation_epsilon_deg", c.rotation_epsilon_deg, "deg", "... and the rotation step below this");
-  v("max_incidence_deg", c.max_incidence_deg, "deg",
-    "model points seen more obliquely are left out");
-  v("dense_fine_pass", c.dense_fine_pass, "",
-    "fine pass of every hypothesis on the full model surface; false: on the verification subsample "
-    "(4x fewer points; the polish is always dense)");
-  v("polish_iterations", c.polish_iterations, "",
-    "after ranking, the accepted detections get a fine pass this long (in-plane convergence on "
-    "flat faces is slow); 0 skips it");
-  v("rescue_inlier_fraction", c.rescue_inlier_fraction, "",
-    "a refined hypothesis that failed verification with at least this inlier fraction, on a "
-    "part without a verified detection, gets the polish as well and is verified again (a pose "
-    "near the part that the fine pass left short in the plane of a face); 0: none");
-  v("rival_coverage_ratio", c.rival_coverage_ratio, "",
-    "the rivals of an accepted detection: hypotheses on the same part (centres within "
-    "rank.merge_fraction of the diameter), turned more than rank.ambiguity_deg from it, that "
-    "failed verification (refined: covering at least this fraction of the detection's coverage, "
-    "or supported at the coarse distance at least this fraction of the detection's support "
-    "there; stopped after the coarse pass: the latter); the best of each kind gets the polish "
-    "and is verified again, and the ranking then keeps the better of the detection and a rival "
-    "that passes (a pose flipped onto one face of the part can pass verification); 0: none");
-  v("rival_inlier_fraction", c.rival_inlier_fraction, "",
-    "a polished rival that still fails verification, but with at least this inlier fraction and "
-    "more coverage than the detection it rivals, makes that part ambiguous: no pick (1: never)");
-  v("near_miss_rivals", c.near_miss_rivals, "",
-    "with rival_coverage_ratio > 0: a near miss (icp.rescue_inlier_fraction) has its rivals "
-    "found, polished and judged as an accepted detection's, for the polish can make a flipped "
-    "pose pass too (false: only the detections accepted before the polish)");
-  v("polish_on_scene", c.polish_on_scene, "",
-    "the polish refines a detection on every point left after plane removal, not only on the "
-    "region (cluster) it was found in: a part whose faces fall into separate clusters (one "
-    "standing on end shows a top and a base that do not touch) is polished on all of them; false: "
-    "on its region");
-  v("polish_unfiltered_final", c.polish_unfiltered_final, "",
-    "with polish_on_scene: the polish's final pass (scene to model, point to plane) also takes the "
-    "points that outlier removal dropped, except those on a removed plane. A face seen obliquely "
-    "is sampled sparsely, and the filter's threshold, set by the faces seen head on, drops most "
-    "of it: the part's turn about that face's edge then rests on a few points. A dropped point "
-    "takes part only within final_distance_mm of the posed model (on the part, or on something "
-    "touching it, as any scene point there); the point-to-point passes keep the filtered points, "
-    "whose outlines the filter erodes evenly. No effect with outliers disabled or "
-    "final_distance_mm 0");
-  v("visibility_cell_mm", c.visibility_cell_mm, "mm",
-    "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "
-    "self-occlusion test; larger than the model's sample spacing");
-  v("visibility_pixel_mm", c.visibility_pixel_mm, "mm",
-    "mesh models: the model points the ICP passes use are those a render of the mesh at the "
-    "pose shows (pixels this wide at the part's depth; a point within half a pixel of an "
-    "occluding edge may count either way); 0: the z-buffer of visibility_cell_mm, as for cloud "
-    "models");
-  v("observed_fraction", c.observed_fraction, "",
-    "final pass: pose directions observed less than this fraction of the best one are left as they "
-    "are");
-  v("normal_compat_deg", c.normal_compat_deg, "deg",
-    "point-to-point passes: a model point and its nearest scene point whose normals differ more "
-    "than this are no pair (a side face seen in one view only pulls an edge); 180 disables");
-  v("coarse_fit_fraction", c.coarse_fit_fraction, "",
-    "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
-    "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
-    "refines every one");
-  v("coarse_fit_hidden_mm", c.coarse_fit_hidden_mm, "mm",
-    "the fit test leaves out the model points that the scene hides (a scene point in front of "
-    "them by more than this, on their pixel of the camera's grid) or has no return for: a part "
-    "half under another one fits on what the camera sees of it; 0 counts every point");
-  v("coarse_scene_spacing_mm", c.coarse_scene_spacing_mm, "mm",
-    "the coarse pass searches every n-th pixel of the scene grid along each axis, n the nearest "
-    "whole multiple of the grid's spacing (at the region's median depth) to this: its 5 mm "
-    "pairs need no 0.7 mm surface (1.4 mm there: four times fewer points to scan). The fine "
-    "passes, the coarse fit test and verification see every point; 0: every pixel, as for "
-    "clouds without a grid");
-  v("settled_mm", c.settled_mm, "mm",
-    "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier, "
-    "rejected hypothesis of the same cluster ended ...");
-  v("settled_deg", c.settled_deg, "deg",
-    "... and whose rotation is this close gets no fine pass: it would end there too (its "
-    "verdict would be the same); 0 refines every one");
+  BINPICK_KEY(v, c, max_iterations, "", "ICP iterations of the coarse pass (model subsample)");
+  BINPICK_KEY(v, c, fine_iterations, "", "ICP iterations of the fine and final passes");
+  BINPICK_KEY(v, c, coarse_distance_mm, "mm", "max correspondence distance, first pass");
+  BINPICK_KEY(v, c, fine_distance_mm, "mm", "max correspondence distance, second pass");
+  BINPICK_KEY(v, c, final_distance_mm, "mm",
+              "third pass (scene to model, point to plane); 0 skips it");
+  BINPICK_KEY(v, c, transformation_epsilon, "mm^2",
+              "converged when the squared translation step is below this ...");
+  BINPICK_KEY(v, c, rotation_epsilon_deg, "deg", "... and the rotation step below this");
+  BINPICK_KEY(v, c, max_incidence_deg, "deg", "model points seen more obliquely are left out");
+  BINPICK_KEY(v, c, dense_fine_pass, "",
+              "fine pass of every hypothesis on the full model surface; false: on the verification "
+              "subsample "
+              "(4x fewer points; the polish is always dense)");
+  BINPICK_KEY(
+      v, c, polish_iterations, "",
+      "after ranking, the accepted detections get a fine pass this long (in-plane convergence on "
+      "flat faces is slow); 0 skips it");
+  BINPICK_KEY(
+      v, c, rescue_inlier_fraction, "",
+      "a refined hypothesis that failed verification with at least this inlier fraction, on a "
+      "part without a verified detection, gets the polish as well and is verified again (a pose "
+      "near the part that the fine pass left short in the plane of a face); 0: none");
+  BINPICK_KEY(
+      v, c, rival_coverage_ratio, "",
+      "the rivals of an accepted detection: hypotheses on the same part (centres within "
+      "rank.merge_fraction of the diameter), turned more than rank.ambiguity_deg from it, that "
+      "failed verification (refined: covering at least this fraction of the detection's coverage, "
+      "or supported at the coarse distance at least this fraction of the detection's support "
+      "there; stopped after the coarse pass: the latter); the best of each kind gets the polish "
+      "and is verified again, and the ranking then keeps the better of the detection and a rival "
+      "that passes (a pose flipped onto one face of the part can pass verification); 0: none");
+  BINPICK_KEY(
+      v, c, rival_inlier_fraction, "",
+      "a polished rival that still fails verification, but with at least this inlier fraction and "
+      "more coverage than the detection it rivals, makes that part ambiguous: no pick (1: never)");
+  BINPICK_KEY(
+      v, c, near_miss_rivals, "",
+      "with rival_coverage_ratio > 0: a near miss (icp.rescue_inlier_fraction) has its rivals "
+      "found, polished and judged as an accepted detection's, for the polish can make a flipped "
+      "pose pass too (false: only the detections accepted before the polish)");
+  BINPICK_KEY(
+      v, c, polish_on_scene, "",
+      "the polish refines a detection on every point left after plane removal, not only on the "
+      "region (cluster) it was found in: a part whose faces fall into separate clusters (one "
+      "standing on end shows a top and a base that do not touch) is polished on all of them; "
+      "false: "
+      "on its region");
+  BINPICK_KEY(
+      v, c, polish_unfiltered_final, "",
+      "with polish_on_scene: the polish's final pass (scene to model, point to plane) also takes "
+      "the "
+      "points that outlier removal dropped, except those on a removed plane. A face seen obliquely "
+      "is sampled sparsely, and the filter's threshold, set by the faces seen head on, drops most "
+      "of it: the part's turn about that face's edge then rests on a few points. A dropped point "
+      "takes part only within final_distance_mm of the posed model (on the part, or on something "
+      "touching it, as any scene point there); the point-to-point passes keep the filtered points, "
+      "whose outlines the filter erodes evenly. No effect with outliers disabled or "
+      "final_distance_mm 0");
+  BINPICK_KEY(
+      v, c, visibility_cell_mm, "mm",
+      "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "
+      "self-occlusion test; larger than the model's sample spacing");
+  BINPICK_KEY(
+      v, c, visibility_pixel_mm, "mm",
+      "mesh models: the model points the ICP passes use are those a render of the mesh at the "
+      "pose shows (pixels this wide at the part's depth; a point within half a pixel of an "
+      "occluding edge may count either way); 0: the z-buffer of visibility_cell_mm, as for cloud "
+      "models");
+  BINPICK_KEY(v, c, observed_fraction, "",
+              "final pass: pose directions observed less than this fraction of the best one are "
+              "left as they "
+              "are");
+  BINPICK_KEY(
+      v, c, normal_compat_deg, "deg",
+      "point-to-point passes: a model point and its nearest scene point whose normals differ more "
+      "than this are no pair (a side face seen in one view only pulls an edge); 180 disables");
+  BINPICK_KEY(
+      v, c, coarse_fit_fraction, "",
+      "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
+      "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
+      "refines every one");
+  BINPICK_KEY(
+      v, c, coarse_fit_hidden_mm, "mm",
+      "the fit test leaves out the model points that the scene hides (a scene point in front of "
+      "them by more than this, on their pixel of the camera's grid) or has no return for: a part "
+      "half under another one fits on what the camera sees of it; 0 counts every point");
+  BINPICK_KEY(
+      v, c, coarse_scene_spacing_mm, "mm",
+      "the coarse pass searches every n-th pixel of the scene grid along each axis, n the nearest "
+      "whole multiple of the grid's spacing (at the region's median depth) to this: its 5 mm "
+      "pairs need no 0.7 mm surface (1.4 mm there: four times fewer points to scan). The fine "
+      "passes, the coarse fit test and verification see every point; 0: every pixel, as for "
+      "clouds without a grid");
+  BINPICK_KEY(
+      v, c, settled_mm, "mm",
+      "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier, "
+      "rejected hypothesis of the same cluster ended ...");
+  BINPICK_KEY(v, c, settled_deg, "deg",
+              "... and whose rotation is this close gets no fine pass: it would end there too (its "
+              "verdict would be the same); 0 refines every one");
 }
 
 struct IcpResult {

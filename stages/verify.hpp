@@ -14,39 +14,46 @@
 
 #include <optional>
 
+#include "core/describe.hpp"
+
 namespace binpick {
 
 struct VerifyConfig {
-  double inlier_mm = 1.0;           ///< point-to-surface distance of a supported model point
-  double depth_tolerance_mm = 3.0;  ///< depth band for supported / occluded / violation
-  double min_inlier_fraction = 0.75;///< supported / judged (visible) model points
-  double min_coverage = 0.10;       ///< supported / all verification points of the model
-  double max_rmse_mm = 0.8;         ///< of supported points
-  double max_incidence_deg = 80.0;  ///< model points seen more obliquely are not judged
-  double max_penetration = 0.02;    ///< fraction of model points allowed behind a support plane
-  double precheck_inlier_fraction = 0.4;  ///< before ICP, at ICP's coarse distance; 0 disables
-  double max_edge_continued = 1.0;        ///< of the model's silhouette edges; 1 disables the test
-  double edge_offset_mm = 2.0;  ///< how far beyond a silhouette edge the scene is looked at
+  double inlier_mm = 1.0;
+  double depth_tolerance_mm = 3.0;
+  double min_inlier_fraction = 0.75;
+  double min_coverage = 0.10;
+  double max_rmse_mm = 0.8;
+  double max_incidence_deg = 80.0;
+  double max_penetration = 0.02;
+  double precheck_inlier_fraction = 0.4;
+  double max_edge_continued = 1.0;
+  double edge_offset_mm = 2.0;
 };
 template <class V>
 void describe(V& v, VerifyConfig& c) {
-  v("inlier_mm", c.inlier_mm, "mm", "a model point within this distance of the scene is supported");
-  v("depth_tolerance_mm", c.depth_tolerance_mm, "mm", "depth band: beyond it occluded or violating");
-  v("min_inlier_fraction", c.min_inlier_fraction, "", "reject below: supported / judged (visible) model points");
-  v("min_coverage", c.min_coverage, "", "reject below: supported / all model verification points");
-  v("max_rmse_mm", c.max_rmse_mm, "mm", "reject above: RMS distance of supported points");
-  v("max_incidence_deg", c.max_incidence_deg, "deg", "model points seen more obliquely are not judged");
-  v("precheck_inlier_fraction", c.precheck_inlier_fraction, "",
-    "before ICP: reject below this inlier fraction at the coarse ICP distance (0: off)");
-  v("max_penetration", c.max_penetration, "",
-    "reject above: fraction of the model behind the bin floor (beyond depth_tolerance_mm)");
-  v("max_edge_continued", c.max_edge_continued, "",
-    "silhouette test: reject when, beyond more than this fraction of the posed model's outline "
-    "edges, the scene surface goes on at the depth of the face that ends there (a pose inside a "
-    "larger face, which every other test passes); 1 disables");
-  v("edge_offset_mm", c.edge_offset_mm, "mm",
-    "silhouette test: the scene is looked at this far beyond an outline edge, in the plane of its "
-    "visible face");
+  BINPICK_KEY(v, c, inlier_mm, "mm",
+              "a model point within this distance of the scene is supported");
+  BINPICK_KEY(v, c, depth_tolerance_mm, "mm", "depth band: beyond it occluded or violating");
+  BINPICK_KEY(v, c, min_inlier_fraction, "",
+              "reject below: supported / judged (visible) model points");
+  BINPICK_KEY(v, c, min_coverage, "", "reject below: supported / all model verification points");
+  BINPICK_KEY(v, c, max_rmse_mm, "mm", "reject above: RMS distance of supported points");
+  BINPICK_KEY(v, c, max_incidence_deg, "deg", "model points seen more obliquely are not judged");
+  BINPICK_KEY(v, c, precheck_inlier_fraction, "",
+              "before ICP: reject below this inlier fraction at the coarse ICP distance (0: off)");
+  BINPICK_KEY(
+      v, c, max_penetration, "",
+      "reject above: fraction of the model behind the bin floor (beyond depth_tolerance_mm)");
+  BINPICK_KEY(
+      v, c, max_edge_continued, "",
+      "silhouette test: reject when, beyond more than this fraction of the posed model's outline "
+      "edges, the scene surface goes on at the depth of the face that ends there (a pose inside a "
+      "larger face, which every other test passes); 1 disables");
+  BINPICK_KEY(v, c, edge_offset_mm, "mm",
+              "silhouette test: the scene is looked at this far beyond an outline edge, in the "
+              "plane of its "
+              "visible face");
 }
 
 /// What verification compares against, built once per frame.
