@@ -1,5 +1,5 @@
-# The GoogleTest suite, one file per unit (test_<layer>_<unit>.cpp or test_<unit>.cpp), and the
-# doc/help checks. Tests may use every layer; support/ holds what several tests share.
+# The GoogleTest suite, in folders that mirror the layers (tests/<layer>/test_<unit>.cpp), and the
+# doc/help checks (tools/). Tests may use every layer; support/ holds what several tests share.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -24,14 +24,14 @@ function(binpick_test name)
 endfunction()
 
 # Localization, synthesis, config, calibration, the CLI.
-binpick_test(test_pose SOURCES test_pose.cpp test_config.cpp LINK binpick_app)
-binpick_test(test_mesh SOURCES test_mesh.cpp test_synth.cpp LINK binpick_app)
-binpick_test(test_stages SOURCES test_stages.cpp test_point_index.cpp LINK binpick_app)
-binpick_test(test_localize SOURCES test_localize.cpp LINK binpick_app)
-binpick_test(test_bad_input SOURCES test_bad_input.cpp LINK binpick_app)
-binpick_test(test_cli SOURCES test_cli.cpp LINK binpick_app)
-binpick_test(test_calibration SOURCES test_calibration.cpp LINK binpick_calib)
-binpick_test(test_teach SOURCES test_teach.cpp LINK binpick_calib)
+binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp LINK binpick_app)
+binpick_test(test_mesh SOURCES cloud/test_mesh.cpp sim/test_synth.cpp LINK binpick_app)
+binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp LINK binpick_app)
+binpick_test(test_localize SOURCES stages/test_localize.cpp LINK binpick_app)
+binpick_test(test_bad_input SOURCES app/test_bad_input.cpp LINK binpick_app)
+binpick_test(test_cli SOURCES tools/test_cli.cpp LINK binpick_app)
+binpick_test(test_calibration SOURCES calib/test_calibration.cpp LINK binpick_calib)
+binpick_test(test_teach SOURCES calib/test_teach.cpp LINK binpick_calib)
 foreach(t test_pose test_mesh test_stages test_localize test_bad_input test_cli test_calibration
           test_teach)
   binpick_use_pch(${t})
@@ -44,7 +44,7 @@ set(BINPICK_MP_TESTS
   test_motoplus_parser test_motoplus_pose test_motoplus_session test_motoplus_hses
   test_motoplus_jobs test_motoplus_loopback)
 foreach(name ${BINPICK_MP_TESTS})
-  binpick_test(${name} SOURCES ${name}.cpp LINK binpick_controller_sim_core PREFIX "motoplus."
+  binpick_test(${name} SOURCES motoplus/${name}.cpp LINK binpick_controller_sim_core PREFIX "motoplus."
     TIMEOUT 120)
 endforeach()
 add_custom_target(binpick_motoplus_tests DEPENDS ${BINPICK_MP_TESTS} binpick-controller-sim)
@@ -52,18 +52,18 @@ add_custom_target(binpick_motoplus_tests DEPENDS ${BINPICK_MP_TESTS} binpick-con
 # The PC side of the robot link against the controller application.
 set(BINPICK_RL_TESTS test_robot_link_codec test_robot_link_motoplus test_robot_link_hses)
 foreach(name ${BINPICK_RL_TESTS})
-  binpick_test(${name} SOURCES ${name}.cpp LINK binpick_robot_link binpick_controller_sim_core
+  binpick_test(${name} SOURCES robot_link/${name}.cpp LINK binpick_robot_link binpick_controller_sim_core
     PREFIX "robot_link." TIMEOUT 60)
 endforeach()
 add_custom_target(binpick_robot_link_tests DEPENDS ${BINPICK_RL_TESTS} binpick-controller-sim)
 
 # The cell, and the status page (label `browser`: a headless Chromium reads it; the Chromium
 # test skips itself only when /usr/bin/chromium is absent).
-binpick_test(test_cell SOURCES test_cell.cpp LINK binpick_app binpick_service
+binpick_test(test_cell SOURCES cell/test_cell.cpp LINK binpick_app binpick_service
   binpick_controller_sim_core PkgConfig::HTTPLIB TIMEOUT 120)
-binpick_test(test_cell_run SOURCES test_cell_run.cpp LINK binpick_app binpick_controller_sim_core PkgConfig::HTTPLIB
+binpick_test(test_cell_run SOURCES cell/test_cell_run.cpp LINK binpick_app binpick_controller_sim_core PkgConfig::HTTPLIB
   TIMEOUT 120)
-binpick_test(test_status_page SOURCES test_status_page.cpp LINK binpick_app PkgConfig::HTTPLIB
+binpick_test(test_status_page SOURCES service/test_status_page.cpp LINK binpick_app PkgConfig::HTTPLIB
   TIMEOUT 240 LABELS browser)
 foreach(t test_cell test_cell_run test_status_page)
   binpick_use_pch(${t})
@@ -78,10 +78,10 @@ endforeach()
 add_test(NAME Docs.ConfigurationReferenceIsCurrent
   COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick>
     -D HEAD=${PROJECT_SOURCE_DIR}/docs/configuration.head.md
-    -D DOC=${PROJECT_SOURCE_DIR}/docs/configuration.md -P ${CMAKE_CURRENT_SOURCE_DIR}/check_config_doc.cmake)
+    -D DOC=${PROJECT_SOURCE_DIR}/docs/configuration.md -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_config_doc.cmake)
 add_test(NAME Cli.EverySubcommandHasHelpWithAnExampleAndVersion
   COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick> -D VERSION=${PROJECT_VERSION}
-    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_help.cmake)
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_cli_help.cmake)
 
 # The layers point down only: a file of a layer that includes a header of a layer above it does
 # not compile. Each probe is a one-line source built (on demand) against one layer; the test

@@ -1,5 +1,5 @@
 #pragma once
-// link_test_support.hpp - test-only helpers for tests/test_robot_link_*.cpp: an event
+// link_test_support.hpp - test-only helpers for tests/robot_link/test_robot_link_*.cpp: an event
 // recorder, the controller simulator as a child process, a cutting TCP proxy and raw sockets.
 #include <arpa/inet.h>
 #include <netinet/in.h>
