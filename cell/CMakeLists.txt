@@ -4,7 +4,8 @@ option(BINPICK_WITH_ZIVID "Build the Zivid camera adapter when the Zivid SDK is 
 if(BINPICK_WITH_ZIVID)
   find_package(Zivid QUIET COMPONENTS Core)
 endif()
-binpick_layer(cell SOURCES camera.cpp sim_robot.cpp metrics.cpp cell.cpp
+binpick_layer(cell SOURCES camera.cpp sim_robot.cpp metrics.cpp cell.cpp graph.cpp capture.cpp
+  supervisor.cpp status.cpp pick_frames.cpp
   PUBLIC binpick_stages binpick_sim binpick_robot_link TBB::tbb spdlog::spdlog)
 target_compile_definitions(binpick_cell PRIVATE BINPICK_VERSION="${PROJECT_VERSION}")
 if(Zivid_FOUND)

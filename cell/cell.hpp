@@ -11,10 +11,15 @@
 /// The supervisor is the only place that sends picks: one request per candidate at most, from
 /// the newest frame only, at most one request waiting at the robot while another runs. The
 /// robot's `clear` (or, with pipelined: false, its `placed`) releases the next capture.
+///
+/// The parts, internal to the cell: graph.hpp (the flow graph), capture.hpp (the camera thread,
+/// retries), supervisor.hpp (picks, scans, robot events, the state machine), status.hpp (the
+/// /status JSON); pick_frames.hpp (hand-eye and reference from the config) is public.
 
 #include "cell/camera.hpp"
 #include "cell/cell_config.hpp"
 #include "cell/metrics.hpp"
+#include "cell/pick_frames.hpp"
 #include "core/pose.hpp"
 #include "robot_link/robot.hpp"
 #include "stages/localize.hpp"
@@ -34,7 +39,7 @@ namespace binpick {
 
 /// The localization as the graph runs it, injectable (tests and the cycle benchmark use a fake:
 /// tests/support/truth_localizer.hpp).
-/// `search` is called once per cluster of `prepare`'s result, concurrently.
+/// `search` is called once per cluster of `prepare`'s result, concurrently (searchClusters).
 struct Localizer {
   std::function<PreparedScene(const Frame&)> prepare;
   std::function<ClusterSearch(const Frame&, const PreparedScene&, std::size_t)> search;
@@ -45,14 +50,6 @@ struct Localizer {
 /// The PCL pipeline of stages/localize.hpp. PCL's OpenMP classes get one thread: the graph
 /// already runs the clusters in parallel.
 Localizer pclLocalizer(std::shared_ptr<const Model> model, LocalizeConfig config);
-
-
-/// Inverse of eq. 19: the detection T (model -> camera) that a pick pose came from.
-Eigen::Isometry3d detectionFromPick(const PickFrames& frames, const Eigen::Isometry3d& T_rob_pick);
-
-/// T_rob_cam and T_rob_ref from the config (pose files or xyz + Yaskawa degrees).
-/// Throws ConfigError naming the key when a pose file cannot be read.
-PickFrames resolvePickFrames(const CellConfig& config);
 
 enum class CellState {
   Starting,

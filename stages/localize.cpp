@@ -3,8 +3,10 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -99,6 +101,16 @@ ClusterSearch searchCluster(const PreparedScene& scene, std::size_t ci, const Mo
   return searchRegion(scene.clusters[ci], scene.view, scene.grid, ci, model, config);
 }
 
+std::vector<ClusterSearch> searchClusters(std::size_t n,
+                                          const std::function<ClusterSearch(std::size_t)>& search,
+                                          const std::atomic<bool>* cancel) {
+  std::vector<ClusterSearch> searches(n);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t ci) {
+    if (!cancel || !cancel->load()) searches[ci] = search(ci);
+  });
+  return searches;
+}
+
 LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> searches,
                                 const Model& model, const LocalizeConfig& config) {
   LocalizeResult r;
@@ -160,13 +172,11 @@ LocalizeResult localize(const CloudConstPtr& scene, const Model& model,
     return r;
   }
   PreparedScene prepared = prepareScene(scene, config, intrinsics);
-  // Clusters are independent: searched in parallel in the caller's task arena (one thread per
-  // cluster at a time; the OpenMP classes inside run with config.normals.threads). The result
-  // does not depend on the schedule: gatherDetections sees them in cluster order.
-  std::vector<ClusterSearch> searches(prepared.clusters.size());
-  tbb::parallel_for(std::size_t{0}, prepared.clusters.size(), [&](std::size_t ci) {
-    searches[ci] = searchCluster(prepared, ci, model, config);
-  });
+  // Clusters are independent: searched in parallel in the caller's task arena (the OpenMP
+  // classes inside run with config.normals.threads), handed to gatherDetections in cluster order.
+  std::vector<ClusterSearch> searches =
+      searchClusters(prepared.clusters.size(),
+                     [&](std::size_t ci) { return searchCluster(prepared, ci, model, config); });
   LocalizeResult r = gatherDetections(std::move(prepared), std::move(searches), model, config);
   r.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return r;

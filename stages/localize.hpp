@@ -2,8 +2,8 @@
 /// \file localize.hpp
 /// The whole localization (thesis sec. 6.1, steps 3-13) as one call over the stages, plus the
 /// ranking step: detections best first, duplicates (two hypotheses on one part) merged. Its
-/// configuration, and the steps a caller may run one by one (prepareScene, searchCluster,
-/// gatherDetections). The result types are in detection.hpp, the region search in
+/// configuration, and the steps a caller may run one by one (prepareScene, searchCluster or
+/// searchClusters, gatherDetections). The result types are in detection.hpp, the region search in
 /// region_search.hpp, the ranking in rank.hpp; all three are included here.
 
 #include "stages/detection.hpp"
@@ -16,6 +16,9 @@
 #include "stages/region_search.hpp"
 #include "stages/verify.hpp"
 
+#include <atomic>
+#include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -103,9 +106,18 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
                            std::optional<Intrinsics> intrinsics = std::nullopt);
 
 /// Steps 7-13 on one cluster: normals, hypotheses (SHOT + Hough or PPF), ICP, verification.
-/// Independent per cluster: the cell runs the clusters of a frame in parallel.
+/// Independent per cluster: searchClusters runs the clusters of a frame in parallel.
 ClusterSearch searchCluster(const PreparedScene& scene, std::size_t cluster, const Model& model,
                             const LocalizeConfig& config);
+
+/// `search(i)` for every cluster i < n, in parallel (tbb::parallel_for) in the caller's task
+/// arena; the results in cluster order, whatever the schedule, so what follows does not depend
+/// on it. localize() and the cell's search node both run their clusters through it. Once
+/// `*cancel` is set, the clusters not yet begun are skipped (their results stay empty). An
+/// exception from `search` cancels the clusters not yet begun and reaches the caller.
+std::vector<ClusterSearch> searchClusters(std::size_t n,
+                                          const std::function<ClusterSearch(std::size_t)>& search,
+                                          const std::atomic<bool>* cancel = nullptr);
 
 /// Step 14 and the polish: with matcher.residual_hypotheses, first searches the points the
 /// clusters' detections leave unexplained as one more region; then ranks and merges the
