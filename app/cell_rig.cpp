@@ -52,7 +52,9 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   if (config.robot.link.kind == "sim") {
     SimRobot::GraspHook grasp;
     if (syn) grasp = take;
-    auto sim = std::make_unique<SimRobot>(config.robot.sim, grasp);
+    // the PC checks of a real link, same keys (robot.workspace_*_mm ..., robot.approach_mm)
+    auto sim = std::make_unique<SimRobot>(config.robot.sim, grasp, config.robot.link.limits,
+                                          config.robot.link.approach_mm);
     rig->sim = sim.get();
     rig->robot = std::move(sim);
   } else {

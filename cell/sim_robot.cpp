@@ -13,32 +13,26 @@ bool inBox(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vec
 }
 }  // namespace
 
-SimRobot::SimRobot(const SimRobotConfig& config, GraspHook grasp)
-    : config_(config), grasp_(std::move(grasp)), draw_(static_cast<std::uint64_t>(config.seed)) {
+SimRobot::SimRobot(const SimRobotConfig& config, GraspHook grasp, const PoseLimits& limits,
+                   double approach_mm)
+    : RobotLink(limits, approach_mm),
+      config_(config),
+      grasp_(std::move(grasp)),
+      draw_(static_cast<std::uint64_t>(config.seed)) {
   thread_ = std::thread([this] { run(); });
 }
 
 SimRobot::~SimRobot() { stop(); }
 
-void SimRobot::setListener(Listener listener) {
+std::string SimRobot::enqueue(const PickRequest& request, double approach_mm) {
   std::lock_guard<std::mutex> lk(mu_);
-  listener_ = std::move(listener);
-}
-
-bool SimRobot::submit(const PickRequest& request) {
-  std::unique_lock<std::mutex> lk(mu_);
-  if (stop_) return false;
-  const bool busy = queue_.size() >= (moving_ ? 1u : 2u);
-  if (!busy) {
-    queue_.push_back(request);
-    cv_.notify_all();
-    return true;
+  if (queue_.size() >= (moving_ ? 1u : 2u)) {
+    ++stats_.rejected;
+    return "busy";
   }
-  ++stats_.rejected;
-  Listener l = listener_;
-  lk.unlock();
-  if (l) l({RobotEventKind::Rejected, request.id, "busy"});
-  return true;
+  queue_.push_back({request, approach_mm});
+  cv_.notify_all();
+  return "";
 }
 
 bool SimRobot::ready() const {
@@ -46,7 +40,7 @@ bool SimRobot::ready() const {
   return !stop_;
 }
 
-void SimRobot::stop() {
+void SimRobot::halt() {
   {
     std::lock_guard<std::mutex> lk(mu_);
     stop_ = true;
@@ -72,13 +66,8 @@ double SimRobot::cycleMs() const {
          config_.time_scale;
 }
 
-void SimRobot::emit(RobotEventKind kind, std::uint64_t id, std::string reason) {
-  Listener l;
-  {
-    std::lock_guard<std::mutex> lk(mu_);
-    l = listener_;
-  }
-  if (l) l({kind, id, std::move(reason)});
+void SimRobot::report(RobotEventKind kind, std::uint64_t id, std::string reason) {
+  emit({kind, id, std::move(reason)});
 }
 
 bool SimRobot::wait(double ms) {
@@ -96,17 +85,19 @@ void SimRobot::run() {
   using K = RobotEventKind;
   for (;;) {
     PickRequest r;
+    double approach_mm = 0.0;
     {
       std::unique_lock<std::mutex> lk(mu_);
       cv_.wait(lk, [&] { return stop_ || !queue_.empty(); });
       if (stop_) return;  // queued picks never started: nothing moved
-      r = queue_.front();
+      r = queue_.front().request;
+      approach_mm = queue_.front().approach_mm;
       queue_.pop_front();
       moving_ = true;
       phase_ = "picking " + std::to_string(r.id);
     }
     const Eigen::Vector3d grasp = r.T_rob_pick.translation();
-    const Eigen::Vector3d approach = grasp - r.approach_mm * r.T_rob_pick.linear().col(2);
+    const Eigen::Vector3d approach = grasp - approach_mm * r.T_rob_pick.linear().col(2);
     const bool finite = grasp.allFinite() && approach.allFinite();
     if (!finite || !inBox(grasp, config_.reach_min_mm, config_.reach_max_mm) ||
         !inBox(approach, config_.reach_min_mm, config_.reach_max_mm)) {
@@ -116,16 +107,16 @@ void SimRobot::run() {
         moving_ = false;
         phase_ = "waiting";
       }
-      emit(K::Rejected, r.id, "unreachable");
+      report(K::Rejected, r.id, "unreachable");
       continue;
     }
     {
       std::lock_guard<std::mutex> lk(mu_);
       ++stats_.accepted;
     }
-    emit(K::Accepted, r.id);
+    report(K::Accepted, r.id);
     if (!wait(config_.pick_ms)) {
-      emit(K::Failed, r.id, "aborted: robot stopped");
+      report(K::Failed, r.id, "aborted: robot stopped");
       return;
     }
     // The miss is drawn before the grasp touches anything: a missed part stays in the bin.
@@ -137,23 +128,23 @@ void SimRobot::run() {
         ++stats_.picked;
         phase_ = "leaving the view with " + std::to_string(r.id);
       }
-      emit(K::Picked, r.id);
+      report(K::Picked, r.id);
     } else {
       {
         std::lock_guard<std::mutex> lk(mu_);
         ++stats_.failed;
       }
-      emit(K::Failed, r.id, miss ? "vacuum: grasp missed" : "vacuum: nothing to grasp");
+      report(K::Failed, r.id, miss ? "vacuum: grasp missed" : "vacuum: nothing to grasp");
     }
     if (!wait(config_.clear_ms)) return;
-    emit(K::Clear, r.id);
+    report(K::Clear, r.id);
     if (held) {
       {
         std::lock_guard<std::mutex> lk(mu_);
         phase_ = "placing " + std::to_string(r.id);
       }
       if (!wait(config_.place_ms)) {
-        emit(K::Failed, r.id, "aborted while placing: robot stopped");
+        report(K::Failed, r.id, "aborted while placing: robot stopped");
         return;
       }
       {
@@ -161,7 +152,7 @@ void SimRobot::run() {
         ++stats_.placed;
         phase_ = "returning";
       }
-      emit(K::Placed, r.id);
+      report(K::Placed, r.id);
     }
     if (!wait(config_.return_ms)) return;
     std::lock_guard<std::mutex> lk(mu_);

@@ -20,7 +20,9 @@ namespace binpick {
 
 /// One pick: Accepted, [pick_ms], Picked or Failed, [clear_ms], Clear, [place_ms], Placed,
 /// [return_ms]; a request outside the reachability box (grasp or approach point) is Rejected
-/// at once. While one pick runs, one more may wait; a third is Rejected "busy".
+/// "unreachable" when its turn comes. Before that, RobotLink's PC checks (ids, pose, the
+/// PoseLimits box) refuse as they do for a real link. While one pick runs, one more may wait;
+/// a third is Rejected "busy".
 class SimRobot : public RobotLink {
  public:
   /// Called at the moment of the grasp (on the robot's thread). Returns true when the gripper
@@ -28,37 +30,50 @@ class SimRobot : public RobotLink {
   using GraspHook = std::function<bool(const PickRequest&)>;
 
   struct Stats {
+    /// rejected: by the robot ("busy", "unreachable"); the PC checks' refusals are not counted
     std::uint64_t accepted = 0, picked = 0, placed = 0, failed = 0, rejected = 0;
     double busy_ms = 0;  ///< time spent moving (all four motions), wall clock
   };
 
-  explicit SimRobot(const SimRobotConfig& config, GraspHook grasp = {});
+  /// Starts the robot's thread. limits and approach_mm: the PC checks of RobotLink, as for a
+  /// real link (buildCell passes config.robot.link.limits and .approach_mm).
+  explicit SimRobot(const SimRobotConfig& config, GraspHook grasp = {},
+                    const PoseLimits& limits = {}, double approach_mm = -1.0);
   ~SimRobot() override;
   SimRobot(const SimRobot&) = delete;
   SimRobot& operator=(const SimRobot&) = delete;
 
-  void setListener(Listener listener) override;
-  bool submit(const PickRequest& request) override;
+  /// True until stop().
   bool ready() const override;
-  void stop() override;
   std::string describeState() const override;
 
   Stats stats() const;
   /// The motion time of one successful pick (the four durations, scaled), ms.
   double cycleMs() const;
 
+ protected:
+  /// Queues a checked request, or returns "busy" (two already wait or run).
+  std::string enqueue(const PickRequest& request, double approach_mm) override;
+  /// Aborts the pick in progress and joins the robot's thread.
+  void halt() override;
+
  private:
+  /// A queued request and the approach distance RobotLink chose for it.
+  struct Queued {
+    PickRequest request;
+    double approach_mm = 0.0;
+  };
+
   void run();
   /// Sleeps `ms` (scaled); false when stop() interrupted it.
   bool wait(double ms);
-  void emit(RobotEventKind kind, std::uint64_t id, std::string reason = "");
+  void report(RobotEventKind kind, std::uint64_t id, std::string reason = "");
 
   SimRobotConfig config_;
   GraspHook grasp_;
-  Listener listener_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<PickRequest> queue_;
+  std::deque<Queued> queue_;
   bool stop_ = false;
   bool moving_ = false;
   std::string phase_ = "waiting";

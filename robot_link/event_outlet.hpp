@@ -1,7 +1,8 @@
 #pragma once
 /// \file event_outlet.hpp
-/// Where a link's worker thread hands its events to the listener. The worker starts in the
-/// link's constructor and may report (a refused connection, say) before the owner has called
+/// Where a link's worker thread hands its events to the listener (the RobotLink base owns one;
+/// implementations reach it through RobotLink::emit). The worker starts in the link's
+/// constructor and may report (a refused connection, say) before the owner has called
 /// setListener; those events wait here and are delivered by setListener instead of being lost.
 /// Delivery runs without any lock held, so a listener may call back into the link.
 

@@ -19,7 +19,6 @@
 #include <thread>
 #include <vector>
 
-#include "robot_link/event_outlet.hpp"
 #include "robot_link/pose_check.hpp"
 
 namespace binpick {
@@ -233,16 +232,14 @@ struct HsesLink::Impl {
     bool failed;
   };
 
+  HsesLink& owner;  ///< its emit() hands events to the listener
   RobotLinkConfig cfg;
   HsesLinkConfig hc;
   int port = 10040;
 
   mutable std::mutex mu;
   std::condition_variable cv;
-  EventOutlet events;  ///< to the listener; holds what comes before it is set
   std::deque<Item> outbox;
-  std::vector<RobotEvent> local;
-  std::uint64_t last_id = 0;
   bool stopping = false;
   bool kick = false;
   std::atomic<bool> up{false};
@@ -262,8 +259,9 @@ struct HsesLink::Impl {
   std::uint8_t inputs = 0;
   std::thread thread;
 
-  explicit Impl(const RobotLinkConfig& c)
-      : cfg(c),
+  Impl(HsesLink& link, const RobotLinkConfig& c)
+      : owner(link),
+        cfg(c),
         hc(c.hses),
         port(c.port > 0 ? c.port : 10040),
         client(c.host, c.port > 0 ? c.port : 10040, c.hses.timeout_ms, c.hses.retries) {
@@ -271,7 +269,7 @@ struct HsesLink::Impl {
     thread = std::thread([this] { run(); });
   }
 
-  void emitAll(std::vector<RobotEvent>& out) { events.emit(out); }
+  void emitAll(std::vector<RobotEvent>& out) { owner.emit(out); }
 
   std::uint64_t oldestOpen() {
     if (!taken.empty()) return taken.front().id;
@@ -448,10 +446,7 @@ struct HsesLink::Impl {
         cv.wait_for(lk, milliseconds(std::max(1, hc.poll_ms)), [&] { return stopping || kick; });
         kick = false;
         if (stopping) break;
-        out.insert(out.end(), local.begin(), local.end());
-        local.clear();
       }
-      emitAll(out);
       auto now = Clock::now();
       if (!up) {
         if (now < next_try) continue;
@@ -497,41 +492,28 @@ struct HsesLink::Impl {
   }
 };
 
-HsesLink::HsesLink(const RobotLinkConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+HsesLink::HsesLink(const RobotLinkConfig& config)
+    : RobotLink(config.limits, config.approach_mm), impl_(std::make_unique<Impl>(*this, config)) {}
 
 HsesLink::~HsesLink() { stop(); }
 
-void HsesLink::setListener(Listener listener) { impl_->events.setListener(std::move(listener)); }
-
-bool HsesLink::submit(const PickRequest& r) {
+std::string HsesLink::enqueue(const PickRequest& r, double approach_mm) {
   Impl& d = *impl_;
   {
     std::lock_guard<std::mutex> lk(d.mu);
-    if (d.stopping) return false;
-    const double approach = d.cfg.approach_mm >= 0.0 ? d.cfg.approach_mm : r.approach_mm;
-    std::string reason;
-    if (r.id == 0 || r.id <= d.last_id)
-      reason = "bad_id: request ids must be > 0 and increase (PC check)";
-    else
-      reason = checkPickPose(r.T_rob_pick, approach, d.cfg.limits);
-    if (!reason.empty()) {
-      d.local.push_back({RobotEventKind::Rejected, r.id, reason});
-    } else {
-      Impl::Item item;
-      item.req = r;
-      item.approach = approach;
-      d.outbox.push_back(item);
-      d.last_id = r.id;
-    }
+    Impl::Item item;
+    item.req = r;
+    item.approach = approach_mm;
+    d.outbox.push_back(item);
     d.kick = true;
   }
   d.cv.notify_all();
-  return true;
+  return "";
 }
 
 bool HsesLink::ready() const { return impl_->up.load(); }
 
-void HsesLink::stop() { impl_->stop(); }
+void HsesLink::halt() { impl_->stop(); }
 
 std::string HsesLink::describeState() const {
   const Impl& d = *impl_;

@@ -67,26 +67,26 @@ class HsesClient {
 
 class HsesLink final : public RobotLink {
  public:
-  /// Starts the poll thread. Uses config.host, config.port (0 = 10040), config.limits,
-  /// config.approach_mm and config.hses.
+  /// Starts the poll thread. Uses config.host, config.port (0 = 10040), config.limits and
+  /// config.approach_mm (RobotLink's checks) and config.hses.
   explicit HsesLink(const RobotLinkConfig& config);
   ~HsesLink() override;
   HsesLink(const HsesLink&) = delete;
   HsesLink& operator=(const HsesLink&) = delete;
 
-  void setListener(Listener listener) override;
-  /// PC checks as MotoPlusLink (a failure is `Rejected`), then queues the pose; it is written
-  /// when the pose slot is free (B010 = 0).
-  bool submit(const PickRequest& request) override;
   /// True while the controller answers.
   bool ready() const override;
-  void stop() override;
   std::string describeState() const override;
 
   /// The client's counters (copied under the link's lock).
   HsesClient::Stats clientStats() const;
 
  private:
+  /// Queues a request RobotLink::submit checked (no id cap: HSES request ids are the client's
+  /// own); it is written when the pose slot is free (B010 = 0).
+  std::string enqueue(const PickRequest& request, double approach_mm) override;
+  void halt() override;
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

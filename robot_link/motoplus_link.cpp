@@ -20,9 +20,7 @@
 #include <thread>
 #include <vector>
 
-#include "robot_link/event_outlet.hpp"
 #include "robot_link/line_protocol.hpp"
-#include "robot_link/pose_check.hpp"
 
 namespace binpick {
 
@@ -63,16 +61,14 @@ struct MotoPlusLink::Impl {
     bool busy = false;
   };
 
+  MotoPlusLink& owner;  ///< its emit() hands events to the listener
   RobotLinkConfig cfg;
   MotoPlusLinkConfig mc;
   int port = 11000;
   std::string session_token;
 
   mutable std::mutex mu;
-  EventOutlet events;                   ///< to the listener; holds what comes before it is set
   std::map<std::uint64_t, Item> items;  // by id: ids increase, so this is submit order
-  std::vector<RobotEvent> local;        // produced by submit, emitted by the I/O thread
-  std::uint64_t last_id = 0;
   bool stopping = false;
   std::atomic<bool> is_ready{false};
   Stats st;
@@ -92,7 +88,7 @@ struct MotoPlusLink::Impl {
   int backoff_ms = 0;
   Clock::time_point next_connect{}, hello_deadline{}, last_rx{}, last_tx{};
 
-  explicit Impl(const RobotLinkConfig& c) : cfg(c), mc(c.motoplus) {
+  Impl(MotoPlusLink& link, const RobotLinkConfig& c) : owner(link), cfg(c), mc(c.motoplus) {
     port = cfg.port > 0 ? cfg.port : 11000;
     session_token = line::validSession(mc.session) ? mc.session : makeSession();
     backoff_ms = std::max(1, mc.reconnect_min_ms);
@@ -112,7 +108,7 @@ struct MotoPlusLink::Impl {
 
   std::uint64_t oldestOpen() const { return items.empty() ? 0 : items.begin()->first; }
 
-  void emitAll(std::vector<RobotEvent>& out) { events.emit(out); }
+  void emitAll(std::vector<RobotEvent>& out) { owner.emit(out); }
 
   // ------------------------------------------------------------------ connection
   int openSocket(std::string& err) {
@@ -447,8 +443,6 @@ struct MotoPlusLink::Impl {
       {
         std::unique_lock<std::mutex> lk(mu);
         if (stopping) break;
-        out.insert(out.end(), local.begin(), local.end());
-        local.clear();
         auto now = Clock::now();
         if (fd < 0 && now >= next_connect) {
           lk.unlock();
@@ -524,45 +518,29 @@ struct MotoPlusLink::Impl {
   }
 };
 
-MotoPlusLink::MotoPlusLink(const RobotLinkConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+MotoPlusLink::MotoPlusLink(const RobotLinkConfig& config)
+    : RobotLink(config.limits, config.approach_mm, line::kMaxSeq),
+      impl_(std::make_unique<Impl>(*this, config)) {}
 
 MotoPlusLink::~MotoPlusLink() { stop(); }
 
-void MotoPlusLink::setListener(Listener listener) {
-  impl_->events.setListener(std::move(listener));
-}
-
-bool MotoPlusLink::submit(const PickRequest& r) {
+std::string MotoPlusLink::enqueue(const PickRequest& r, double approach_mm) {
   Impl& d = *impl_;
   {
     std::lock_guard<std::mutex> lk(d.mu);
-    if (d.stopping) return false;
-    const double approach = d.cfg.approach_mm >= 0.0 ? d.cfg.approach_mm : r.approach_mm;
-    std::string reason;
-    if (r.id == 0 || r.id > line::kMaxSeq)
-      reason = "bad_id: request id must be 1..999999999 (PC check)";
-    else if (r.id <= d.last_id)
-      reason = "bad_id: request ids must increase (PC check)";
-    else
-      reason = checkPickPose(r.T_rob_pick, approach, d.cfg.limits);
-    if (!reason.empty()) {
-      d.local.push_back({RobotEventKind::Rejected, r.id, reason});
-    } else {
-      Impl::Item item;
-      item.req = r;
-      item.line = line::formatPick(r.id, r.T_rob_pick, approach);
-      item.next_send = Clock::now();
-      d.items.emplace(r.id, std::move(item));
-      d.last_id = r.id;
-    }
+    Impl::Item item;
+    item.req = r;
+    item.line = line::formatPick(r.id, r.T_rob_pick, approach_mm);
+    item.next_send = Clock::now();
+    d.items.emplace(r.id, std::move(item));
   }
   d.wake();
-  return true;
+  return "";
 }
 
 bool MotoPlusLink::ready() const { return impl_->is_ready.load(); }
 
-void MotoPlusLink::stop() { impl_->stop(); }
+void MotoPlusLink::halt() { impl_->stop(); }
 
 std::string MotoPlusLink::describeState() const {
   const Impl& d = *impl_;

@@ -33,19 +33,13 @@ class MotoPlusLink final : public RobotLink {
   };
 
   /// Starts the I/O thread, which connects at once. Uses config.host, config.port (0 =
-  /// 11000), config.limits, config.approach_mm and config.motoplus.
+  /// 11000), config.limits and config.approach_mm (RobotLink's checks) and config.motoplus.
   explicit MotoPlusLink(const RobotLinkConfig& config);
   ~MotoPlusLink() override;
   MotoPlusLink(const MotoPlusLink&) = delete;
   MotoPlusLink& operator=(const MotoPlusLink&) = delete;
 
-  void setListener(Listener listener) override;
-  /// Checks the pose on the PC (finite, orthonormal, workspace box, approach range) and the
-  /// id (1..999999999, increasing); a failure is a `Rejected` event. Otherwise queues it; it
-  /// goes out as soon as a session is up.
-  bool submit(const PickRequest& request) override;
   bool ready() const override;
-  void stop() override;
   std::string describeState() const override;
 
   Stats stats() const;
@@ -53,6 +47,11 @@ class MotoPlusLink final : public RobotLink {
   std::string session() const;
 
  private:
+  /// Queues a request RobotLink::submit checked (ids 1..999999999: the wire's seq); it goes
+  /// out as soon as a session is up.
+  std::string enqueue(const PickRequest& request, double approach_mm) override;
+  void halt() override;
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -50,7 +50,8 @@ endforeach()
 add_custom_target(binpick_motoplus_tests DEPENDS ${BINPICK_MP_TESTS} binpick-controller-sim)
 
 # The PC side of the robot link against the controller application.
-set(BINPICK_RL_TESTS test_robot_link_codec test_robot_link_motoplus test_robot_link_hses)
+set(BINPICK_RL_TESTS test_robot_link_codec test_robot_link_base test_robot_link_motoplus
+  test_robot_link_hses)
 foreach(name ${BINPICK_RL_TESTS})
   binpick_test(${name} SOURCES ${name}.cpp LINK binpick_robot_link binpick_controller_sim_core
     PREFIX "robot_link." TIMEOUT 60)

@@ -463,6 +463,33 @@ TEST(CellConfig, ShippedCellProfilesLoad) {
   EXPECT_EQ(loadAppConfig(configPath("cell_motoplus.yaml")).robot.link.kind, "motoplus");
 }
 
+TEST(CellSimRobot, PcChecksRefuseFirstAndTheApproachOverrideReachesTheRobot) {
+  SimRobot robot(fastRobot(), {}, PoseLimits{}, 150.0);  // reach box z <= 300, PC box z <= 500
+  binpick::testing::Recorder rec;
+  robot.setListener(rec.listener());
+  auto down = [](std::uint64_t id, double x, double z) {
+    PickRequest r;
+    r.id = id;
+    r.T_rob_pick.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();  // tool z = -Z
+    r.T_rob_pick.translation() = Eigen::Vector3d(x, 0, z);
+    r.approach_mm = 50;
+    return r;
+  };
+  ASSERT_TRUE(robot.submit(down(1, 800, 200)));  // approach point at 200 + 150: out of reach
+  ASSERT_TRUE(robot.submit(down(2, 9000, -400)));  // outside the PC box: never queued
+  EXPECT_EQ(robot.refusal(down(0, 9000, -400)).rfind("workspace", 0), 0u);
+  EXPECT_EQ(robot.refusal(down(0, 800, 200)), "");  // the PC box holds 350
+  ASSERT_TRUE(robot.submit(down(3, 800, -400)));
+  ASSERT_TRUE(rec.waitFor(RobotEventKind::Placed, 3, kWait)) << rec.dump();
+  EXPECT_EQ(rec.reason(RobotEventKind::Rejected, 1), "unreachable") << rec.dump();
+  EXPECT_EQ(rec.reason(RobotEventKind::Rejected, 2).rfind("workspace", 0), 0u) << rec.dump();
+  EXPECT_EQ(rec.kinds(2), std::vector<RobotEventKind>{RobotEventKind::Rejected});
+  EXPECT_EQ(robot.stats().rejected, 1u);  // the robot's own refusals only
+  EXPECT_EQ(robot.stats().placed, 1u);
+  robot.stop();
+  EXPECT_FALSE(robot.submit(down(4, 800, -400)));
+}
+
 TEST(CellFrames, PickPoseMapsBackToTheDetection) {
   const PickFrames f = resolvePickFrames(CellConfig{});
   Detection d;
