@@ -91,7 +91,6 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   CellSettings s;
   s.cell = config.cell;
   s.camera = config.camera;
-  s.limits = config.robot.link.limits;
   s.frames = rig->frames;
   s.log_cycles = config.service.log_cycles;
   s.log = options.log;

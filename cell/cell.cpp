@@ -83,7 +83,7 @@ struct Cell::Impl {
     };
     wiring.chosen = [this](JobPtr j) { supervisor.post(std::move(j)); };
     graph = std::make_unique<CellGraph>(settings, std::move(localizer), std::move(on_frame),
-                                        std::move(wiring), cancel);
+                                        std::move(wiring), robot, cancel);
     capture.start();
     supervisor.start();
     started = true;

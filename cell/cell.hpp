@@ -108,7 +108,6 @@ struct CellStatus {
 struct CellSettings {
   CellConfig cell;
   CameraConfig camera;          ///< retries and backoff
-  PoseLimits limits;            ///< the PC's pose check before a pick leaves it
   PickFrames frames;            ///< hand-eye and reference
   bool log_cycles = true;
   std::shared_ptr<spdlog::logger> log;  ///< null: a private logger writing to stderr

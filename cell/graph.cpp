@@ -13,7 +13,6 @@
 #include <string>
 #include <utility>
 
-#include "robot_link/pose_check.hpp"
 
 namespace binpick {
 
@@ -64,10 +63,10 @@ struct CellGraph::Nodes {
   using Stage = flow::function_node<JobPtr, JobPtr>;
 
   Nodes(const CellSettings& settings, Localizer loc, decltype(CellHooks::on_frame) hook, Wiring w,
-        const std::atomic<bool>& c)
+        const RobotLink& r, const std::atomic<bool>& c)
       : cell(settings.cell),
         frames(settings.frames),
-        limits(settings.limits),
+        robot(r),
         log(settings.log),
         localizer(std::move(loc)),
         on_frame(std::move(hook)),
@@ -78,7 +77,7 @@ struct CellGraph::Nodes {
   // ---- what the bodies use
   const CellConfig cell;
   const PickFrames frames;
-  const PoseLimits limits;
+  const RobotLink& robot;
   const std::shared_ptr<spdlog::logger> log;
   const Localizer localizer;
   const decltype(CellHooks::on_frame) on_frame;
@@ -183,7 +182,7 @@ struct CellGraph::Nodes {
   }
 
   /// The detections a pick may be sent for, by rank: at least cell.min_score, and a pick pose
-  /// inside the PC's workspace (the rest is never sent).
+  /// the robot link would not refuse (RobotLink::refusal, the check its submit() makes).
   std::vector<Candidate> candidatesOf(const std::vector<Detection>& detections) const {
     std::vector<Candidate> candidates;
     int rank = 0;
@@ -193,7 +192,7 @@ struct CellGraph::Nodes {
       c.det = d;
       if (d.score < cell.min_score) continue;
       c.T_rob_pick = pickPose(frames, d.T_cam_obj);
-      if (!checkPickPose(c.T_rob_pick, cell.approach_mm, limits).empty()) continue;
+      if (!robot.refusal({0, 0, c.rank, c.T_rob_pick, cell.approach_mm}).empty()) continue;
       candidates.push_back(c);
     }
     return candidates;
@@ -222,9 +221,9 @@ struct CellGraph::Nodes {
 
 CellGraph::CellGraph(const CellSettings& settings, Localizer localizer,
                      decltype(CellHooks::on_frame) on_frame, Wiring wiring,
-                     const std::atomic<bool>& cancel)
+                     const RobotLink& robot, const std::atomic<bool>& cancel)
     : nodes_(std::make_unique<Nodes>(settings, std::move(localizer), std::move(on_frame),
-                                     std::move(wiring), cancel)) {
+                                     std::move(wiring), robot, cancel)) {
   nodes_->build();
 }
 

@@ -30,10 +30,12 @@ class CellGraph {
     std::function<void(JobPtr)> chosen;
   };
 
-  /// Builds the graph in its arena. `on_frame` (may be empty) is called from choose. `cancel`
-  /// must outlive the graph.
+  /// Builds the graph in its arena. `on_frame` (may be empty) is called from choose. `robot`
+  /// (whose refusal() keeps a pick it would refuse from being a candidate) and `cancel` must
+  /// outlive the graph.
   CellGraph(const CellSettings& settings, Localizer localizer,
-            decltype(CellHooks::on_frame) on_frame, Wiring wiring, const std::atomic<bool>& cancel);
+            decltype(CellHooks::on_frame) on_frame, Wiring wiring, const RobotLink& robot,
+            const std::atomic<bool>& cancel);
   /// Waits for the graph, then destroys it in its arena.
   ~CellGraph();
   CellGraph(const CellGraph&) = delete;

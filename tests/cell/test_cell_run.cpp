@@ -118,7 +118,6 @@ void pickSmallBinThrough(const RobotLinkConfig& link, binpick::testing::SimProce
   CellSettings s;
   s.cell.empty_poll_ms = 50;
   s.frames = resolvePickFrames(s.cell);
-  s.limits = link.limits;
   s.log = quietLog();
   CellHooks hooks;
   hooks.on_picked = [&](const PickRequest& r) {
