@@ -10,7 +10,7 @@ Action addConfig(CLI::App& app) {
   auto* cmd = app.add_subcommand("config", "print or check a cell configuration");
   cmd->footer("Examples:\n  binpick config --defaults > cell.yaml\n  binpick config --check cell.yaml\n"
               "  binpick config --check config/cell_sim.yaml\n"
-              "  binpick config --markdown > config.md\n"
+              "  binpick config --markdown | less\n"
               "docs/configuration.md is this table under docs/configuration.head.md "
               "(scripts/gen_config_doc.sh).");
   auto defaults = std::make_shared<bool>(false);

@@ -62,15 +62,10 @@ class FakeLink final : public RobotLink {
   int halts_ = 0;
 };
 
-/// A pick straight down (tool z = -Z of the base) at (x, y, z) mm.
+/// A pick straight down at (x, y, z) mm, inside the default workspace.
 PickRequest down(std::uint64_t id, double x = 600, double y = 0, double z = -300,
                  double approach = 80) {
-  PickRequest r;
-  r.id = id;
-  r.T_rob_pick.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  r.T_rob_pick.translation() = Eigen::Vector3d(x, y, z);
-  r.approach_mm = approach;
-  return r;
+  return binpick::testing::downPick(id, x, y, z, approach);
 }
 
 TEST(RobotLinkBase, IdsMustBePositiveIncreasingAndUnderTheCap) {

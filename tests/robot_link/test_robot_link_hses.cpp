@@ -25,14 +25,6 @@ using K = RobotEventKind;
 
 const std::vector<K> kCycle = {K::Accepted, K::Picked, K::Clear, K::Placed};
 
-PickRequest downPick(std::uint64_t id, double x = 600, double y = 100, double z = -400) {
-  PickRequest r;
-  r.id = id;
-  r.T_rob_pick.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  r.T_rob_pick.translation() = Eigen::Vector3d(x, y, z);
-  r.approach_mm = 80;
-  return r;
-}
 
 RobotLinkConfig hsesConfig(int port) {
   RobotLinkConfig c;

@@ -29,18 +29,6 @@ std::size_t occurrences(const std::string& text, const std::string& what) {
   return n;
 }
 
-// Rows "1 0 0 600 / 0 -1 0 100 / 0 0 -1 -400": tool pointing down, inside every box.
-PickRequest pick(std::uint64_t id, double x = 600, double y = 100, double z = -400) {
-  PickRequest r;
-  r.id = id;
-  r.frame_id = id;
-  Eigen::Matrix3d R;
-  R << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  r.T_rob_pick.linear() = R;
-  r.T_rob_pick.translation() = Eigen::Vector3d(x, y, z);
-  r.approach_mm = 80;
-  return r;
-}
 
 RobotLinkConfig fastConfig(int port) {
   RobotLinkConfig c;
@@ -71,17 +59,17 @@ TEST(MotoPlusLink, FullCycleAndQueuedPicksRunOnceInOrder) {
   Recorder rec;
   made->setListener(rec.listener());
   ASSERT_TRUE(waitUntil([&] { return made->ready(); }, kWait)) << made->describeState();
-  ASSERT_TRUE(made->submit(pick(1)));
+  ASSERT_TRUE(made->submit(downPick(1)));
   ASSERT_TRUE(rec.waitFor(K::Placed, 1, kWait)) << rec.dump();
   EXPECT_EQ(rec.kinds(1), kCycle);
   // three at once: the controller may answer busy; all run, once each, in order
-  for (std::uint64_t id = 2; id <= 4; ++id) ASSERT_TRUE(made->submit(pick(id, 500 + 10.0 * id)));
+  for (std::uint64_t id = 2; id <= 4; ++id) ASSERT_TRUE(made->submit(downPick(id, 500 + 10.0 * id)));
   ASSERT_TRUE(rec.waitFor(K::Placed, 4, kWait)) << rec.dump();
   for (std::uint64_t id = 2; id <= 4; ++id) EXPECT_EQ(rec.kinds(id), kCycle) << id;
   EXPECT_EQ(rec.count(K::Disconnected), 0);
   made->stop();
   EXPECT_FALSE(made->ready());
-  EXPECT_FALSE(made->submit(pick(9)));
+  EXPECT_FALSE(made->submit(downPick(9)));
   const auto s = sim.terminate();
   ASSERT_TRUE(s.ok);
   EXPECT_EQ(s.taken, 4u);
@@ -95,7 +83,7 @@ TEST(MotoPlusLink, AnswerTornMidLineIsDroppedThenResentAndNotExecutedTwice) {
   proxy.cutAfter(CuttingProxy::ToPc, "ACK 1", 0);  // the PC sees "ACK 1" with no LF, then EOF
   Linked l(fastConfig(proxy.port()));
   ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
-  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.link.submit(downPick(1)));
   ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(proxy.cuts(), 1);
   EXPECT_GE(l.rec.count(K::Disconnected), 1);
@@ -118,7 +106,7 @@ TEST(MotoPlusLink, RequestTornMidLineIsNeverExecutedHalf) {
   proxy.cutAfter(CuttingProxy::ToController, "PICK 1 ", 25);  // half a PICK, then close
   Linked l(fastConfig(proxy.port()));
   ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
-  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.link.submit(downPick(1)));
   ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(proxy.cuts(), 1);
   EXPECT_EQ(l.rec.kinds(1), kCycle);
@@ -143,7 +131,7 @@ TEST(MotoPlusLink, SilentPeerTimesOutThenReconnects) {
   sim.resume();
   ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
   EXPECT_GE(l.link.stats().connects, 2u);
-  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.link.submit(downPick(1)));
   ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.kinds(1), kCycle);
 }
@@ -169,7 +157,7 @@ TEST(MotoPlusLink, ControllerKilledBeforeAnsweringIsResentToTheNewOneAndRunsOnce
   Linked l(fastConfig(port));
   ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
   a.pause();  // the PICK reaches the socket buffer but is never read
-  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.link.submit(downPick(1)));
   // the link has written the PICK to the socket (it counts as sent, waiting for its answer),
   // or, on a machine slow enough to miss that, already given up on the silent controller
   ASSERT_TRUE(waitUntil(
@@ -198,14 +186,14 @@ TEST(MotoPlusLink, AcceptedPickLostInControllerRestartEndsFailedNotForgotten) {
   const int port = a.port(), hses = a.hsesPort();
   Linked l(fastConfig(port));
   ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
-  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.link.submit(downPick(1)));
   ASSERT_TRUE(l.rec.waitFor(K::Accepted, 1, kWait));
   a.kill9();  // mid-motion
   SimProcess b;
   ASSERT_TRUE(b.start(port, hses));
   ASSERT_TRUE(l.rec.waitFor(K::Failed, 1, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.reason(K::Failed, 1), "lost_in_controller_restart");
-  ASSERT_TRUE(l.link.submit(pick(2)));  // the link goes on with the new controller
+  ASSERT_TRUE(l.link.submit(downPick(2)));  // the link goes on with the new controller
   ASSERT_TRUE(l.rec.waitFor(K::Placed, 2, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.count(K::Placed, 1), 0);
   const auto s = b.terminate();
@@ -219,20 +207,20 @@ TEST(MotoPlusLink, PcRefusesBadPosesWithoutSending) {
   CuttingProxy proxy(sim.port());  // records what reaches the controller
   Linked l(fastConfig(proxy.port()));
   ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
-  l.link.submit(pick(1, 9000, 0, -400));  // outside the box
-  PickRequest skew = pick(2);
+  l.link.submit(downPick(1, 9000, 0, -400));  // outside the box
+  PickRequest skew = downPick(2);
   skew.T_rob_pick.linear()(0, 1) = 0.05;  // not a rotation
   l.link.submit(skew);
-  PickRequest mirror = pick(3);
+  PickRequest mirror = downPick(3);
   mirror.T_rob_pick.linear()(2, 2) = 1.0;  // det < 0
   l.link.submit(mirror);
-  PickRequest nan = pick(4);
+  PickRequest nan = downPick(4);
   nan.T_rob_pick.translation().x() = std::nan("");
   l.link.submit(nan);
-  l.link.submit(pick(5, 600, 100, 450));  // grasp inside, approach point 80 mm higher: outside
-  l.link.submit(pick(5));                 // id 5 was refused above, so it may be used now
+  l.link.submit(downPick(5, 600, 100, 450));  // grasp inside, approach point 80 mm higher: outside
+  l.link.submit(downPick(5));                 // id 5 was refused above, so it may be used now
   ASSERT_TRUE(l.rec.waitFor(K::Placed, 5, kWait)) << l.rec.dump();
-  l.link.submit(pick(5));  // reused id
+  l.link.submit(downPick(5));  // reused id
   ASSERT_TRUE(waitUntil([&] { return l.rec.count(K::Rejected, 5) == 2; }, kWait)) << l.rec.dump();
   EXPECT_EQ(l.rec.reason(K::Rejected, 1).rfind("workspace", 0), 0u) << l.rec.dump();
   EXPECT_EQ(l.rec.reason(K::Rejected, 2).rfind("not_orthonormal", 0), 0u);
@@ -267,7 +255,7 @@ TEST(MotoPlusLink, ControllerRefusesBadPosesToo) {
     EXPECT_EQ(c.line(kLineMs), "NAK 7 workspace");
     ASSERT_TRUE(c.send("PICK 8 1 0.05 0 600 0 -1 0 100 0 0 -1 -400 80\n"));
     EXPECT_EQ(c.line(kLineMs), "NAK 8 not_orthonormal");
-    ASSERT_TRUE(c.send(line::formatPick(9, pick(9, 600, 100, 480).T_rob_pick, 80)));
+    ASSERT_TRUE(c.send(line::formatPick(9, downPick(9, 600, 100, 480).T_rob_pick, 80)));
     EXPECT_EQ(c.line(kLineMs), "NAK 9 workspace");  // the approach point is above the box
   }
   {  // the link with its PC check opened wide: the controller's NAK becomes Rejected
@@ -277,8 +265,8 @@ TEST(MotoPlusLink, ControllerRefusesBadPosesToo) {
     c.limits.workspace_max_mm = Eigen::Vector3d::Constant(1e5);
     Linked l(c);
     ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait));
-    l.link.submit(pick(1, 9000, 0, -400));
-    PickRequest skew = pick(2);
+    l.link.submit(downPick(1, 9000, 0, -400));
+    PickRequest skew = downPick(2);
     skew.T_rob_pick.linear()(0, 1) = 0.05;
     l.link.submit(skew);
     ASSERT_TRUE(l.rec.waitFor(K::Rejected, 2, kWait)) << l.rec.dump();
@@ -377,7 +365,7 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
     c.motoplus.heartbeat_timeout_ms = 2000;
     Linked l(c);
     ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
-    ASSERT_TRUE(l.link.submit(pick(1)));
+    ASSERT_TRUE(l.link.submit(downPick(1)));
     ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
     EXPECT_EQ(l.rec.kinds(1), kCycle);
     EXPECT_GE(l.link.stats().garbage_lines, 200u);
@@ -419,7 +407,7 @@ TEST(MotoPlusLink, UnreachableControllerReportsOnceAndBacksOff) {
   EXPECT_FALSE(l.link.ready());
   EXPECT_NE(l.link.describeState().find("refused"), std::string::npos) << l.link.describeState();
   // a pick submitted meanwhile waits, then goes out once a controller appears on that port
-  ASSERT_TRUE(l.link.submit(pick(1)));
+  ASSERT_TRUE(l.link.submit(downPick(1)));
   close(reserved);
   SimProcess sim;
   ASSERT_TRUE(sim.start(port, 0));

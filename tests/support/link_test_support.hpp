@@ -91,6 +91,19 @@ class Recorder {
   std::vector<RobotEvent> events_;
 };
 
+/// A pick with the tool pointing straight down (rows 1 0 0 / 0 -1 0 / 0 0 -1: tool z along -Z
+/// of the base) at (x, y, z) mm; frame_id = id.
+inline PickRequest downPick(std::uint64_t id, double x = 600, double y = 100, double z = -400,
+                            double approach_mm = 80) {
+  PickRequest r;
+  r.id = id;
+  r.frame_id = id;
+  r.T_rob_pick.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  r.T_rob_pick.translation() = Eigen::Vector3d(x, y, z);
+  r.approach_mm = approach_mm;
+  return r;
+}
+
 inline bool waitUntil(const std::function<bool()>& f, std::chrono::milliseconds timeout) {
   const auto end = Clock::now() + timeout;
   while (Clock::now() < end) {
