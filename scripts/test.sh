@@ -79,13 +79,12 @@ if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   # VTK's one-time allocations are reported as leaks at exit.
   export ASAN_OPTIONS=alloc_dealloc_mismatch=0:detect_leaks=0:abort_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  # Two synthesis tests run in the Release pass only: FullResolutionRenderIsFast times the
-  # render of an optimized build, which the sanitizers slow down past its limit;
-  # CrowdedBinHasNoInterpenetration stacks 12 brackets, then 12 bushings, in a small bin, which
-  # under the sanitizers would take most of the pass's time (the other Synth tests drop parts
-  # under the sanitizers too).
+  # Two synthesis tests run in the Release pass only, for the time they would take under the
+  # sanitizers: FullResolutionRenderShowsEveryPart renders two full 1920x1200 frames;
+  # CrowdedBinHasNoInterpenetration stacks 12 brackets, then 12 bushings, in a small bin (the
+  # other Synth tests drop parts under the sanitizers too).
   (cd build-asan && ctest --output-on-failure -j "$jobs" -R '^(BadInput|PVar|Chain|Rotation|Config|Mesh|Synth|PoseFiles|motoplus\.|robot_link\.)' \
-    -E '^Synth\.(FullResolutionRenderIsFast|CrowdedBinHasNoInterpenetration)$')
+    -E '^Synth\.(FullResolutionRenderShowsEveryPart|CrowdedBinHasNoInterpenetration)$')
   passed+=(sanitizers)
 else
   skipped+=(sanitizers)

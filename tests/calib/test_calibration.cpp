@@ -155,7 +155,7 @@ TEST(Board, NoBoardInTheImageIsNamed) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Truth recovery (issue 5): 15 poses.
+// Truth recovery: 15 poses.
 
 TEST(HandEye, RecoversTruthFrom3dCornersWithNoise) {
   const auto c = synthConfig(0.1, 0.0);

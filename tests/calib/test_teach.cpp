@@ -169,7 +169,7 @@ struct ChainErrors {
   double json_vs_chain_mm;     ///< locate's pick against pickPose(files, its own detection)
 };
 
-/// Issue 5, end to end through the CLI: calibrate on a synthetic set, teach on a synthetic
+/// End to end through the CLI: calibrate on a synthetic set, teach on a synthetic
 /// capture (P-variables typed as on the pendant), locate the taught model in a new synthetic
 /// scene with the pick frames.
 ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
@@ -250,7 +250,7 @@ ChainErrors runChain(const fs::path& dir, std::uint32_t seed, int downscale) {
 }
 }  // namespace
 
-// Issue 5's end-to-end target at the camera's own resolution (1920x1200), the part taught
+// The end-to-end target at the camera's own resolution (1920x1200), the part taught
 // lying on its side: calibration, the chain through the written files, and the pick that
 // `binpick locate` prints, all within 0.5 mm and 0.2 deg of the truth (measured: 0.07 mm,
 // 0.04 deg).

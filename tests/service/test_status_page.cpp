@@ -1,4 +1,4 @@
-// The status page of `binpick run` (issue 7): what the endpoint serves (HTML with every asset
+// The status page of `binpick run`: what the endpoint serves (HTML with every asset
 // inline, /frame.png, /history.json, the version in /status), and what a headless Chromium
 // shows after the page's JS ran: the last frame's picture loaded, the state in words and
 // colour, the plots, all changing as frames come in.

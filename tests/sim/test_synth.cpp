@@ -470,26 +470,19 @@ TEST_F(Synth, TruthJsonErrorsNameTheFile) {
   std::filesystem::remove(bad);
 }
 
-TEST_F(Synth, FullResolutionRenderIsFast) {
+// Its speed is the benchmark synth/bin12_1920x1200 (bench/RESULTS.md), not a test.
+TEST_F(Synth, FullResolutionRenderShowsEveryPart) {
   for (const Mesh* part : {&bracket(), &bushing()}) {
     SynthConfig cfg;
     cfg.count = 12;
     cfg.seed = 6;
     const auto poses = binpick::dropParts(*part, cfg);
-    const auto t0 = std::chrono::steady_clock::now();
     const SynthScene s = binpick::renderScene(*part, poses, cfg);
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::cout << "full-resolution render of 12 parts with " << part->triangles.size()
-              << " triangles each: " << seconds << " s\n";
     EXPECT_EQ(s.cloud->width, 1920u);
     EXPECT_EQ(s.cloud->height, 1200u);
     int visible = 0;
     for (const auto& inst : s.instances) visible += inst.visible_pixels > 0;
     EXPECT_EQ(visible, 12);
-#ifdef NDEBUG
-    EXPECT_LT(seconds, 2.0);  // optimized builds only
-#endif
   }
 }
 
