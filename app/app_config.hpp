@@ -1,7 +1,8 @@
 #pragma once
 /// \file app_config.hpp
-/// The YAML configuration of a cell. One file describes a cell; every key has a default and a
-/// comment (see `binpick config --defaults`), and an unknown key is an error that names it.
+/// The YAML configuration of a cell. One file describes a cell; every key has a default, a range
+/// and a comment (see `binpick config --defaults`, docs/configuration.md), and an unknown key, a
+/// key given twice or a value outside its range is an error that names it.
 
 #include "cell/cell_config.hpp"
 #include "core/config_io.hpp"
@@ -18,8 +19,11 @@ struct PartConfig {
 };
 template <class V>
 void describe(V& v, PartConfig& c) {
-  BINPICK_KEY(v, c, model, "", "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
-  BINPICK_KEY(v, c, units, "", "unit of the model file: mm or m");
+  // Optional: `binpick locate` and `binpick teach` may give the model on the command line;
+  // `binpick run` needs one (checkRunnable).
+  BINPICK_KEY(v, c, model, "", Path{Path::File, Path::Optional},
+              "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
+  BINPICK_KEY(v, c, units, "", OneOf{"mm", "m"}, "unit of the model file: mm or m");
 }
 
 /// The scene source's unit (a camera or file replay).
@@ -28,7 +32,8 @@ struct SceneConfig {
 };
 template <class V>
 void describe(V& v, SceneConfig& c) {
-  BINPICK_KEY(v, c, units, "", "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
+  BINPICK_KEY(v, c, units, "", OneOf{"mm", "m"},
+              "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
 }
 
 /// A cell: the part, the scene unit and the localization (every tool), plus the camera, robot,
@@ -45,7 +50,7 @@ struct AppConfig {
 };
 template <class V>
 void describe(V& v, AppConfig& c) {
-  BINPICK_KEY(v, c, base, "",
+  BINPICK_KEY(v, c, base, "", Path{Path::File, Path::Optional},
               "profile this file extends, relative to it (loaded first; keys given here override)");
   BINPICK_SECTION(v, c, part, "the part to pick");
   BINPICK_SECTION(v, c, scene, "scene clouds");
@@ -55,14 +60,26 @@ void describe(V& v, AppConfig& c) {
   BINPICK_SECTION(v, c, cell, "flow graph and pick logic of `binpick run`");
   BINPICK_SECTION(v, c, service, "status endpoint, logging and shutdown of `binpick run`");
 }
+/// Rules between sections: the cell's approach within the robot's longest one (else the PC check
+/// refuses every pick).
+void check(const AppConfig& config);
 
-/// Loads and validates a cell config. Paths inside it are resolved relative to its folder;
-/// with `base:` the named profile is loaded first and this file's keys override it.
-/// Throws ConfigError naming the file and key.
+/// Loads and checks a cell config: every key against its range and its struct's check() while
+/// loading, then every path key against the file system. Paths inside it are resolved relative
+/// to its folder; with `base:` the named profile is loaded (and checked) first and this file's
+/// keys override it. Throws ConfigError naming the file, key and line.
 AppConfig loadAppConfig(const std::string& file);
 
-/// Checks values that a type alone cannot (positive radii, known enums, min < max).
-/// Throws ConfigError naming the key.
+/// What `binpick run` needs beyond a valid config: a part model, a mesh for the synthetic bin,
+/// a build with the Zivid SDK for a Zivid camera. Throws ConfigError naming the key.
+void checkRunnable(const AppConfig& config);
+
+/// loadAppConfig and checkRunnable: what `binpick run` loads and `binpick config --check` tests,
+/// so that a file the check accepts starts. Throws ConfigError naming the file and key.
+AppConfig loadCellConfig(const std::string& file);
+
+/// Checks every key's range and every struct's rules (what loadAppConfig checks while loading,
+/// but not the paths) on a config built or changed in code. Throws ConfigError naming the key.
 void validate(const AppConfig& config);
 
 /// The config profiles shipped in config/: searched in <prefix>/share/binpick/config when this

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "calib/calibration.hpp"
+#include "core/config_io.hpp"
 
 namespace binpick {
 
@@ -102,26 +103,28 @@ void orderCheckerboard(std::vector<cv::Point2f>& c, int nx, int ny, const cv::Ma
 
 }  // namespace
 
-void validate(const BoardConfig& b) {
-  if (b.type != "checkerboard" && b.type != "charuco")
-    throw std::invalid_argument("board.type: expected checkerboard or charuco, got '" + b.type +
-                                "'");
-  if (b.squares_x < 3 || b.squares_y < 3)
-    throw std::invalid_argument("board.squares_x/squares_y: at least 3 squares each");
-  if (!(b.square_mm > 0)) throw std::invalid_argument("board.square_mm must be positive");
+void check(const BoardConfig& b) {
   if (b.type == "checkerboard") {
     if ((b.squares_x + b.squares_y) % 2 == 0)
-      throw std::invalid_argument(
-          "board: a checkerboard of " + std::to_string(b.squares_x) + "x" +
-          std::to_string(b.squares_y) +
-          " squares looks the same turned by 180 degrees (corner order ambiguous); use one odd "
-          "and one even count, e.g. 9x6");
+      throw KeyError("squares_x", "a checkerboard of " + std::to_string(b.squares_x) + "x" +
+                                      std::to_string(b.squares_y) +
+                                      " squares looks the same turned by 180 degrees (corner order "
+                                      "ambiguous); use one odd and one even count, e.g. 9x6");
     if (b.squares_x == b.squares_y)
-      throw std::invalid_argument("board: a square checkerboard has an ambiguous corner order");
+      throw KeyError("squares_x", "a square checkerboard has an ambiguous corner order");
   } else {
-    dictionaryId(b.dictionary);
-    if (!(b.marker_mm > 0) || b.marker_mm >= b.square_mm)
-      throw std::invalid_argument("board.marker_mm must be positive and smaller than square_mm");
+    dictionaryId(b.dictionary);  // the describe() list and kDictionaries agree
+    if (!(b.marker_mm < b.square_mm))
+      throw KeyError("marker_mm", "must be smaller than square_mm (" + configNumber(b.square_mm) +
+                                      "), got " + configNumber(b.marker_mm));
+  }
+}
+
+void validate(const BoardConfig& b) {
+  try {
+    checkConfig(b, "board");
+  } catch (const ConfigError& e) {
+    throw std::invalid_argument(e.what());
   }
 }
 

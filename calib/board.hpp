@@ -32,18 +32,32 @@ struct BoardConfig {
 };
 /// The board's config keys with their units and help texts, for the config visitors of
 /// core/config_io.hpp (YamlLoader, YamlWriter, MarkdownWriter).
+/// Ranges: 3 squares make the smallest board with an inner corner grid; a printed board's
+/// squares are 1 mm to 1 m; the dictionaries are OpenCV's (board.cpp).
 template <class V>
 void describe(V& v, BoardConfig& c) {
-  BINPICK_KEY(v, c, type, "", "calibration board: checkerboard | charuco");
-  BINPICK_KEY(v, c, squares_x, "", "squares along the board's x axis (Zivid/thesis board: 9)");
-  BINPICK_KEY(v, c, squares_y, "", "squares along the board's y axis (Zivid/thesis board: 6)");
-  BINPICK_KEY(v, c, square_mm, "mm", "side of one square (thesis: 20)");
-  BINPICK_KEY(v, c, marker_mm, "mm", "charuco: side of one ArUco marker");
-  BINPICK_KEY(v, c, dictionary, "", "charuco: ArUco dictionary, e.g. DICT_5X5_100, DICT_4X4_50");
-  BINPICK_KEY(v, c, margin_mm, "mm", "white border around the squares (synthetic renders)");
+  BINPICK_KEY(v, c, type, "", OneOf{"checkerboard", "charuco"},
+              "calibration board: checkerboard | charuco");
+  BINPICK_KEY(v, c, squares_x, "", Range{3, 100},
+              "squares along the board's x axis (Zivid/thesis board: 9)");
+  BINPICK_KEY(v, c, squares_y, "", Range{3, 100},
+              "squares along the board's y axis (Zivid/thesis board: 6)");
+  BINPICK_KEY(v, c, square_mm, "mm", Range{1, 1000}, "side of one square (thesis: 20)");
+  BINPICK_KEY(v, c, marker_mm, "mm", Range{0.5, 1000}, "charuco: side of one ArUco marker");
+  BINPICK_KEY(v, c, dictionary, "",
+              OneOf{"DICT_4X4_50", "DICT_4X4_100", "DICT_4X4_250", "DICT_4X4_1000", "DICT_5X5_50",
+                    "DICT_5X5_100", "DICT_5X5_250", "DICT_5X5_1000", "DICT_6X6_50", "DICT_6X6_100",
+                    "DICT_6X6_250", "DICT_6X6_1000", "DICT_7X7_50", "DICT_7X7_100", "DICT_7X7_250",
+                    "DICT_7X7_1000", "DICT_ARUCO_ORIGINAL"},
+              "charuco: ArUco dictionary, e.g. DICT_5X5_100, DICT_4X4_50");
+  BINPICK_KEY(v, c, margin_mm, "mm", Range{0, 1000},
+              "white border around the squares (synthetic renders)");
 }
-/// Throws std::invalid_argument naming the key for an impossible board (fewer than 3 squares,
-/// a checkerboard whose corner order is ambiguous, an unknown dictionary, marker >= square).
+/// A checkerboard whose corner order is ambiguous (the same turned by 180 degrees, or square),
+/// a ChArUco marker not smaller than its square: KeyError naming the key.
+void check(const BoardConfig& board);
+/// The ranges and check() for a board built or changed in code (a loaded one has been checked):
+/// throws std::invalid_argument naming the key.
 void validate(const BoardConfig& board);
 
 /// Inner corners in the board frame (z = 0, mm); a corner's id is its index.

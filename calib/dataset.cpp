@@ -129,8 +129,7 @@ Dataset loadDataset(const fs::path& path) {
     if (const auto b = root["board"]) {
       BoardConfig bc;
       YamlLoader loader(b, "board");
-      describe(loader, bc);
-      loader.finish();
+      loader.load(bc);
       d.board = bc;
     }
     const auto samples = root["samples"];

@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <initializer_list>
 #include <iomanip>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -23,28 +22,17 @@
 #include "calib/calib_util.hpp"
 #include "calib/dataset.hpp"
 #include "cloud/types.hpp"
+#include "core/config_io.hpp"
 #include "core/pose.hpp"
 
 namespace binpick {
 
 void validate(const HandEyeConfig& c) {
-  validate(c.board);
-  auto oneOf = [](const std::string& v, std::initializer_list<const char*> ok, const char* key) {
-    for (const char* o : ok)
-      if (v == o) return;
-    throw std::invalid_argument(std::string(key) + ": unexpected value '" + v + "'");
-  };
-  oneOf(c.board_pose, {"auto", "cloud", "pnp"}, "board_pose");
-  oneOf(c.residual, {"auto", "3d", "reprojection"}, "residual");
-  const auto methods = openCvMethods();
-  if (std::find(methods.begin(), methods.end(), c.initial) == methods.end())
-    throw std::invalid_argument("initial: unknown method '" + c.initial +
-                                "' (tsai, park, horaud, andreff, daniilidis, shah, li)");
-  if (!(c.min_pair_rotation_deg >= 0 && c.min_pair_rotation_deg < c.max_pair_rotation_deg &&
-        c.max_pair_rotation_deg <= 180))
-    throw std::invalid_argument("min/max_pair_rotation_deg: need 0 <= min < max <= 180");
-  if (c.max_iterations < 1) throw std::invalid_argument("max_iterations must be at least 1");
-  if (c.min_corners < 4) throw std::invalid_argument("min_corners must be at least 4");
+  try {
+    checkConfig(c);
+  } catch (const ConfigError& e) {
+    throw std::invalid_argument(e.what());
+  }
 }
 
 std::vector<std::string> openCvMethods() {

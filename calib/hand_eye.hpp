@@ -64,28 +64,42 @@ struct HandEyeConfig {
 template <class V>
 void describe(V& v, HandEyeConfig& c) {
   BINPICK_SECTION(v, c, board, "the calibration board on the flange");
-  BINPICK_KEY(v, c, board_pose, "",
+  BINPICK_KEY(v, c, board_pose, "", OneOf{"cloud", "pnp", "auto"},
               "board pose per capture: cloud (corners lifted to 3D, rigid fit) | pnp | auto");
-  BINPICK_KEY(v, c, residual, "", "refinement residual: 3d (mm) | reprojection (px) | auto");
+  BINPICK_KEY(v, c, residual, "", OneOf{"3d", "reprojection", "auto"},
+              "refinement residual: 3d (mm) | reprojection (px) | auto");
+  // The names of openCvMethods().
   BINPICK_KEY(v, c, initial, "",
+              OneOf{"tsai", "park", "horaud", "andreff", "daniilidis", "shah", "li"},
               "initial estimate: tsai | park | horaud | andreff | daniilidis | shah | li");
-  BINPICK_KEY(v, c, min_pair_rotation_deg, "deg",
+  BINPICK_KEY(v, c, min_pair_rotation_deg, "deg", Range{0, 180},
               "pose pairs rotating less than this are left out of the initial estimate");
-  BINPICK_KEY(v, c, max_pair_rotation_deg, "deg",
+  BINPICK_KEY(v, c, max_pair_rotation_deg, "deg", Range{0, 180},
               "pose pairs rotating more than this are left out (OpenCV 4.6, opencv #24897)");
-  BINPICK_KEY(v, c, lift_window, "px", "corner to 3D: local plane over (2r+1)^2 cloud points");
-  BINPICK_KEY(v, c, max_iterations, "", "Levenberg-Marquardt iterations of the refinement");
-  BINPICK_KEY(v, c, outlier_mm, "mm",
+  BINPICK_KEY(v, c, lift_window, "px", Range{1, 50},
+              "corner to 3D: local plane over (2r+1)^2 cloud points");
+  BINPICK_KEY(v, c, max_iterations, "", Range{1, 10000},
+              "Levenberg-Marquardt iterations of the refinement");
+  BINPICK_KEY(v, c, outlier_mm, "mm", Range{0, 100},
               "a pose whose RMS corner residual exceeds this is an outlier");
-  BINPICK_KEY(v, c, outlier_px, "px", "same for reprojection residuals");
-  BINPICK_KEY(v, c, similar_rotation_deg, "deg", "two poses closer than this in rotation ...");
-  BINPICK_KEY(v, c, similar_translation_mm, "mm",
+  BINPICK_KEY(v, c, outlier_px, "px", Range{0, 100}, "same for reprojection residuals");
+  BINPICK_KEY(v, c, similar_rotation_deg, "deg", Range{0, 180},
+              "two poses closer than this in rotation ...");
+  BINPICK_KEY(v, c, similar_translation_mm, "mm", Range{0, 1000},
               "... and this in translation are reported as too similar");
-  BINPICK_KEY(v, c, min_axis_spread, "",
+  BINPICK_KEY(v, c, min_axis_spread, "", Range{0, 1},
               "rotation axes of the pose pairs must span 2D: 2nd/1st eigenvalue at least this");
-  BINPICK_KEY(v, c, min_corners, "", "a capture with fewer detected corners is not used");
+  BINPICK_KEY(v, c, min_corners, "", Range{4, 10000},
+              "a capture with fewer detected corners is not used");
 }
-/// Throws std::invalid_argument naming the key.
+inline void check(const HandEyeConfig& c) {
+  if (!(c.min_pair_rotation_deg < c.max_pair_rotation_deg))
+    throw KeyError("min_pair_rotation_deg", "must be below max_pair_rotation_deg (" +
+                                                configNumber(c.max_pair_rotation_deg) + "), got " +
+                                                configNumber(c.min_pair_rotation_deg));
+}
+/// The ranges and check() of the settings and their board, for settings built or changed in
+/// code (loaded ones have been checked): throws std::invalid_argument naming the key.
 void validate(const HandEyeConfig& config);
 
 /// A capture turned into an observation: corners detected, lifted to 3D (organized cloud:

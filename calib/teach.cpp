@@ -189,8 +189,8 @@ struct KeyCollector {
   std::string prefix;
   std::set<std::string>* keys;
   std::string path(const char* k) const { return prefix.empty() ? k : prefix + "." + k; }
-  template <class T>
-  void operator()(const char* k, T&, const char*, const char*) {
+  template <class T, class R>
+  void operator()(const char* k, T&, const char*, const R&, const char*) {
     keys->insert(path(k));
   }
   template <class S>

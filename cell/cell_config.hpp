@@ -27,18 +27,25 @@ struct SyntheticCameraConfig {
   double settle_radius_mm = 60.0;
   double settle_mm = 0.5;
 };
+/// Ranges: a bin holds up to a few hundred parts; 1920x1200 / 16 = 120x75 pixels is the coarsest
+/// image that still shows a part; a depth noise beyond 10 mm is no camera's.
 template <class V>
 void describe(V& v, SyntheticCameraConfig& c) {
-  BINPICK_KEY(v, c, parts, "", "parts in the bin at start");
-  BINPICK_KEY(v, c, seed, "", "random seed of the drop and the depth noise");
-  BINPICK_KEY(v, c, downscale, "", "image is 1920x1200 / downscale (1 = Zivid One+ resolution)");
-  BINPICK_KEY(v, c, noise_mm, "mm", "Gaussian depth noise, 1 sigma");
-  BINPICK_KEY(v, c, capture_ms, "ms", "simulated exposure and transfer time added to rendering");
+  BINPICK_KEY(v, c, parts, "", Range{0, 1000}, "parts in the bin at start");
+  // Any: every int is a seed.
+  BINPICK_KEY(v, c, seed, "", Any{}, "random seed of the drop and the depth noise");
+  BINPICK_KEY(v, c, downscale, "", Range{1, 16},
+              "image is 1920x1200 / downscale (1 = Zivid One+ resolution)");
+  BINPICK_KEY(v, c, noise_mm, "mm", Range{0, 10}, "Gaussian depth noise, 1 sigma");
+  BINPICK_KEY(v, c, capture_ms, "ms", Range{0, 60000},
+              "simulated exposure and transfer time added to rendering");
   BINPICK_KEY(
-      v, c, grasp_tolerance_mm, "mm",
+      v, c, grasp_tolerance_mm, "mm", Range{0.01, 1000},
       "a grasp whose part origin lies this close to a part's takes that part; else it misses");
-  BINPICK_KEY(v, c, settle_radius_mm, "mm", "neighbours this close to a picked part settle");
-  BINPICK_KEY(v, c, settle_mm, "mm", "largest settling displacement of a neighbour (0: none)");
+  BINPICK_KEY(v, c, settle_radius_mm, "mm", Range{0, 1000},
+              "neighbours this close to a picked part settle");
+  BINPICK_KEY(v, c, settle_mm, "mm", Range{0, 100},
+              "largest settling displacement of a neighbour (0: none)");
 }
 
 /// File replay: PCD/PLY clouds in order.
@@ -49,10 +56,11 @@ struct FileCameraConfig {
 };
 template <class V>
 void describe(V& v, FileCameraConfig& c) {
-  BINPICK_KEY(v, c, path, "",
+  BINPICK_KEY(v, c, path, "", Path{Path::FileOrDir, Path::Optional},
               "directory of .pcd/.ply (sorted by name), one cloud file, or a .txt list of files");
-  BINPICK_KEY(v, c, loop, "", "replay from the first file after the last one");
-  BINPICK_KEY(v, c, units, "", "unit of the files: mm or m; empty = scene.units");
+  BINPICK_KEY(v, c, loop, "", Any{}, "replay from the first file after the last one");
+  BINPICK_KEY(v, c, units, "", OneOf{"", "mm", "m"},
+              "unit of the files: mm or m; empty = scene.units");
 }
 
 /// Zivid camera (compiled only with the Zivid SDK; see README).
@@ -64,10 +72,15 @@ struct ZividCameraConfig {
 };
 template <class V>
 void describe(V& v, ZividCameraConfig& c) {
-  BINPICK_KEY(v, c, serial, "", "camera serial number; empty = the first one found");
-  BINPICK_KEY(v, c, settings_file, "", "Zivid settings file (.yml); empty = the two keys below");
-  BINPICK_KEY(v, c, exposure_us, "us", "exposure time of the single acquisition");
-  BINPICK_KEY(v, c, aperture, "", "f-number of the single acquisition");
+  // Any: the SDK matches the serial against the cameras it finds.
+  BINPICK_KEY(v, c, serial, "", Any{}, "camera serial number; empty = the first one found");
+  BINPICK_KEY(v, c, settings_file, "", Path{Path::File, Path::Optional},
+              "Zivid settings file (.yml); empty = the two keys below");
+  // The SDK refuses what a model cannot do; these bound a typo (Zivid exposures are 0.1 to
+  // 100 ms, apertures f/1 to f/32).
+  BINPICK_KEY(v, c, exposure_us, "us", Range{100, 1000000},
+              "exposure time of the single acquisition");
+  BINPICK_KEY(v, c, aperture, "", Range{1, 32}, "f-number of the single acquisition");
 }
 
 struct CameraConfig {
@@ -82,15 +95,23 @@ struct CameraConfig {
 };
 template <class V>
 void describe(V& v, CameraConfig& c) {
-  BINPICK_KEY(v, c, kind, "", "camera source: synthetic (simulated bin) | files (replay) | zivid");
-  BINPICK_KEY(v, c, timeout_ms, "ms", "a capture taking longer than this counts as failed");
-  BINPICK_KEY(v, c, retries, "",
+  BINPICK_KEY(v, c, kind, "", OneOf{"synthetic", "files", "zivid"},
+              "camera source: synthetic (simulated bin) | files (replay) | zivid");
+  BINPICK_KEY(v, c, timeout_ms, "ms", Range{1, 600000},
+              "a capture taking longer than this counts as failed");
+  BINPICK_KEY(v, c, retries, "", Range{0, 1000},
               "consecutive failures before the state turns camera_error (retrying goes on)");
-  BINPICK_KEY(v, c, backoff_min_ms, "ms", "first retry delay after a failed capture; doubles");
-  BINPICK_KEY(v, c, backoff_max_ms, "ms", "longest retry delay");
+  BINPICK_KEY(v, c, backoff_min_ms, "ms", Range{1, 600000},
+              "first retry delay after a failed capture; doubles");
+  BINPICK_KEY(v, c, backoff_max_ms, "ms", Range{1, 600000}, "longest retry delay");
   BINPICK_SECTION(v, c, synthetic, "simulated bin (kind: synthetic)");
   BINPICK_SECTION(v, c, files, "file replay (kind: files)");
   BINPICK_SECTION(v, c, zivid, "Zivid SDK camera (kind: zivid, needs a build with the SDK)");
+}
+inline void check(const CameraConfig& c) {
+  checkNotAbove(c.backoff_min_ms, c.backoff_max_ms, "backoff_min_ms", "backoff_max_ms");
+  if (c.kind == "files" && c.files.path.empty())
+    throw KeyError("files.path", "must name a directory or file (kind: files)");
 }
 
 /// The in-process simulated robot (robot.kind: sim).
@@ -105,17 +126,29 @@ struct SimRobotConfig {
   double fail_rate = 0.0;
   int seed = 1;
 };
+/// Ranges: a move takes at most a minute; the reach box lies within 10 m of the base, as the
+/// workspace box does (robot_link_config.hpp).
 template <class V>
 void describe(V& v, SimRobotConfig& c) {
-  BINPICK_KEY(v, c, pick_ms, "ms", "approach and pick");
-  BINPICK_KEY(v, c, clear_ms, "ms", "retract out of the camera's view (then the event clear)");
-  BINPICK_KEY(v, c, place_ms, "ms", "move to the place position and release (then placed)");
-  BINPICK_KEY(v, c, return_ms, "ms", "back to the waiting pose before the next pick starts");
-  BINPICK_KEY(v, c, time_scale, "", "multiplies every duration (1 = real time)");
-  BINPICK_KEY(v, c, reach_min_mm, "mm", "reachability box, lower corner (robot base frame)");
-  BINPICK_KEY(v, c, reach_max_mm, "mm", "reachability box, upper corner; outside: rejected");
-  BINPICK_KEY(v, c, fail_rate, "", "probability 0..1 that a grasp misses (deterministic per seed)");
-  BINPICK_KEY(v, c, seed, "", "seed of the failure draw");
+  BINPICK_KEY(v, c, pick_ms, "ms", Range{0, 60000}, "approach and pick");
+  BINPICK_KEY(v, c, clear_ms, "ms", Range{0, 60000},
+              "retract out of the camera's view (then the event clear)");
+  BINPICK_KEY(v, c, place_ms, "ms", Range{0, 60000},
+              "move to the place position and release (then placed)");
+  BINPICK_KEY(v, c, return_ms, "ms", Range{0, 60000},
+              "back to the waiting pose before the next pick starts");
+  BINPICK_KEY(v, c, time_scale, "", Range{0.01, 100}, "multiplies every duration (1 = real time)");
+  BINPICK_KEY(v, c, reach_min_mm, "mm", Range{-10000, 10000},
+              "reachability box, lower corner (robot base frame)");
+  BINPICK_KEY(v, c, reach_max_mm, "mm", Range{-10000, 10000},
+              "reachability box, upper corner; outside: rejected");
+  BINPICK_KEY(v, c, fail_rate, "", Range{0, 1},
+              "probability 0..1 that a grasp misses (deterministic per seed)");
+  // Any: every int is a seed.
+  BINPICK_KEY(v, c, seed, "", Any{}, "seed of the failure draw");
+}
+inline void check(const SimRobotConfig& c) {
+  checkBelow(c.reach_min_mm, c.reach_max_mm, "reach_min_mm", "reach_max_mm");
 }
 
 /// The robot backend: `kind` and the link keys of robot_link_config.hpp, plus the simulator.
@@ -129,6 +162,8 @@ void describe(V& v, RobotConfig& c) {
   describe(v, c.link);
   BINPICK_SECTION(v, c, sim, "simulated robot (kind: sim)");
 }
+/// The link's keys are described among these.
+inline void check(const RobotConfig& c) { check(c.link); }
 
 /// A pose typed by a person: a pose file, or position + Yaskawa ZYX angles in degrees.
 struct PoseConfig {
@@ -138,9 +173,12 @@ struct PoseConfig {
 };
 template <class V>
 void describe(V& v, PoseConfig& c) {
-  BINPICK_KEY(v, c, file, "", "pose file (4x4 or P-variable); empty = xyz_mm and rxyz_deg");
-  BINPICK_KEY(v, c, xyz_mm, "mm", "translation");
-  BINPICK_KEY(v, c, rxyz_deg, "deg", "rotation, Yaskawa convention R = Rz * Ry * Rx");
+  BINPICK_KEY(v, c, file, "", Path{Path::File, Path::Optional},
+              "pose file (4x4 or P-variable); empty = xyz_mm and rxyz_deg");
+  // Within 10 m of the robot base, as the workspace box (robot_link_config.hpp).
+  BINPICK_KEY(v, c, xyz_mm, "mm", Range{-10000, 10000}, "translation");
+  BINPICK_KEY(v, c, rxyz_deg, "deg", Range{-360, 360},
+              "rotation, Yaskawa convention R = Rz * Ry * Rx");
 }
 
 /// The flow graph and the pick logic.
@@ -165,24 +203,29 @@ struct CellConfig {
     reference = hand_eye;
   }
 };
+/// Ranges: threads beyond 256 are a typo on any cell PC; a few frames in flight keep the arm
+/// busy, more only queue; a score is a coverage (0 to 1); approaches as robot.max_approach_mm.
 template <class V>
 void describe(V& v, CellConfig& c) {
-  BINPICK_KEY(v, c, threads, "", "threads of the task arena that runs the flow graph");
-  BINPICK_KEY(v, c, frames_in_flight, "",
+  BINPICK_KEY(v, c, threads, "", Range{1, 256},
+              "threads of the task arena that runs the flow graph");
+  BINPICK_KEY(v, c, frames_in_flight, "", Range{1, 16},
               "frames captured but not finished (limiter); 1 makes the cell sequential");
-  BINPICK_KEY(v, c, pipelined, "",
+  BINPICK_KEY(v, c, pipelined, "", Any{},
               "capture the next scene when the arm leaves the view (clear); false: after placed");
-  BINPICK_KEY(v, c, picks_per_scan, "",
+  BINPICK_KEY(v, c, picks_per_scan, "", Range{1, 1000},
               "picks from one scan when the picked parts' neighbourhoods hold no other detection");
-  BINPICK_KEY(v, c, neighbourhood, "",
+  BINPICK_KEY(v, c, neighbourhood, "", Range{0, 10},
               "x part diameter: detections this close to a picked part need a new scan");
-  BINPICK_KEY(v, c, min_score, "", "detections scoring below this are never picked");
-  BINPICK_KEY(v, c, approach_mm, "mm", "approach distance along the tool axis");
+  BINPICK_KEY(v, c, min_score, "", Range{0, 1}, "detections scoring below this are never picked");
+  BINPICK_KEY(v, c, approach_mm, "mm", Range{0, 1000}, "approach distance along the tool axis");
   BINPICK_KEY(
-      v, c, stuck_scans, "",
+      v, c, stuck_scans, "", Range{1, 10000},
       "scans in a row that show parts but give no pick: bin_not_empty_but_nothing_pickable");
-  BINPICK_KEY(v, c, max_shakes, "", "when stuck, shake the bin this often (synthetic: re-drop)");
-  BINPICK_KEY(v, c, empty_poll_ms, "ms", "capture period while the bin is empty or stuck");
+  BINPICK_KEY(v, c, max_shakes, "", Range{0, 1000},
+              "when stuck, shake the bin this often (synthetic: re-drop)");
+  BINPICK_KEY(v, c, empty_poll_ms, "ms", Range{1, 600000},
+              "capture period while the bin is empty or stuck");
   BINPICK_SECTION(v, c, hand_eye, "hand-eye calibration T_rob_cam (camera in the robot base)");
   BINPICK_SECTION(v, c, reference, "taught reference T_rob_ref (eq. 17: T_cam_ref)");
 }
@@ -196,15 +239,15 @@ struct ServiceConfig {
 };
 template <class V>
 void describe(V& v, ServiceConfig& c) {
-  BINPICK_KEY(v, c, port, "",
+  BINPICK_KEY(v, c, port, "", Range{-1, 65535},
               "HTTP port of the status page (/) and of /healthz, /status, /metrics; 0 = any free; "
               "-1 = off");
   BINPICK_KEY(
-      v, c, bind, "",
+      v, c, bind, "", Address{},
       "address of the status page and endpoints: 127.0.0.1 = this PC only, 0.0.0.0 = the network");
-  BINPICK_KEY(v, c, stop_timeout_ms, "ms",
+  BINPICK_KEY(v, c, stop_timeout_ms, "ms", Range{1, 600000},
               "on SIGTERM/SIGINT wait this long for the current pick before aborting it");
-  BINPICK_KEY(v, c, log_cycles, "", "log one line per cycle to stderr");
+  BINPICK_KEY(v, c, log_cycles, "", Any{}, "log one line per cycle to stderr");
 }
 
 }  // namespace binpick

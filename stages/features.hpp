@@ -27,12 +27,21 @@ struct NormalConfig {
 };
 template <class V>
 void describe(V& v, NormalConfig& c) {
-  BINPICK_KEY(v, c, k_neighbors, "", "k nearest neighbours for PCA; 0 uses radius_mm");
-  BINPICK_KEY(v, c, radius_mm, "mm", "neighbourhood radius for PCA when k_neighbors is 0");
+  BINPICK_KEY(v, c, k_neighbors, "", Range{0, 200},
+              "k nearest neighbours for PCA; 0 uses radius_mm");
+  BINPICK_KEY(v, c, radius_mm, "mm", Range{0.01, 100},
+              "neighbourhood radius for PCA when k_neighbors is 0");
   BINPICK_KEY(
-      v, c, threads, "",
+      v, c, threads, "", Range{1, 256},
       "unused since normals run on the application's TBB arena; kept so older cell files load");
-  BINPICK_KEY(v, c, viewpoint, "mm", "normals are flipped to face this point (camera centre)");
+  BINPICK_KEY(v, c, viewpoint, "mm", Range{-1e5, 1e5},
+              "normals are flipped to face this point (camera centre)");
+}
+/// PCA over 1 or 2 neighbours fits no plane.
+inline void check(const NormalConfig& c) {
+  if (c.k_neighbors == 1 || c.k_neighbors == 2)
+    throw KeyError("k_neighbors",
+                   "expected 0 (radius_mm) or at least 3, got " + std::to_string(c.k_neighbors));
 }
 /// With `grid`, the intrinsics of the camera grid the points came from, the neighbourhoods come
 /// from pixel windows (PixelGrid: the k-d tree's neighbourhoods exactly, without building it);
@@ -47,7 +56,8 @@ struct KeypointConfig {
 };
 template <class V>
 void describe(V& v, KeypointConfig& c) {
-  BINPICK_KEY(v, c, radius_mm, "mm", "uniform sampling radius: one keypoint per voxel");
+  BINPICK_KEY(v, c, radius_mm, "mm", Range{0.01, 200},
+              "uniform sampling radius: one keypoint per voxel");
 }
 CloudPtr sampleKeypoints(const Cloud& cloud, const KeypointConfig& config);
 
@@ -61,11 +71,12 @@ struct ShotConfig {
 };
 template <class V>
 void describe(V& v, ShotConfig& c) {
-  BINPICK_KEY(v, c, descriptor_radius_mm, "mm", "SHOT support radius");
-  BINPICK_KEY(v, c, frame_radius_mm, "mm", "local reference frame radius");
-  BINPICK_KEY(v, c, frames, "",
+  BINPICK_KEY(v, c, descriptor_radius_mm, "mm", Range{0.01, 500}, "SHOT support radius");
+  BINPICK_KEY(v, c, frame_radius_mm, "mm", Range{0.01, 500}, "local reference frame radius");
+  BINPICK_KEY(v, c, frames, "", OneOf{"shot", "board"},
               "local reference frames: \"shot\" (repeatable on flat parts) or \"board\"");
-  BINPICK_KEY(v, c, threads, "", "OpenMP threads for SHOT (1 inside parallel nodes)");
+  BINPICK_KEY(v, c, threads, "", Range{1, 256},
+              "OpenMP threads for SHOT (1 inside parallel nodes)");
 }
 
 /// Keypoints with a finite descriptor and frame (others are dropped: SHOT gives NaN where the

@@ -33,7 +33,8 @@ struct VoxelConfig {
 };
 template <class V>
 void describe(V& v, VoxelConfig& c) {
-  BINPICK_KEY(v, c, leaf_mm, "mm", "voxel grid leaf after cropping; 0 keeps every point (thesis)");
+  BINPICK_KEY(v, c, leaf_mm, "mm", Range{0, 50},
+              "voxel grid leaf after cropping; 0 keeps every point (thesis)");
 }
 CloudPtr downsampleVoxel(const Cloud& in, const VoxelConfig& config);
 
@@ -46,13 +47,13 @@ struct MatcherConfig {
 };
 template <class V>
 void describe(V& v, MatcherConfig& c) {
-  BINPICK_KEY(v, c, method, "",
+  BINPICK_KEY(v, c, method, "", OneOf{"shot_hough", "ppf"},
               "hypotheses from \"shot_hough\" (keypoints, SHOT, Hough) or \"ppf\"");
-  BINPICK_KEY(v, c, max_icp_per_part, "",
+  BINPICK_KEY(v, c, max_icp_per_part, "", Range{0, 10000},
               "ICP at most this many hypotheses near an accepted part, best supported first (0: "
               "every hypothesis, thesis)");
   BINPICK_KEY(
-      v, c, residual_hypotheses, "",
+      v, c, residual_hypotheses, "", Range{0, 10000},
       "ppf: after the clusters, the points that no accepted detection explains (from every "
       "cluster, "
       "and the fragments too small for one) are searched together once more, with at most this "
@@ -60,11 +61,14 @@ void describe(V& v, MatcherConfig& c) {
       "hypotheses: a part standing on end shows two faces that do not touch, which clusters split; "
       "0: clusters only (thesis)");
   BINPICK_KEY(
-      v, c, explained_mm, "mm",
+      v, c, explained_mm, "mm", Range{0, 100},
       "a scene point closer than this to the model surface of an accepted detection is explained");
 }
 
-/// Every parameter of the localization, one section per stage.
+/// Every parameter of the localization, one section per stage. The ranges of the stages' keys
+/// follow from the parts and scenes (rigid parts of about 10 to 500 mm, 0.3 to 3 m from the
+/// camera): lengths from 0.01 mm to a few hundred, fractions 0 to 1, angles 0 to 180 deg (90 for
+/// an incidence), counts from what a 2-megapixel frame holds.
 struct LocalizeConfig {
   SubsampleConfig subsample;
   CropBoxConfig crop_box;

@@ -26,10 +26,11 @@ struct MatchConfig {
 };
 template <class V>
 void describe(V& v, MatchConfig& c) {
-  BINPICK_KEY(v, c, max_squared_distance, "",
+  // SHOT descriptors have unit length, so a squared distance lies in 0..4.
+  BINPICK_KEY(v, c, max_squared_distance, "", Range{0, 4},
               "accept a match below this squared SHOT distance (thesis/PCL tutorial: 0.25)");
   BINPICK_KEY(
-      v, c, neighbors, "",
+      v, c, neighbors, "", Range{1, 100},
       "model descriptors tried per scene descriptor (1: thesis; more helps multi-view models)");
 }
 /// index_query = model keypoint, index_match = scene keypoint.
@@ -45,9 +46,10 @@ struct HoughConfig {
 };
 template <class V>
 void describe(V& v, HoughConfig& c) {
-  BINPICK_KEY(v, c, bin_size_mm, "mm", "size of a Hough accumulator bin");
-  BINPICK_KEY(v, c, threshold, "votes", "minimum votes for an instance hypothesis");
-  BINPICK_KEY(v, c, max_hypotheses, "", "keep at most this many hypotheses per cluster");
+  BINPICK_KEY(v, c, bin_size_mm, "mm", Range{0.01, 200}, "size of a Hough accumulator bin");
+  BINPICK_KEY(v, c, threshold, "votes", Range{0, 1e6}, "minimum votes for an instance hypothesis");
+  BINPICK_KEY(v, c, max_hypotheses, "", Range{1, 10000},
+              "keep at most this many hypotheses per cluster");
 }
 
 struct Hypothesis {

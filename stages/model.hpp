@@ -30,28 +30,32 @@ struct ModelConfig {
 };
 template <class V>
 void describe(V& v, ModelConfig& c) {
-  BINPICK_KEY(v, c, sample_spacing_mm, "mm", "mesh models: surface sampling spacing");
-  BINPICK_KEY(v, c, max_samples, "", "mesh models: at most this many surface samples");
-  BINPICK_KEY(v, c, verify_spacing_mm, "mm", "voxel size of the verification subsample");
-  BINPICK_KEY(v, c, symmetry, "",
+  BINPICK_KEY(v, c, sample_spacing_mm, "mm", Range{0.01, 100},
+              "mesh models: surface sampling spacing");
+  BINPICK_KEY(v, c, max_samples, "", Range{1, 1e8},
+              "mesh models: at most this many surface samples");
+  BINPICK_KEY(v, c, verify_spacing_mm, "mm", Range{0.01, 100},
+              "voxel size of the verification subsample");
+  BINPICK_KEY(v, c, symmetry, "", OneOf{"none", "axial_z"},
               "\"none\" or \"axial_z\": the part is symmetric about its z axis");
-  BINPICK_KEY(v, c, views, "",
+  BINPICK_KEY(v, c, views, "", Range{0, 1000},
               "mesh models: SHOT computed on this many simulated views (0: whole surface)");
-  BINPICK_KEY(v, c, view_cell_mm, "mm", "mesh models: z-buffer cell size of a simulated view");
+  BINPICK_KEY(v, c, view_cell_mm, "mm", Range{0.01, 100},
+              "mesh models: z-buffer cell size of a simulated view");
   BINPICK_KEY(
-      v, c, polish_spacing_mm, "mm",
+      v, c, polish_spacing_mm, "mm", Range{0, 100},
       "mesh models: the polish's point-to-point pass uses a second, denser and even surface sample "
       "(one point per voxel of this size; when below sample_spacing_mm and the polish runs): the "
       "position in the plane of a face seen head on rests on the model points at its edges, which "
       "the sparse random sample leaves ragged; 0: the model points");
   BINPICK_KEY(
-      v, c, polish_edge_band_mm, "mm",
+      v, c, polish_edge_band_mm, "mm", Range{0, 100},
       "the polish's sample is that dense only within this distance of the model's convex edges "
       "(their points, one per verify_spacing_mm), and polish_interior_spacing_mm apart elsewhere: "
       "inside a face each point pulls towards its nearest scene point, off by up to half the "
       "scene's spacing along the face, and the fewer such pulls, the less they drown the edges' "
       "pull that settles the pose along the face; 0: the dense sample everywhere");
-  BINPICK_KEY(v, c, polish_interior_spacing_mm, "mm",
+  BINPICK_KEY(v, c, polish_interior_spacing_mm, "mm", Range{0.01, 100},
               "the polish's sample beyond polish_edge_band_mm of an edge: one point per voxel of "
               "this size");
 }

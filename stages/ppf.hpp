@@ -38,48 +38,54 @@ struct PpfConfig {
 };
 template <class V>
 void describe(V& v, PpfConfig& c) {
-  BINPICK_KEY(v, c, sampling_fraction, "", "sampling distance / model diameter (Drost: 0.05)");
-  BINPICK_KEY(v, c, angle_bins, "", "quantization steps of each angle (30: 12 deg)");
-  BINPICK_KEY(v, c, reference_stride, "", "every n-th scene sample is a reference point");
-  BINPICK_KEY(v, c, max_bucket, "",
+  BINPICK_KEY(v, c, sampling_fraction, "", Range{0.01, 0.5},
+              "sampling distance / model diameter (Drost: 0.05)");
+  BINPICK_KEY(v, c, angle_bins, "", Range{4, 360}, "quantization steps of each angle (30: 12 deg)");
+  BINPICK_KEY(v, c, reference_stride, "", Range{1, 1000},
+              "every n-th scene sample is a reference point");
+  BINPICK_KEY(v, c, max_bucket, "", Range{1, 1e8},
               "feature cells with more model pairs than this vote with weight max_bucket / size");
   BINPICK_KEY(
-      v, c, max_cell_pairs, "",
+      v, c, max_cell_pairs, "", Range{0, 1e9},
       "feature cells with more model pairs than this do not vote (0: every cell votes); they hold "
       "the face-to-face pairs of flat faces, which fit every face point at every angle");
   BINPICK_KEY(
-      v, c, spread_angles, "",
+      v, c, spread_angles, "", Any{},
       "a scene pair whose feature lies within a third of a step of a cell border also votes in the "
       "neighbouring cell (Vidal et al. 2018): always along the distance; true: along the three "
       "angles too (up to 16 cells instead of 2)");
-  BINPICK_KEY(v, c, cluster_translation_fraction, "",
+  BINPICK_KEY(v, c, cluster_translation_fraction, "", Range{0, 1},
               "pose clustering: same pose within this fraction of the diameter");
-  BINPICK_KEY(v, c, cluster_rotation_deg, "deg", "pose clustering: same pose within this rotation");
-  BINPICK_KEY(v, c, max_hypotheses, "", "keep at most this many pose clusters per scene cluster");
-  BINPICK_KEY(v, c, peaks_per_reference, "", "accumulator peaks kept per reference point");
-  BINPICK_KEY(v, c, peak_ratio, "", "a further peak needs this fraction of the first one's votes");
+  BINPICK_KEY(v, c, cluster_rotation_deg, "deg", Range{0, 180},
+              "pose clustering: same pose within this rotation");
+  BINPICK_KEY(v, c, max_hypotheses, "", Range{1, 10000},
+              "keep at most this many pose clusters per scene cluster");
+  BINPICK_KEY(v, c, peaks_per_reference, "", Range{1, 100},
+              "accumulator peaks kept per reference point");
+  BINPICK_KEY(v, c, peak_ratio, "", Range{0, 1},
+              "a further peak needs this fraction of the first one's votes");
   BINPICK_KEY(
-      v, c, sample_crowded, "",
+      v, c, sample_crowded, "", Any{},
       "a cell with more than max_bucket model pairs: every k-th of them votes with weight 1 (the "
       "same "
       "vote mass as weighting all of them, k times less work); false: all vote, weighted");
   BINPICK_KEY(
-      v, c, boundary_regions, "",
+      v, c, boundary_regions, "", OneOf{"none", "residual", "all"},
       "where surface-to-boundary pairs (Choi 2012) vote: a scene surface point and a point of the "
       "region's silhouette vote for the model poses that put a model edge there (a part that shows "
       "one flat face has no other pair that says how it is turned): \"none\", \"residual\" (only "
       "in the second search of the points no detection explains, matcher.residual_hypotheses) or "
       "\"all\" (the clusters too)");
   BINPICK_KEY(
-      v, c, boundary_weight, "",
+      v, c, boundary_weight, "", Range{0, 100},
       "weight of a surface-to-boundary pair's vote, against 1 for a surface pair's; 0: none");
   BINPICK_KEY(
-      v, c, edge_angle_deg, "deg",
+      v, c, edge_angle_deg, "deg", Range{1, 179},
       "model edges for the boundary pairs and the silhouette test (verify.max_edge_continued): "
       "convex "
       "creases whose two faces turn by more than this");
   BINPICK_KEY(
-      v, c, boundary_jump_mm, "mm",
+      v, c, boundary_jump_mm, "mm", Range{0.01, 100},
       "scene silhouette for the boundary pairs: a point is on it when the raw scene beside it "
       "lies this much deeper, or holds no point (about 1 mm beside it)");
 }

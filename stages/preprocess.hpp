@@ -23,7 +23,7 @@ struct SubsampleConfig {
 template <class V>
 void describe(V& v, SubsampleConfig& c) {
   BINPICK_KEY(
-      v, c, target_spacing_mm, "mm",
+      v, c, target_spacing_mm, "mm", Range{0, 20},
       "keep every f-th pixel of every f-th row, f = round(target / the grid's point spacing), when "
       "that "
       "is 2 or more; 0 keeps every pixel (thesis); unorganized clouds are never subsampled");
@@ -46,10 +46,15 @@ struct CropBoxConfig {
 };
 template <class V>
 void describe(V& v, CropBoxConfig& c) {
-  BINPICK_KEY(v, c, enabled, "", "crop to the box; when false only non-finite points are dropped");
-  BINPICK_KEY(v, c, min, "mm", "lower corner of the region of interest, camera frame");
-  BINPICK_KEY(v, c, max, "mm", "upper corner of the region of interest, camera frame");
+  BINPICK_KEY(v, c, enabled, "", Any{},
+              "crop to the box; when false only non-finite points are dropped");
+  BINPICK_KEY(v, c, min, "mm", Range{-1e5, 1e5},
+              "lower corner of the region of interest, camera frame");
+  BINPICK_KEY(v, c, max, "mm", Range{-1e5, 1e5},
+              "upper corner of the region of interest, camera frame");
 }
+/// The box is not empty: min below max on every axis.
+inline void check(const CropBoxConfig& c) { checkBelow(c.min, c.max, "min", "max"); }
 /// The finite points inside the box, unorganized. With `keep_organized` and an organized input,
 /// the same grid instead, NaN wherever a point is dropped (pcl::CropBox::setKeepOrganized): the
 /// outlier filter then searches pixel windows instead of a k-d tree.
@@ -64,9 +69,11 @@ struct OutlierConfig {
 };
 template <class V>
 void describe(V& v, OutlierConfig& c) {
-  BINPICK_KEY(v, c, enabled, "", "run statistical outlier removal");
-  BINPICK_KEY(v, c, mean_k, "", "neighbours for each point's mean distance (thesis: 15)");
-  BINPICK_KEY(v, c, stddev_mult, "sigma", "threshold above the mean distance (thesis: 1.0)");
+  BINPICK_KEY(v, c, enabled, "", Any{}, "run statistical outlier removal");
+  BINPICK_KEY(v, c, mean_k, "", Range{2, 200},
+              "neighbours for each point's mean distance (thesis: 15)");
+  BINPICK_KEY(v, c, stddev_mult, "sigma", Range{0, 10},
+              "threshold above the mean distance (thesis: 1.0)");
 }
 /// The finite points of `in` that pass the filter, unorganized, in the order of `in` (all of
 /// them when disabled). An organized `in` is searched on its grid (meanNeighbourDistancesOnGrid:
@@ -110,13 +117,14 @@ struct PlaneConfig {
 };
 template <class V>
 void describe(V& v, PlaneConfig& c) {
-  BINPICK_KEY(v, c, enabled, "", "remove dominant planes (bin floor, table)");
-  BINPICK_KEY(v, c, distance_mm, "mm", "RANSAC inlier distance (thesis: 2 mm)");
-  BINPICK_KEY(v, c, max_iterations, "", "RANSAC iterations per plane");
-  BINPICK_KEY(v, c, max_planes, "", "at most this many planes are removed");
-  BINPICK_KEY(v, c, min_fraction, "", "a plane is removed only with this fraction of the points");
+  BINPICK_KEY(v, c, enabled, "", Any{}, "remove dominant planes (bin floor, table)");
+  BINPICK_KEY(v, c, distance_mm, "mm", Range{0.01, 100}, "RANSAC inlier distance (thesis: 2 mm)");
+  BINPICK_KEY(v, c, max_iterations, "", Range{1, 100000}, "RANSAC iterations per plane");
+  BINPICK_KEY(v, c, max_planes, "", Range{0, 20}, "at most this many planes are removed");
+  BINPICK_KEY(v, c, min_fraction, "", Range{0, 1},
+              "a plane is removed only with this fraction of the points");
   BINPICK_KEY(
-      v, c, sample_points, "",
+      v, c, sample_points, "", Range{0, 1e8},
       "RANSAC finds and fits the plane on every n-th point, at most this many; the plane's "
       "distance "
       "is then tested once on every point (a plane of 20 % of 300 k points is still 4,000 sampled "
@@ -145,10 +153,14 @@ struct ClusterConfig {
 };
 template <class V>
 void describe(V& v, ClusterConfig& c) {
-  BINPICK_KEY(v, c, enabled, "", "split the scene into clusters; when false one cluster is used");
-  BINPICK_KEY(v, c, tolerance_mm, "mm", "points closer than this join a cluster");
-  BINPICK_KEY(v, c, min_points, "", "smaller clusters are dropped");
-  BINPICK_KEY(v, c, max_points, "", "larger clusters are dropped");
+  BINPICK_KEY(v, c, enabled, "", Any{},
+              "split the scene into clusters; when false one cluster is used");
+  BINPICK_KEY(v, c, tolerance_mm, "mm", Range{0.01, 100}, "points closer than this join a cluster");
+  BINPICK_KEY(v, c, min_points, "", Range{1, 1e8}, "smaller clusters are dropped");
+  BINPICK_KEY(v, c, max_points, "", Range{1, 1e8}, "larger clusters are dropped");
+}
+inline void check(const ClusterConfig& c) {
+  checkNotAbove(c.min_points, c.max_points, "min_points", "max_points");
 }
 /// Clusters, largest first. With `grid`, the intrinsics of the camera grid the points came from
 /// (any points, in any order), the neighbours come from pixel windows (PixelGrid) instead of a

@@ -27,18 +27,21 @@ struct RankConfig {
 };
 template <class V>
 void describe(V& v, RankConfig& c) {
-  BINPICK_KEY(v, c, merge_fraction, "", "duplicates: centres closer than this x diameter");
-  BINPICK_KEY(v, c, max_detections, "", "report at most this many accepted detections");
-  BINPICK_KEY(v, c, ambiguity_ratio, "",
+  BINPICK_KEY(v, c, merge_fraction, "", Range{0, 1},
+              "duplicates: centres closer than this x diameter");
+  BINPICK_KEY(v, c, max_detections, "", Range{1, 10000},
+              "report at most this many accepted detections");
+  BINPICK_KEY(v, c, ambiguity_ratio, "", Range{0, 1},
               "reject a part when a rival pose on it scores at least this fraction of the best");
-  BINPICK_KEY(v, c, ambiguity_deg, "deg", "rival poses closer than this in rotation agree");
+  BINPICK_KEY(v, c, ambiguity_deg, "deg", Range{0, 180},
+              "rival poses closer than this in rotation agree");
   BINPICK_KEY(
-      v, c, max_interpenetration, "",
+      v, c, max_interpenetration, "", Range{0, 1},
       "two accepted detections whose parts would overlap, one with more than this fraction of its "
       "surface inside the other (rigid parts cannot): the weaker one is rejected, or both when it "
       "scores at least ambiguity_ratio of the other; 1 disables");
   BINPICK_KEY(
-      v, c, interpenetration_mm, "mm",
+      v, c, interpenetration_mm, "mm", Range{0, 100},
       "a surface point counts as inside another part when it lies deeper than this below its "
       "surface");
 }

@@ -42,31 +42,37 @@ struct IcpConfig {
 };
 template <class V>
 void describe(V& v, IcpConfig& c) {
-  BINPICK_KEY(v, c, max_iterations, "", "ICP iterations of the coarse pass (model subsample)");
-  BINPICK_KEY(v, c, fine_iterations, "", "ICP iterations of the fine and final passes");
-  BINPICK_KEY(v, c, coarse_distance_mm, "mm", "max correspondence distance, first pass");
-  BINPICK_KEY(v, c, fine_distance_mm, "mm", "max correspondence distance, second pass");
-  BINPICK_KEY(v, c, final_distance_mm, "mm",
+  BINPICK_KEY(v, c, max_iterations, "", Range{1, 10000},
+              "ICP iterations of the coarse pass (model subsample)");
+  BINPICK_KEY(v, c, fine_iterations, "", Range{1, 10000},
+              "ICP iterations of the fine and final passes");
+  BINPICK_KEY(v, c, coarse_distance_mm, "mm", Range{0.01, 200},
+              "max correspondence distance, first pass");
+  BINPICK_KEY(v, c, fine_distance_mm, "mm", Range{0.01, 200},
+              "max correspondence distance, second pass");
+  BINPICK_KEY(v, c, final_distance_mm, "mm", Range{0, 200},
               "third pass (scene to model, point to plane); 0 skips it");
-  BINPICK_KEY(v, c, transformation_epsilon, "mm^2",
+  BINPICK_KEY(v, c, transformation_epsilon, "mm^2", Range{0, 1},
               "converged when the squared translation step is below this ...");
-  BINPICK_KEY(v, c, rotation_epsilon_deg, "deg", "... and the rotation step below this");
-  BINPICK_KEY(v, c, max_incidence_deg, "deg", "model points seen more obliquely are left out");
-  BINPICK_KEY(v, c, dense_fine_pass, "",
+  BINPICK_KEY(v, c, rotation_epsilon_deg, "deg", Range{0, 10},
+              "... and the rotation step below this");
+  BINPICK_KEY(v, c, max_incidence_deg, "deg", Range{0, 90},
+              "model points seen more obliquely are left out");
+  BINPICK_KEY(v, c, dense_fine_pass, "", Any{},
               "fine pass of every hypothesis on the full model surface; false: on the verification "
               "subsample "
               "(4x fewer points; the polish is always dense)");
   BINPICK_KEY(
-      v, c, polish_iterations, "",
+      v, c, polish_iterations, "", Range{0, 10000},
       "after ranking, the accepted detections get a fine pass this long (in-plane convergence on "
       "flat faces is slow); 0 skips it");
   BINPICK_KEY(
-      v, c, rescue_inlier_fraction, "",
+      v, c, rescue_inlier_fraction, "", Range{0, 1},
       "a refined hypothesis that failed verification with at least this inlier fraction, on a "
       "part without a verified detection, gets the polish as well and is verified again (a pose "
       "near the part that the fine pass left short in the plane of a face); 0: none");
   BINPICK_KEY(
-      v, c, rival_coverage_ratio, "",
+      v, c, rival_coverage_ratio, "", Range{0, 10},
       "the rivals of an accepted detection: hypotheses on the same part (centres within "
       "rank.merge_fraction of the diameter), turned more than rank.ambiguity_deg from it, that "
       "failed verification (refined: covering at least this fraction of the detection's coverage, "
@@ -75,23 +81,23 @@ void describe(V& v, IcpConfig& c) {
       "and is verified again, and the ranking then keeps the better of the detection and a rival "
       "that passes (a pose flipped onto one face of the part can pass verification); 0: none");
   BINPICK_KEY(
-      v, c, rival_inlier_fraction, "",
+      v, c, rival_inlier_fraction, "", Range{0, 1},
       "a polished rival that still fails verification, but with at least this inlier fraction and "
       "more coverage than the detection it rivals, makes that part ambiguous: no pick (1: never)");
   BINPICK_KEY(
-      v, c, near_miss_rivals, "",
+      v, c, near_miss_rivals, "", Any{},
       "with rival_coverage_ratio > 0: a near miss (icp.rescue_inlier_fraction) has its rivals "
       "found, polished and judged as an accepted detection's, for the polish can make a flipped "
       "pose pass too (false: only the detections accepted before the polish)");
   BINPICK_KEY(
-      v, c, polish_on_scene, "",
+      v, c, polish_on_scene, "", Any{},
       "the polish refines a detection on every point left after plane removal, not only on the "
       "region (cluster) it was found in: a part whose faces fall into separate clusters (one "
       "standing on end shows a top and a base that do not touch) is polished on all of them; "
       "false: "
       "on its region");
   BINPICK_KEY(
-      v, c, polish_unfiltered_final, "",
+      v, c, polish_unfiltered_final, "", Any{},
       "with polish_on_scene: the polish's final pass (scene to model, point to plane) also takes "
       "the "
       "points that outlier removal dropped, except those on a removed plane. A face seen obliquely "
@@ -102,45 +108,45 @@ void describe(V& v, IcpConfig& c) {
       "whose outlines the filter erodes evenly. No effect with outliers disabled or "
       "final_distance_mm 0");
   BINPICK_KEY(
-      v, c, visibility_cell_mm, "mm",
+      v, c, visibility_cell_mm, "mm", Range{0.01, 100},
       "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "
       "self-occlusion test; larger than the model's sample spacing");
   BINPICK_KEY(
-      v, c, visibility_pixel_mm, "mm",
+      v, c, visibility_pixel_mm, "mm", Range{0, 100},
       "mesh models: the model points the ICP passes use are those a render of the mesh at the "
       "pose shows (pixels this wide at the part's depth; a point within half a pixel of an "
       "occluding edge may count either way); 0: the z-buffer of visibility_cell_mm, as for cloud "
       "models");
-  BINPICK_KEY(v, c, observed_fraction, "",
+  BINPICK_KEY(v, c, observed_fraction, "", Range{0, 1},
               "final pass: pose directions observed less than this fraction of the best one are "
               "left as they "
               "are");
   BINPICK_KEY(
-      v, c, normal_compat_deg, "deg",
+      v, c, normal_compat_deg, "deg", Range{0, 180},
       "point-to-point passes: a model point and its nearest scene point whose normals differ more "
       "than this are no pair (a side face seen in one view only pulls an edge); 180 disables");
   BINPICK_KEY(
-      v, c, coarse_fit_fraction, "",
+      v, c, coarse_fit_fraction, "", Range{0, 1},
       "after the coarse pass, the visible subsample's fraction within fine_distance_mm of the "
       "scene; a hypothesis below it gets no fine pass (a pose verification would refuse); 0 "
       "refines every one");
   BINPICK_KEY(
-      v, c, coarse_fit_hidden_mm, "mm",
+      v, c, coarse_fit_hidden_mm, "mm", Range{0, 100},
       "the fit test leaves out the model points that the scene hides (a scene point in front of "
       "them by more than this, on their pixel of the camera's grid) or has no return for: a part "
       "half under another one fits on what the camera sees of it; 0 counts every point");
   BINPICK_KEY(
-      v, c, coarse_scene_spacing_mm, "mm",
+      v, c, coarse_scene_spacing_mm, "mm", Range{0, 10},
       "the coarse pass searches every n-th pixel of the scene grid along each axis, n the nearest "
       "whole multiple of the grid's spacing (at the region's median depth) to this: its 5 mm "
       "pairs need no 0.7 mm surface (1.4 mm there: four times fewer points to scan). The fine "
       "passes, the coarse fit test and verification see every point; 0: every pixel, as for "
       "clouds without a grid");
   BINPICK_KEY(
-      v, c, settled_mm, "mm",
+      v, c, settled_mm, "mm", Range{0, 100},
       "after the coarse pass, a hypothesis whose part centre lies this close to where an earlier, "
       "rejected hypothesis of the same cluster ended ...");
-  BINPICK_KEY(v, c, settled_deg, "deg",
+  BINPICK_KEY(v, c, settled_deg, "deg", Range{0, 180},
               "... and whose rotation is this close gets no fine pass: it would end there too (its "
               "verdict would be the same); 0 refines every one");
 }

@@ -32,25 +32,29 @@ struct VerifyConfig {
 };
 template <class V>
 void describe(V& v, VerifyConfig& c) {
-  BINPICK_KEY(v, c, inlier_mm, "mm",
+  BINPICK_KEY(v, c, inlier_mm, "mm", Range{0.01, 100},
               "a model point within this distance of the scene is supported");
-  BINPICK_KEY(v, c, depth_tolerance_mm, "mm", "depth band: beyond it occluded or violating");
-  BINPICK_KEY(v, c, min_inlier_fraction, "",
+  BINPICK_KEY(v, c, depth_tolerance_mm, "mm", Range{0, 200},
+              "depth band: beyond it occluded or violating");
+  BINPICK_KEY(v, c, min_inlier_fraction, "", Range{0, 1},
               "reject below: supported / judged (visible) model points");
-  BINPICK_KEY(v, c, min_coverage, "", "reject below: supported / all model verification points");
-  BINPICK_KEY(v, c, max_rmse_mm, "mm", "reject above: RMS distance of supported points");
-  BINPICK_KEY(v, c, max_incidence_deg, "deg", "model points seen more obliquely are not judged");
-  BINPICK_KEY(v, c, precheck_inlier_fraction, "",
+  BINPICK_KEY(v, c, min_coverage, "", Range{0, 1},
+              "reject below: supported / all model verification points");
+  BINPICK_KEY(v, c, max_rmse_mm, "mm", Range{0, 100},
+              "reject above: RMS distance of supported points");
+  BINPICK_KEY(v, c, max_incidence_deg, "deg", Range{0, 90},
+              "model points seen more obliquely are not judged");
+  BINPICK_KEY(v, c, precheck_inlier_fraction, "", Range{0, 1},
               "before ICP: reject below this inlier fraction at the coarse ICP distance (0: off)");
   BINPICK_KEY(
-      v, c, max_penetration, "",
+      v, c, max_penetration, "", Range{0, 1},
       "reject above: fraction of the model behind the bin floor (beyond depth_tolerance_mm)");
   BINPICK_KEY(
-      v, c, max_edge_continued, "",
+      v, c, max_edge_continued, "", Range{0, 1},
       "silhouette test: reject when, beyond more than this fraction of the posed model's outline "
       "edges, the scene surface goes on at the depth of the face that ends there (a pose inside a "
       "larger face, which every other test passes); 1 disables");
-  BINPICK_KEY(v, c, edge_offset_mm, "mm",
+  BINPICK_KEY(v, c, edge_offset_mm, "mm", Range{0.01, 100},
               "silhouette test: the scene is looked at this far beyond an outline edge, in the "
               "plane of its "
               "visible face");

@@ -19,15 +19,17 @@ Action addConfig(CLI::App& app) {
   auto* g = cmd->add_option_group("what");
   g->add_flag("--defaults", *defaults, "every key with its default value, unit and meaning (YAML)");
   g->add_flag("--markdown", *markdown, "the same as a Markdown reference table");
-  g->add_option("--check", *check, "load and validate a config file; errors name the key");
+  g->add_option("--check", *check,
+                "load a cell config and check it as `binpick run` does (ranges, rules, paths, "
+                "what the cell needs); errors name the key, exit status 2");
   g->require_option(1);
   return [defaults, markdown, check] {
     AppConfig c;
     if (!check->empty()) {
-      loadAppConfig(*check);
+      loadCellConfig(*check);
       std::cout << *check << ": ok\n";
     } else if (*markdown) {
-      std::cout << "| key | type | default | unit | meaning |\n|---|---|---|---|---|\n";
+      std::cout << MarkdownWriter::header();
       MarkdownWriter w(std::cout);
       describe(w, c);
     } else {

@@ -119,7 +119,7 @@ int runService(const RunArgs& a) {
 
   AppConfig cfg;
   try {
-    cfg = loadAppConfig(a.config);
+    cfg = loadCellConfig(a.config);
   } catch (const ConfigError& e) {
     std::cerr << "binpick run: refusing to start: " << e.what() << "\n";
     return 2;

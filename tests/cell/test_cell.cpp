@@ -445,9 +445,8 @@ TEST(CellConfig, UnknownKeyIsRefusedNamingIt) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("'cell.frames_in_fligth'"), std::string::npos) << e.what();
   }
-  AppConfig c = loadConfigString<AppConfig>("robot:\n  kind: simulated\n");
   try {
-    validate(c);
+    loadConfigString<AppConfig>("robot:\n  kind: simulated\n");
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("'robot.kind'"), std::string::npos) << e.what();

@@ -1,4 +1,5 @@
-// The command line on bad input and the README's demo command: each test runs the built binary.
+// The command line on bad input, `config --check` against `run`, and the README's demo command:
+// each test runs the built binary.
 // Kept apart from test_bad_input, whose functions the sanitizer pass checks without the CLI.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -71,4 +72,42 @@ TEST(Demo, RunsOnTheEmbeddedScenes) {
   std::ifstream in(dir / "milk.json");
   const std::string milk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_NE(milk.find("\"rank\": 1"), std::string::npos) << "the milk carton was not found";
+}
+
+// `binpick config --check` loads and checks a file as `binpick run` does: what the check
+// accepts starts, and what run refuses (exit status 2, the key named) the check refuses too.
+TEST(ConfigCheck, RefusesWhatRunRefusesNamingTheKey) {
+  const std::string base =
+      "base: " + (fs::path(BINPICK_TEST_DATA_DIR) / "../../config/cell_sim.yaml").string() + "\n";
+  struct Case {
+    const char* name;
+    std::string yaml;
+    const char* key;
+  };
+  const Case cases[] = {
+      {"no_model_file.yaml", base + "part:\n  model: no_such_part.stl\n", "'part.model' (line 3)"},
+      {"no_model.yaml", "localize:\n  voxel: {leaf_mm: 1}\n", "'part.model' is empty"},
+      {"cloud_model.yaml", base + "part:\n  model: " + data("pcl/milk.pcd") + "\n",
+       "'part.model': binpick run renders the part"},
+      {"no_hand_eye.yaml", base + "cell:\n  hand_eye:\n    file: no_such_pose.yaml\n",
+       "'cell.hand_eye.file' (line 4)"},
+      {"bad_bind.yaml", base + "service:\n  bind: 999.1.1.1\n", "'service.bind' (line 3)"},
+  };
+  for (const Case& c : cases) {
+    const auto cfg = tmp(c.name);
+    std::ofstream(cfg) << c.yaml;
+    auto [rc, out] = run("config --check " + cfg.string());
+    EXPECT_EQ(rc, 2) << c.name << ": " << out;
+    EXPECT_NE(out.find(std::string("config key ") + c.key), std::string::npos)
+        << c.name << ": " << out;
+    EXPECT_EQ(out.find(": ok"), std::string::npos) << out;
+    std::tie(rc, out) = run("run --config " + cfg.string());  // refuses before it starts
+    EXPECT_EQ(rc, 2) << c.name << ": " << out;
+    EXPECT_NE(out.find(std::string("config key ") + c.key), std::string::npos)
+        << c.name << ": " << out;
+  }
+  const auto good = data("../../config/cell_sim.yaml");
+  auto [rc, out] = run("config --check " + good);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(": ok"), std::string::npos) << out;
 }
