@@ -69,18 +69,37 @@ CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole rol
     unsigned int data_idx = 0;
     if (reader.readHeader(name, header, origin, orientation, version, type, data_idx) < 0)
       throw std::runtime_error(name + ": not a readable PCD file (bad header)");
+    // Every count the header gives is held against the file's size before PCL allocates for
+    // it, so a header that lies cannot make it reserve gigabytes.
+    const std::uintmax_t size = std::filesystem::file_size(path);
+    const std::uintmax_t points = static_cast<std::uintmax_t>(header.width) * header.height;
+    const auto lies = [&](std::uintmax_t need, const char* what) {
+      return std::runtime_error(name + ": truncated PCD or a header that lies (" +
+                                std::to_string(size) + " bytes, the header's " +
+                                std::to_string(points) + " points need " + what + " " +
+                                std::to_string(need) + ")");
+    };
     if (type == 1) {  // binary: the data must be all there
-      const auto need = static_cast<std::uintmax_t>(data_idx) +
-                        static_cast<std::uintmax_t>(header.width) * header.height * header.point_step;
-      if (std::filesystem::file_size(path) < need)
-        throw std::runtime_error(name + ": truncated PCD (" +
-                                 std::to_string(std::filesystem::file_size(path)) +
-                                 " bytes, header promises " + std::to_string(need) + ")");
+      const auto need = static_cast<std::uintmax_t>(data_idx) + points * header.point_step;
+      if (size < need) throw lies(need, "");
+    } else if (type == 0) {  // ascii: at least one digit and one separator per field
+      const auto need = static_cast<std::uintmax_t>(data_idx) + points * 2 * header.fields.size();
+      if (size < need) throw lies(need, "at least");
+    } else if (type == 2) {
+      // binary_compressed: LZF (Lehmann's liblzf) codes at most 264 bytes in a 3-byte back
+      // reference, so the compressed block (its size follows the header) expands at most 88x.
+      const auto need = static_cast<std::uintmax_t>(data_idx) + 8 + points * header.point_step / 88;
+      if (size < need) throw lies(need, "at least");
     }
     bool has_xyz = false;
     for (const auto& f : header.fields) has_xyz |= f.name == "x";
     if (!has_xyz) throw std::runtime_error(name + ": PCD has no x y z fields");
-    rc = reader.read(name, *cloud);
+    try {
+      rc = reader.read(name, *cloud);
+    } catch (const std::bad_alloc&) {
+      throw std::runtime_error(name + ": not enough memory for the " + std::to_string(points) +
+                               " points its header gives");
+    }
     if (rc >= 0 && type == 0 && cloud->size() != static_cast<std::size_t>(header.width) * header.height)
       throw std::runtime_error(name + ": truncated PCD (fewer points than the header says)");
   } else if (ext == ".ply") {

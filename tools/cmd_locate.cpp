@@ -40,6 +40,8 @@ int runLocate(const LocateArgs& a) {
     j["scene"] = a.scene;
     j["warnings"] = warnings;
     out << j.dump(2) << "\n";
+    out.flush();
+    if (!out) throw std::runtime_error(a.json + ": could not write JSON (disk full?)");
   }
   if (!a.png.empty()) {
     PictureOptions opt;

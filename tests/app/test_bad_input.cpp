@@ -64,6 +64,26 @@ TEST(BadInput, TruncatedPcdIsRefused) {
   EXPECT_FALSE(messageOf([&] { loadCloud(p, Units::Millimetres, CloudRole::Scene); }).empty());
 }
 
+// A header that promises more points than its file can hold is refused, naming the file, before
+// anything is allocated for them (a 100-byte file promising 10^8 points would take gigabytes).
+TEST(BadInput, HeaderCountsAreHeldAgainstTheFileSize) {
+  const std::string head =
+      "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100000000\n"
+      "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 100000000\n";
+  for (const std::string kind : {"ascii", "binary", "binary_compressed"}) {
+    const auto p = tmp("lying_" + kind + ".pcd");
+    std::ofstream(p, std::ios::binary) << head << "DATA " << kind << "\n"
+                                       << (kind == "ascii" ? "1 2 3\n4 5 6\n"
+                                                           : std::string(24, '\0'));
+    const auto msg = messageOf([&] { loadCloud(p, Units::Millimetres, CloudRole::Scene); });
+    EXPECT_NE(msg.find(p.string()), std::string::npos) << kind << ": " << msg;
+    EXPECT_NE(msg.find("100000000 points"), std::string::npos) << kind << ": " << msg;
+  }
+  // The shipped clouds (binary_compressed) still load.
+  EXPECT_GT(loadCloud(data("pcl/milk.pcd"), Units::Metres, CloudRole::Model)->size(), 10000u);
+  EXPECT_GT(loadCloud(data("bin_bracket.pcd"), Units::Millimetres, CloudRole::Scene)->size(), 0u);
+}
+
 TEST(BadInput, GarbageFileIsRefused) {
   const auto p = tmp("garbage.pcd");
   std::ofstream(p) << "this is not a point cloud\n\x01\x02\x03";

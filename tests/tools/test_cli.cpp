@@ -46,6 +46,16 @@ TEST(BadInput, CliNamesTheFileAndFails) {
   EXPECT_NE(out.find("localize.hough.treshold"), std::string::npos) << out;
 }
 
+// A result that cannot be written is an error naming the file, not a silent exit 0.
+TEST(BadInput, CliJsonThatCannotBeWrittenFails) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  auto [rc, out] = run("locate --model " + data("bracket.stl") + " --scene " +
+                       data("bin_bracket.pcd") + " --config " + data("../../config/bin_mm.yaml") +
+                       " --json /dev/full");
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("/dev/full"), std::string::npos) << out;
+}
+
 TEST(BadInput, CliNoDetectionsIsStatusZeroWithAClearLine) {
   const auto p = tmp("flat.pcd");
   Cloud c;
