@@ -214,16 +214,12 @@ std::optional<Eigen::Isometry3d> fromKey(const fs::path& path, const std::string
 
 Eigen::Isometry3d loadPoseFile(const fs::path& path, const std::string& key) {
   const std::string text = readText(path);
-  if (!key.empty()) {
-    if (const auto T = fromKey(path, text, key)) return *T;
-  }
-  try {
-    return fromContent(path, text);
-  } catch (const std::runtime_error& e) {
-    if (key.empty()) throw;
-    throw std::runtime_error(path.string() + ": no key '" + key + "' (4x4 matrix) or '" + key +
-                             "_pvar', nor a pose of another format (" + e.what() + ")");
-  }
+  if (key.empty()) return fromContent(path, text);
+  // A named pose is that key or nothing: a robot pose file given where the hand-eye result is
+  // expected must not be taken for it.
+  if (const auto T = fromKey(path, text, key)) return *T;
+  throw std::runtime_error(path.string() + ": no key '" + key + "' (4x4 matrix) or '" + key +
+                           "_pvar'");
 }
 
 void writePoseOpenCv(const fs::path& path, const Eigen::Isometry3d& T) {

@@ -11,9 +11,9 @@
 
 namespace binpick {
 
-/// Reads a pose (mm) from `file`. With a `key`, a YAML map's `key:` (a 4x4 nested list or 16
-/// numbers, row-major) or `key_pvar:` (a position variable) is taken first. Otherwise, or when
-/// neither is there, the format is found from the content:
+/// Reads a pose (mm) from `file`. With a `key`, only a YAML map's `key:` (a 4x4 nested list or 16
+/// numbers, row-major) or `key_pvar:` (a position variable) is taken. Without one, the format is
+/// found from the content:
 ///  - OpenCV FileStorage YAML (`%YAML:1.0`, `PoseState: !!opencv-matrix` 4x4, mm): the thesis'
 ///    and Zivid's pos01.yaml;
 ///  - ROS-style YAML: `position: {x, y, z}` + `orientation: {x, y, z, w}` (or flat x y z qx qy

@@ -171,4 +171,8 @@ TEST(PoseFiles, MatrixAndPVarFormsAndErrors) {
     EXPECT_NE(std::string(e.what()).find("T_rob_cam"), std::string::npos) << e.what();
   }
   EXPECT_THROW(loadPoseFile(he, "T_rob_ref"), std::runtime_error);
+  // A robot pose file is a pose without a name: read as one, never taken for a named pose.
+  const auto flange = writeTemp("binpick_flange.yaml", "pvar: [500000, 0, 50000, 1800000, 0, 0]\n");
+  EXPECT_NEAR(loadPoseFile(flange).translation().x(), 500.0, 1e-9);
+  EXPECT_THROW(loadPoseFile(flange, "T_rob_cam"), std::runtime_error);
 }
