@@ -1,6 +1,7 @@
 # app: the cell config file and its validation, model loading, reports and pictures, the rig
 # that assembles a cell from a config. Uses cell (and everything below it), OpenCV.
 binpick_layer(app SOURCES app_config.cpp model_io.cpp picture.cpp report.cpp cell_rig.cpp
+  part_profile_io.cpp
   PUBLIC binpick_cell ${OpenCV_LIBS} spdlog::spdlog)
 target_compile_definitions(binpick_app PUBLIC
   BINPICK_DATA_DIR="${BINPICK_DATA_DIR}" BINPICK_CONFIG_DIR="${BINPICK_CONFIG_DIR}"

@@ -43,16 +43,23 @@ void loadLayer(const std::string& file, AppConfig& c, int depth, PathOrigins& or
     if (base.is_relative()) base = fs::path(file).parent_path() / base;
     loadLayer(base.lexically_normal().string(), c, depth + 1, origins);
   }
+  if (root.IsMap() && root["part"] && root["part"].IsMap() && root["part"]["profile"] &&
+      root["part"]["profile"].IsScalar()) {
+    fs::path profile = root["part"]["profile"].as<std::string>();
+    if (profile.is_relative()) profile = fs::path(file).parent_path() / profile;
+    loadLayer(profile.lexically_normal().string(), c, depth + 1, origins);
+  }
   // Checks this layer's values and, on the merged config, every struct's rules; resolves the
   // path keys it gives relative to `file`.
   applyConfig(root, c, file, &origins);
 }
 }  // namespace
 
-AppConfig loadAppConfig(const std::string& file) {
+AppConfig loadAppConfig(const std::string& file, const std::string& part_profile) {
   AppConfig c;
   PathOrigins origins;
   loadLayer(file, c, 0, origins);
+  if (!part_profile.empty()) loadLayer(part_profile, c, 0, origins);
   checkPaths(c, origins, file);
   return c;
 }

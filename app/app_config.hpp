@@ -14,6 +14,7 @@ namespace binpick {
 
 /// What is known about the parts: the model file and its unit.
 struct PartConfig {
+  std::string profile;
   std::string model;
   std::string units = "mm";
 };
@@ -21,6 +22,9 @@ template <class V>
 void describe(V& v, PartConfig& c) {
   // Optional: `binpick locate` and `binpick teach` may give the model on the command line;
   // `binpick run` needs one (checkRunnable).
+  BINPICK_KEY(v, c, profile, "", Path{Path::File, Path::Optional},
+              "a part profile (written by binpick part from the part's mesh: its model, symmetry "
+              "and size-dependent settings), loaded over `base` and under this file");
   BINPICK_KEY(v, c, model, "", Path{Path::File, Path::Optional},
               "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
   BINPICK_KEY(v, c, units, "", OneOf{"mm", "m"}, "unit of the model file: mm or m");
@@ -67,8 +71,10 @@ void check(const AppConfig& config);
 /// Loads and checks a cell config: every key against its range and its struct's check() while
 /// loading, then every path key against the file system. Paths inside it are resolved relative
 /// to its folder; with `base:` the named profile is loaded (and checked) first and this file's
-/// keys override it. Throws ConfigError naming the file, key and line.
-AppConfig loadAppConfig(const std::string& file);
+/// keys override it; with `part.profile:` that profile is loaded after the base and before this
+/// file. `part_profile`, when not empty, is loaded last, over everything (binpick locate --part).
+/// Throws ConfigError naming the file, key and line.
+AppConfig loadAppConfig(const std::string& file, const std::string& part_profile = "");
 
 /// What `binpick run` needs beyond a valid config: a part model, a mesh for the synthetic bin,
 /// a build with the Zivid SDK for a Zivid camera. Throws ConfigError naming the key.

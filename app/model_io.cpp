@@ -43,12 +43,28 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
         auto w = checkExtent(*s.points, units, CloudRole::Model, path);
         warnings->insert(warnings->end(), w.begin(), w.end());
       }
+      if (config.model.symmetry == "auto") {
+        // Found from the mesh before the model is prepared: the PPF table clusters poses
+        // modulo the group.
+        const SymmetryFound found = findSymmetry(mesh);
+        LocalizeConfig resolved = config;
+        resolved.model.symmetry = "group";
+        resolved.model.symmetry_group = keysFromSymmetry(found.group);
+        if (warnings && !found.complete) warnings->push_back(path + ": " + found.note);
+        Model m = prepareModel(s.points, s.normals, resolved, name);
+        m.mesh = std::make_shared<const Mesh>(mesh);
+        samplePolishPoints(m, mesh, resolved);
+        return m;
+      }
       Model m = prepareModel(s.points, s.normals, config, name);
       m.mesh = std::make_shared<const Mesh>(mesh);
       samplePolishPoints(m, mesh, config);
       return m;
     }
     const CloudPtr cloud = loadCloud(path, units, CloudRole::Model, warnings);
+    if (config.model.symmetry == "auto" && warnings)
+      warnings->push_back(path + ": model.symmetry auto needs a mesh; a cloud model is taken "
+                                 "as without symmetry");
     return prepareModel(cloud, nullptr, config, name);
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(path + ": " + e.what());

@@ -9,7 +9,8 @@
 namespace binpick {
 
 namespace {
-nlohmann::json detectionJson(const Detection& d, int rank, const std::optional<PickFrames>& f) {
+nlohmann::json detectionJson(const Detection& d, int rank, const std::optional<PickFrames>& f,
+                             const SymmetryGroup& symmetry) {
   nlohmann::json j{{"rank", rank},
                    {"accepted", d.accepted},
                    {"score", d.score},
@@ -25,7 +26,7 @@ nlohmann::json detectionJson(const Detection& d, int rank, const std::optional<P
                    {"T_icp", poseJson(d.T_icp)}};
   if (!d.reason.empty()) j["reason"] = d.reason;
   if (f && d.accepted) {
-    const auto T = pickPose(*f, d.T_cam_obj);
+    const auto T = leastTurnPick(*f, symmetry, d.T_cam_obj);
     j["T_rob_tcp"] = poseJson(T);
     try {
       const PVar p = poseToPVar(T);
@@ -50,7 +51,8 @@ nlohmann::json resultJson(const LocalizeResult& r, const Model& model,
   j["model"] = {{"name", model.name},
                 {"diameter_mm", model.diameter},
                 {"points", model.points->size()},
-                {"keypoints", model.features.size()}};
+                {"keypoints", model.features.size()},
+                {"symmetry", model.symmetry.name()}};
   j["input_points"] = r.input_points;
   j["preprocessed_points"] = r.preprocessed_points;
   j["clusters"] = r.clusters;
@@ -60,9 +62,9 @@ nlohmann::json resultJson(const LocalizeResult& r, const Model& model,
   if (!r.reason.empty()) j["reason"] = r.reason;
   j["detections"] = nlohmann::json::array();
   for (std::size_t i = 0; i < r.detections.size(); ++i)
-    j["detections"].push_back(detectionJson(r.detections[i], static_cast<int>(i + 1), frames));
+    j["detections"].push_back(detectionJson(r.detections[i], static_cast<int>(i + 1), frames, model.symmetry));
   j["rejected"] = nlohmann::json::array();
-  for (const auto& d : r.rejected) j["rejected"].push_back(detectionJson(d, 0, std::nullopt));
+  for (const auto& d : r.rejected) j["rejected"].push_back(detectionJson(d, 0, std::nullopt, model.symmetry));
   j["timings_ms"] = nlohmann::json::object();
   for (const auto& t : r.timings) j["timings_ms"][t.stage] = t.ms;
   j["total_ms"] = r.total_ms();
@@ -94,7 +96,7 @@ std::string formatResult(const LocalizeResult& r, const Model& model,
                     t.z(), rad2deg(e.x()), rad2deg(e.y()), rad2deg(e.z()));
       os << line;
       if (frames) {
-        const auto T = pickPose(*frames, d.T_cam_obj);
+        const auto T = leastTurnPick(*frames, model.symmetry, d.T_cam_obj);
         os << "      pick in robot base (mm):\n" << formatMatrix(T, 4);
         try {
           const PVar p = poseToPVar(T);

@@ -3,6 +3,7 @@
 /// What `locate` prints and writes: a detection table, JSON, pose files.
 
 #include "core/pose.hpp"
+#include "cell/pick_frames.hpp"
 #include "core/pose_file.hpp"
 #include "stages/localize.hpp"
 

@@ -45,6 +45,7 @@ struct Localizer {
   std::function<ClusterSearch(const Frame&, const PreparedScene&, std::size_t)> search;
   std::function<LocalizeResult(const Frame&, PreparedScene, std::vector<ClusterSearch>)> gather;
   double diameter_mm = 100.0;  ///< the part's diameter (neighbourhoods of picks)
+  SymmetryGroup symmetry;      ///< the part's (the pick that turns the wrist least)
 };
 
 /// The PCL pipeline of stages/localize.hpp. PCL's OpenMP classes get one thread: the graph

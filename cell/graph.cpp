@@ -30,6 +30,7 @@ Localizer pclLocalizer(std::shared_ptr<const Model> model, LocalizeConfig config
     return gatherDetections(std::move(p), std::move(s), *model, *c);
   };
   l.diameter_mm = model->diameter;
+  l.symmetry = model->symmetry;
   return l;
 }
 
@@ -191,7 +192,7 @@ struct CellGraph::Nodes {
       c.rank = rank++;
       c.det = d;
       if (d.score < cell.min_score) continue;
-      c.T_rob_pick = pickPose(frames, d.T_cam_obj);
+      c.T_rob_pick = leastTurnPick(frames, localizer.symmetry, d.T_cam_obj);
       if (!robot.refusal({0, 0, c.rank, c.T_rob_pick, cell.approach_mm}).empty()) continue;
       candidates.push_back(c);
     }

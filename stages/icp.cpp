@@ -437,7 +437,7 @@ std::optional<std::string> settledNear(const Model& model, const Eigen::Isometry
     const auto& S = poses[k];
     const double mm = (S * model.centroid - centre).norm();
     if (!(mm < config.settled_mm)) continue;
-    const double deg = rad2deg(Eigen::AngleAxisd(S.linear().transpose() * T.linear()).angle());
+    const double deg = rad2deg(poseError(model, S, T).second);  // modulo the symmetry
     if (!(deg < config.settled_deg)) continue;
     if (which) *which = k;
     return std::to_string(mm) + " mm and " + std::to_string(deg) + " deg";

@@ -153,6 +153,15 @@ LocalizeResult gatherDetections(PreparedScene scene, std::vector<ClusterSearch> 
   if (config.icp.polish_iterations > 0)
     polishDetections(scene, searches, residual_search, patch_of, accepted, rejected, model, config,
                      timings);
+  // Each pose reported as its symmetry class's representative: the equivalent pose whose model
+  // axes lie closest to the camera's (stages/symmetry.hpp nearestEquivalent), so a symmetric
+  // part's pose does not depend on where its search began. T = T_icp * T_init (eq. 18) still.
+  if (!model.symmetry.trivial())
+    for (auto* list : {&accepted, &rejected})
+      for (auto& d : *list) {
+        d.T_cam_obj = nearestEquivalent(model.symmetry, d.T_cam_obj);
+        d.T_icp = d.T_cam_obj * d.T_init.inverse();
+      }
   r.detections = std::move(accepted);
   r.rejected = std::move(rejected);
   if (r.detections.empty() && r.reason.empty())

@@ -17,11 +17,17 @@
 
 namespace binpick {
 
-Symmetry parseSymmetry(const std::string& s) {
-  if (s == "none") return Symmetry::None;
-  if (s == "axial_z") return Symmetry::AxialZ;
+SymmetryGroup symmetryFromConfig(const ModelConfig& config) {
+  const std::string& s = config.symmetry;
+  if (s == "none" || s == "auto") return {};
+  if (s == "axial_z") {
+    SymmetryGroup g;
+    g.order = 0;
+    return g;
+  }
+  if (s == "group") return symmetryFromKeys(config.symmetry_group);
   throw std::invalid_argument("model.symmetry: unknown value '" + s +
-                              "' (expected \"none\" or \"axial_z\")");
+                              "' (expected none, axial_z, auto or group)");
 }
 
 Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& normals,
@@ -29,7 +35,7 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
   if (!points || points->empty()) throw std::invalid_argument("model '" + name + "' is empty");
   Model m;
   m.name = std::move(name);
-  m.symmetry = parseSymmetry(config.model.symmetry);
+  m.symmetry = symmetryFromConfig(config.model);
 
   // Dense surface with normals; non-finite points dropped.
   m.points = std::make_shared<Cloud>();
@@ -89,7 +95,7 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
     m.edges = modelEdges(*m.points, *m.normals, config.model.verify_spacing_mm,
                          config.ppf.edge_angle_deg);
   if (config.matcher.method == "ppf") {
-    m.ppf = buildPpfModel(*m.points, *m.normals, m.diameter, config.ppf);
+    m.ppf = buildPpfModel(*m.points, *m.normals, m.diameter, config.ppf, m.symmetry);
     return m;
   }
   const bool multi_view = normals && normals->size() == points->size() && config.model.views > 0;
@@ -292,16 +298,6 @@ pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, cons
     out.push_back(static_cast<int>(i));
   }
   return out;
-}
-
-std::pair<double, double> poseError(Symmetry symmetry, const Eigen::Isometry3d& a,
-                                    const Eigen::Isometry3d& b) {
-  const double t = (a.translation() - b.translation()).norm();
-  if (symmetry == Symmetry::AxialZ) {
-    const double c = std::clamp(a.linear().col(2).dot(b.linear().col(2)), -1.0, 1.0);
-    return {t, std::acos(c)};
-  }
-  return {t, Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle()};
 }
 
 std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d& a,

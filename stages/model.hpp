@@ -7,6 +7,7 @@
 #include "stages/point_index.hpp"
 #include "stages/matching.hpp"
 #include "stages/ppf.hpp"
+#include "stages/symmetry.hpp"
 
 #include <pcl/search/kdtree.h>
 
@@ -22,6 +23,7 @@ struct ModelConfig {
   int max_samples = 200000;
   double verify_spacing_mm = 2.0;
   std::string symmetry = "none";
+  SymmetryKeys symmetry_group;
   int views = 40;
   double view_cell_mm = 1.0;
   double polish_spacing_mm = 0.5;
@@ -36,8 +38,12 @@ void describe(V& v, ModelConfig& c) {
               "mesh models: at most this many surface samples");
   BINPICK_KEY(v, c, verify_spacing_mm, "mm", Range{0.01, 100},
               "voxel size of the verification subsample");
-  BINPICK_KEY(v, c, symmetry, "", OneOf{"none", "axial_z"},
-              "\"none\" or \"axial_z\": the part is symmetric about its z axis");
+  BINPICK_KEY(v, c, symmetry, "", OneOf{"none", "axial_z", "auto", "group"},
+              "the part's rotational symmetry: \"none\"; \"axial_z\" (every turn about the "
+              "model's z axis through its origin); \"auto\" (found from the mesh when the model "
+              "is prepared, stages/symmetry.hpp); \"group\" (as symmetry_group gives it, which "
+              "binpick part writes)");
+  BINPICK_SECTION(v, c, symmetry_group, "the symmetry group when symmetry is \"group\"");
   BINPICK_KEY(v, c, views, "", Range{0, 1000},
               "mesh models: SHOT computed on this many simulated views (0: whole surface)");
   BINPICK_KEY(v, c, view_cell_mm, "mm", Range{0.01, 100},
@@ -60,9 +66,10 @@ void describe(V& v, ModelConfig& c) {
               "this size");
 }
 
-enum class Symmetry { None, AxialZ };
-/// Parses "none" / "axial_z"; throws std::invalid_argument naming the value otherwise.
-Symmetry parseSymmetry(const std::string& s);
+/// The group that model.symmetry names: "none" and "auto" (not yet resolved from a mesh) give
+/// the trivial group, "axial_z" every turn about the z axis through the origin, "group" the
+/// symmetry_group keys. Throws std::invalid_argument for another value.
+SymmetryGroup symmetryFromConfig(const ModelConfig& config);
 
 struct Model {
   std::string name;
@@ -81,7 +88,7 @@ struct Model {
   std::shared_ptr<const Mesh> mesh;  ///< the part's mesh (model frame, mm); null for a cloud model
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
-  Symmetry symmetry = Symmetry::None;
+  SymmetryGroup symmetry;            ///< the part's rotational symmetry (model frame)
 };
 
 struct LocalizeConfig;
@@ -123,11 +130,8 @@ pcl::Indices visibleFrom(const Cloud& points, const NormalCloud& normals,
 pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, const Mesh& mesh,
                            const Eigen::Isometry3d& T_cam_obj, double pixel_mm);
 
-/// Pose error up to the model's symmetry: (translation mm, rotation rad). For AxialZ the
-/// rotation error is the angle between the two z axes.
+/// Pose error modulo the model's symmetry (stages/symmetry.hpp poseError).
 std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d& a,
-                                    const Eigen::Isometry3d& b);
-std::pair<double, double> poseError(Symmetry symmetry, const Eigen::Isometry3d& a,
                                     const Eigen::Isometry3d& b);
 
 }  // namespace binpick

@@ -304,13 +304,15 @@ PpfLines sceneBoundary(const Cloud& region, const Cloud& raw, const Intrinsics& 
 }
 
 std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
-                                              double diameter, const PpfConfig& config) {
+                                              double diameter, const PpfConfig& config,
+                                              const SymmetryGroup& symmetry) {
   if (points.empty() || normals.size() != points.size() || !(diameter > 0))
     throw std::invalid_argument("PPF model needs points with normals");
   if (config.angle_bins < 4 || config.angle_bins > 360 || !(config.sampling_fraction >= 0.01))
     throw std::invalid_argument("PPF: angle_bins must be 4-360 and sampling_fraction >= 0.01");
   auto m = std::make_shared<PpfModel>();
   m->diameter = diameter;
+  m->symmetry = symmetry;
   m->distance_step = config.sampling_fraction * diameter;
   m->angle_bins = config.angle_bins;
   const auto idx = voxelSample(points, normals, m->distance_step);
@@ -496,8 +498,11 @@ std::vector<Hypothesis> matchPpf(const PpfModel& model, const Cloud& scene,
   for (const auto& v : votes) {
     bool merged = false;
     for (auto& h : out) {
-      if ((h.T_init.translation() - v.pose.translation()).norm() < tmax &&
-          Eigen::AngleAxisd(h.T_init.linear().transpose() * v.pose.linear()).angle() < rmax) {
+      // Poses the part's symmetry makes equivalent are one cluster: for a symmetric part the
+      // votes spread over its equivalent poses, and separate clusters of them would fill
+      // max_hypotheses with one part.
+      const auto [dt, dr] = poseError(model.symmetry, h.T_init, v.pose);
+      if (dt < tmax && dr < rmax) {
         h.votes += v.votes;
         merged = true;
         break;

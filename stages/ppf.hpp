@@ -14,6 +14,7 @@
 
 #include "cloud/types.hpp"
 #include "stages/matching.hpp"
+#include "stages/symmetry.hpp"
 #include "core/describe.hpp"
 
 namespace binpick {
@@ -127,6 +128,7 @@ struct PpfModel {
   std::vector<std::uint32_t> edge_pairs;
   double distance_step = 1;  ///< mm
   double diameter = 0;
+  SymmetryGroup symmetry;  ///< the part's: poses it makes equivalent are one pose cluster
   int angle_bins = 30;
   int distance_cells = 0;  ///< quantization cells along the distance (the diameter, plus 2)
   int angle_cells = 0;     ///< along each angle in [0, pi] (angle_bins / 2, plus 2)
@@ -165,7 +167,8 @@ PpfLines sceneBoundary(const Cloud& region, const Cloud& raw, const Intrinsics& 
 
 /// Samples the model surface and fills the table. Throws std::invalid_argument on empty input.
 std::shared_ptr<const PpfModel> buildPpfModel(const Cloud& points, const NormalCloud& normals,
-                                              double diameter, const PpfConfig& config);
+                                              double diameter, const PpfConfig& config,
+                                              const SymmetryGroup& symmetry = {});
 
 /// Pose hypotheses for one scene cluster (points with normals facing the camera), most votes
 /// first, clustered as in Drost et al. sec. 3.4. With `boundary` (the cluster's silhouette,

@@ -26,7 +26,8 @@ endfunction()
 # Localization, synthesis, config, calibration, the CLI.
 binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp LINK binpick_app)
 binpick_test(test_mesh SOURCES cloud/test_mesh.cpp sim/test_synth.cpp LINK binpick_app)
-binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp LINK binpick_app)
+binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp
+  stages/test_symmetry.cpp LINK binpick_app)
 binpick_test(test_localize SOURCES stages/test_localize.cpp LINK binpick_app)
 binpick_test(test_bad_input SOURCES app/test_bad_input.cpp LINK binpick_app)
 binpick_test(test_cli SOURCES tools/test_cli.cpp LINK binpick_app)

@@ -4,7 +4,7 @@ add_subdirectory(controller_sim)
 
 add_executable(binpick
   main.cpp cmd_locate.cpp cmd_pose.cpp cmd_synth.cpp cmd_demo.cpp cmd_config.cpp
-  cmd_calibrate.cpp cmd_teach.cpp cmd_run.cpp)
+  cmd_calibrate.cpp cmd_teach.cpp cmd_run.cpp cmd_part.cpp)
 target_link_libraries(binpick PRIVATE binpick_calib binpick_service CLI11::CLI11)
 binpick_warnings(binpick)
 if(BINPICK_PCH)

@@ -22,7 +22,7 @@ namespace binpick::cli {
 namespace {
 /// Compares the detections written by runLocate with the truth of a synthetic scene.
 void compareWithTruth(const std::string& json_path, const std::string& truth_path,
-                      Symmetry symmetry) {
+                      const SymmetryGroup& symmetry) {
   const SynthScene truth = readTruthJson(truth_path);
   std::ifstream in(json_path);
   const auto j = nlohmann::json::parse(in);
@@ -222,7 +222,7 @@ Action addDemo(CLI::App& app) {
       a.png = dir + "bin_bracket.png";
       a.title = "== synthetic bin: 5 L-brackets, Zivid-like camera 1 m above (960x600) ==";
       found += runLocate(a);
-      compareWithTruth(a.json, dataPath("bin_bracket_truth.json"), Symmetry::None);
+      compareWithTruth(a.json, dataPath("bin_bracket_truth.json"), SymmetryGroup{});
     }
     {
       LocateArgs a;

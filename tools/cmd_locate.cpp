@@ -13,7 +13,7 @@
 namespace binpick::cli {
 
 int runLocate(const LocateArgs& a) {
-  AppConfig cfg = loadAppConfig(a.config.empty() ? configPath("bin_mm.yaml") : a.config);
+  AppConfig cfg = loadAppConfig(a.config.empty() ? configPath("bin_mm.yaml") : a.config, a.part);
   const std::string model_path = a.model.empty() ? cfg.part.model : a.model;
   if (model_path.empty()) throw std::runtime_error("no model: give --model or part.model in the config");
   const Units model_units = parseUnits(a.model_units.value_or(cfg.part.units));
@@ -64,6 +64,9 @@ Action addLocate(CLI::App& app) {
   cmd->add_option("--model", a->model, "part model: STL/PLY mesh or PCD/PLY cloud (default: config part.model)");
   cmd->add_option("--scene", a->scene, "scene cloud (PCD or PLY)")->required();
   cmd->add_option("--config", a->config, "cell config YAML (default: config/bin_mm.yaml)");
+  cmd->add_option("--part", a->part,
+                  "part profile YAML (binpick part), loaded over --config: the model, its "
+                  "symmetry and its size-dependent settings");
   cmd->add_option("--units", *scene_units, "unit of the scene file (default: config scene.units)")
       ->check(CLI::IsMember({"m", "mm"}));
   cmd->add_option("--model-units", *model_units, "unit of the model file (default: config part.units)")

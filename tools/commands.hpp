@@ -18,6 +18,7 @@ Action addDemo(CLI::App& app);
 Action addConfig(CLI::App& app);
 Action addCalibrate(CLI::App& app);
 Action addTeach(CLI::App& app);
+Action addPart(CLI::App& app);
 Action addRun(CLI::App& app);
 
 }  // namespace binpick::cli
@@ -29,7 +30,7 @@ namespace binpick::cli {
 
 /// What one `locate` run needs; `demo` runs it on the embedded scenes.
 struct LocateArgs {
-  std::string model, scene, config;
+  std::string model, scene, config, part;
   std::optional<std::string> units, model_units;
   std::string json, png, hand_eye, reference, title;
 };

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   add(binpick::cli::addConfig);
   add(binpick::cli::addCalibrate);
   add(binpick::cli::addTeach);
+  add(binpick::cli::addPart);
   add(binpick::cli::addRun);
   try {
     app.parse(argc, argv);

@@ -29,7 +29,7 @@ struct Match {
   double worst_false = 0;  ///< largest distance of an accepted detection to its nearest part
   int off = 0;             ///< accepted detections more than 1 mm or 1 deg from every part
 };
-Match compare(const LocalizeResult& r, const SynthScene& truth, Symmetry sym) {
+Match compare(const LocalizeResult& r, const SynthScene& truth, const SymmetryGroup& sym) {
   Match m;
   std::vector<bool> hit(truth.instances.size(), false);
   for (const auto& d : r.detections) {

@@ -1,0 +1,27 @@
+#pragma once
+/// \file part_profile_io.hpp
+/// A part profile as a file: what `binpick part` writes and every command reads as a config
+/// layer (part.profile in a cell config, binpick locate --part). It holds the part's model, its
+/// symmetry and the settings derived from its measures (stages/part_profile.hpp), each with the
+/// rule it came from as a comment, and the measures themselves as comments.
+
+#include <string>
+#include <vector>
+
+#include "stages/part_profile.hpp"
+
+namespace binpick {
+
+struct PartProfile {
+  std::string model;        ///< the mesh, relative to the profile's folder
+  std::string units = "mm";
+  PartMeasures measures;
+  SymmetryFound symmetry;
+  std::vector<DerivedSetting> settings;
+  std::string camera_profile;  ///< the profile the camera's settings came from (a comment)
+};
+
+/// The profile's YAML text (a config layer: part.model, part.units and localize keys).
+std::string partProfileYaml(const PartProfile& p);
+
+}  // namespace binpick
