@@ -15,6 +15,8 @@ packages=(
   libcpp-httplib-dev libsystemd-dev libnanoflann-dev
   # the packaging phase (scripts/package_test.sh) and the status page's browser test
   dpkg-dev adduser curl chromium
+  # scripts/make_meshes.py, make_parts.py and the test that the part library is what it writes
+  python3
 )
 
 missing=()

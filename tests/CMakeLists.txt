@@ -25,7 +25,8 @@ endfunction()
 
 # Localization, synthesis, config, calibration, the CLI.
 binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp LINK binpick_app)
-binpick_test(test_mesh SOURCES cloud/test_mesh.cpp sim/test_synth.cpp LINK binpick_app)
+binpick_test(test_mesh SOURCES cloud/test_mesh.cpp cloud/test_parts.cpp sim/test_synth.cpp
+  LINK binpick_app)
 binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp LINK binpick_app)
 binpick_test(test_localize SOURCES stages/test_localize.cpp LINK binpick_app)
 binpick_test(test_bad_input SOURCES app/test_bad_input.cpp LINK binpick_app)
@@ -75,6 +76,14 @@ endforeach()
 foreach(t test_cell test_cell_run test_status_page)
   add_dependencies(${t} binpick binpick-controller-sim)
 endforeach()
+
+# The part library (tests/data/parts/) is what scripts/make_parts.py writes: regenerated into the
+# build tree and compared byte for byte.
+find_package(Python3 COMPONENTS Interpreter)
+add_test(NAME Parts.LibraryIsWhatTheScriptWrites
+  COMMAND ${CMAKE_COMMAND} -D PYTHON=${Python3_EXECUTABLE}
+    -D SCRIPT=${PROJECT_SOURCE_DIR}/scripts/make_parts.py -D OUT=${CMAKE_CURRENT_BINARY_DIR}/parts
+    -D REF=${BINPICK_DATA_DIR}/parts -P ${CMAKE_CURRENT_SOURCE_DIR}/cloud/check_parts_library.cmake)
 
 add_test(NAME Docs.ConfigurationReferenceIsCurrent
   COMMAND ${CMAKE_COMMAND} -D BIN=$<TARGET_FILE:binpick>

@@ -3,14 +3,13 @@
 /// scripts/make_meshes.py (dimensions repeated below; see tests/data/README.md).
 
 #include "cloud/mesh.hpp"
+#include "support/mesh_checks.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
-#include <map>
 #include <string>
-#include <tuple>
 
 #ifndef BINPICK_TEST_DATA_DIR
 #error "BINPICK_TEST_DATA_DIR must be defined as the absolute path of tests/data"
@@ -19,6 +18,7 @@
 namespace {
 
 using binpick::Mesh;
+using binpick::testing::volumeCentroid;
 
 // Same numbers as scripts/make_meshes.py.
 constexpr double kL = 60.0, kS = 40.0, kW = 30.0, kT = 8.0;  // bracket
@@ -54,39 +54,9 @@ double bushingArea() {
                  (kBodyR * kBodyR - kBoreR * kBoreR));       // body top
 }
 
-/// Signed volume and volume centroid (sum of tetrahedra with the origin).
-std::pair<double, Eigen::Vector3d> volumeCentroid(const Mesh& m) {
-  double vol = 0;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d a = m.vertices[t[0]].cast<double>(), b = m.vertices[t[1]].cast<double>(),
-                          d = m.vertices[t[2]].cast<double>();
-    const double v = a.dot(b.cross(d)) / 6.0;
-    vol += v;
-    c += v * (a + b + d) / 4.0;
-  }
-  return {vol, c / vol};
-}
-
-
-/// Closed and consistently wound: every directed edge (by vertex position, so this does not
-/// depend on whether the reader merged duplicate vertices) has exactly one reverse partner.
+/// Closed and consistently wound: every directed edge has exactly one reverse partner.
 void expectWatertight(const Mesh& m) {
-  using Key = std::tuple<long, long, long>;
-  const auto key = [&](int i) {
-    const auto& v = m.vertices[i];
-    return Key(std::lround(v.x() * 1e4), std::lround(v.y() * 1e4), std::lround(v.z() * 1e4));
-  };
-  std::map<std::pair<Key, Key>, int> edges;
-  for (const auto& t : m.triangles) {
-    for (int k = 0; k < 3; ++k) ++edges[{key(t[k]), key(t[(k + 1) % 3])}];
-  }
-  int bad = 0;
-  for (const auto& [e, n] : edges) {
-    const auto rev = edges.find({e.second, e.first});
-    if (n != 1 || rev == edges.end() || rev->second != 1) ++bad;
-  }
-  EXPECT_EQ(bad, 0) << "edges without exactly one opposite partner";
+  EXPECT_EQ(binpick::testing::unpairedEdges(m), 0) << "edges without exactly one opposite partner";
 }
 
 TEST(Mesh, BracketLoadsWithExpectedBoundsAreaAndCentroid) {
