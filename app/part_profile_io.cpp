@@ -1,6 +1,9 @@
 #include "app/part_profile_io.hpp"
 
+#include <algorithm>
 #include <cstdio>
+
+#include "cloud/mesh.hpp"
 #include <map>
 #include <sstream>
 
@@ -28,6 +31,29 @@ std::string line(const std::string& text, const std::string& comment) {
 }
 
 }  // namespace
+
+PartProfile makePartProfile(const Mesh& mesh, const std::string& units, LocalizeConfig& config,
+                            std::vector<std::string>* warnings) {
+  PartProfile p;
+  p.units = units;
+  p.measures = measurePart(mesh);
+  const MeshVerdict verdict = judgeMesh(p.measures, units);
+  if (warnings) warnings->insert(warnings->end(), verdict.warnings.begin(), verdict.warnings.end());
+  if (!verdict.error.empty()) throw std::invalid_argument(verdict.error);
+  p.symmetry = findSymmetry(mesh);
+  if (!p.symmetry.complete && warnings) warnings->push_back(p.symmetry.note);
+  // The PPF table of the part as the localization will build it, for its cells' crowding.
+  const double spacing = config.model.sample_spacing_mm;
+  const auto count = static_cast<std::size_t>(std::clamp(
+      p.measures.area_mm2 / (spacing * spacing), 100.0, static_cast<double>(config.model.max_samples)));
+  const SurfaceSample sample = sampleSurface(mesh, count, 1);
+  LocalizeConfig first = config;  // the PPF step the rules give, for the table's cells
+  derivePartSettings(p.measures, p.symmetry.group, first);
+  const auto table = buildPpfModel(*sample.points, *sample.normals, p.measures.diameter_mm, first.ppf);
+  p.settings = derivePartSettings(p.measures, p.symmetry.group, config, table->points->size(),
+                                  &table->pairs);
+  return p;
+}
 
 std::string partProfileYaml(const PartProfile& p) {
   const PartMeasures& m = p.measures;

@@ -21,6 +21,12 @@ struct PartProfile {
   std::string camera_profile;  ///< the profile the camera's settings came from (a comment)
 };
 
+/// Measures `mesh`, judges it (a MeshVerdict error throws std::invalid_argument), finds its
+/// symmetry and derives its settings into `config` (which holds the camera's): what binpick part
+/// writes, and what the benchmark's part suites localize with. Warnings go to `warnings`.
+PartProfile makePartProfile(const Mesh& mesh, const std::string& units, LocalizeConfig& config,
+                            std::vector<std::string>* warnings = nullptr);
+
 /// The profile's YAML text (a config layer: part.model, part.units and localize keys).
 std::string partProfileYaml(const PartProfile& p);
 

@@ -11,11 +11,15 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <tuple>
+
+#include <yaml-cpp/yaml.h>
 
 #include "app/app_config.hpp"
 #include "core/memory.hpp"
 #include "cloud/mesh.hpp"
 #include "app/model_io.hpp"
+#include "app/part_profile_io.hpp"
 #include "core/pose.hpp"
 #include "sim/synth.hpp"
 
@@ -48,7 +52,7 @@ Case makeMilk(bool reference) {
 /// The bracket's model and the bin profile (the thesis' parameters in reference mode).
 Case binModel(bool reference) {
   Case c;
-  c.config = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  c.config = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   if (reference) {  // the thesis' matcher: SHOT + Hough, one neighbour, Hough threshold 5,
                     // every hypothesis refined once (no cap per part, no polish)
     c.config.matcher.method = "shot_hough";
@@ -180,6 +184,64 @@ void suiteCase(benchmark::State& state, bool reference, int first_seed, int down
   state.counters["median_deg"] = median(deg);
   state.counters["ms_per_scene"] = wall_ms / kSuiteScenes;
 }
+/// The part library's suites: for each part of tests/data/parts, `scenes` bins of 5-12 parts
+/// (drop seeds first_seed ..) at 1920x1200 / downscale, localized with the camera profile
+/// (config/bin_mm.yaml) and the part's own profile as binpick part derives it. The counters of
+/// suiteCase, with every error modulo the part's symmetry, plus the profile's and the model's
+/// preparation times.
+void partSuiteCase(benchmark::State& state, const std::string& part, int first_seed,
+                   int downscale, int scenes) {
+  const Mesh mesh = loadMesh(data("parts/" + part + ".stl"));
+  LocalizeConfig config = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
+  const auto p0 = std::chrono::steady_clock::now();
+  const PartProfile profile = makePartProfile(mesh, "mm", config);
+  const auto p1 = std::chrono::steady_clock::now();
+  const Model model = loadModel(data("parts/" + part + ".stl"), Units::Millimetres, config);
+  const auto p2 = std::chrono::steady_clock::now();
+  int visible = 0, found = 0, wrong = 0, accepted = 0, far_off = 0;
+  std::vector<double> ms;
+  for (auto _ : state) {
+    for (int i = 0; i < scenes; ++i) {
+      SynthConfig sc;
+      sc.count = 5 + i % 8;
+      sc.seed = static_cast<std::uint32_t>(first_seed + i);
+      sc.downscale = downscale;
+      const SynthScene scene = synthesizeScene(mesh, sc);
+      const auto t0 = std::chrono::steady_clock::now();
+      const LocalizeResult r = localize(scene.cloud, model, config);
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      std::vector<bool> hit(scene.instances.size(), false);
+      for (const auto& d : r.detections) {
+        ++accepted;
+        bool right = false, near_any = false;
+        for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+          const auto [t, rot] = poseError(model.symmetry, d.T_cam_obj, scene.instances[k].T_cam_obj);
+          if (t <= 1.0 && rot <= deg2rad(1.0)) right = hit[k] = true;
+          near_any = near_any || (t <= 5.0 && rot <= deg2rad(5.0));
+        }
+        wrong += !right;
+        far_off += !near_any;
+      }
+      for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+        if (scene.instances[k].visible_fraction < 0.5) continue;
+        ++visible;
+        found += hit[k];
+      }
+    }
+  }
+  std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(ms.size() / 2), ms.end());
+  state.SetLabel(profile.symmetry.group.name());
+  state.counters["parts_half_visible"] = visible;
+  state.counters["found"] = found;
+  state.counters["recall"] = visible > 0 ? static_cast<double>(found) / visible : 0.0;
+  state.counters["accepted"] = accepted;
+  state.counters["off_1mm_1deg"] = wrong;
+  state.counters["off_5mm_5deg"] = far_off;
+  state.counters["median_ms_per_scene"] = ms.empty() ? 0 : ms[ms.size() / 2];
+  state.counters["profile_ms"] = std::chrono::duration<double, std::milli>(p1 - p0).count();
+  state.counters["prepare_ms"] = std::chrono::duration<double, std::milli>(p2 - p1).count();
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -295,6 +357,20 @@ int main(int argc, char** argv) {
                                  })
         ->Unit(benchmark::kMillisecond)
         ->Iterations(1);
+  // parts/: the library (tests/data/parts/parts.yaml), 20 bins at 960x600 and 10 at full
+  // resolution per part, seeds 501 on (no tuning has looked at them).
+  for (const auto& p : YAML::LoadFile(data("parts/parts.yaml"))["parts"]) {
+    const std::string part = p["name"].as<std::string>();
+    for (const auto& [size, downscale, scenes] :
+         {std::tuple<const char*, int, int>{"960x600", 2, 20}, {"1920x1200", 1, 10}})
+      benchmark::RegisterBenchmark(
+          ("parts/" + part + "/" + size).c_str(),
+          [part, downscale = downscale, scenes = scenes](benchmark::State& s) {
+            partSuiteCase(s, part, 501, downscale, scenes);
+          })
+          ->Unit(benchmark::kMillisecond)
+          ->Iterations(1);
+  }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -1,9 +1,9 @@
-# binpick cell profile: millimetre scenes of 30-200 mm rigid parts seen by a Zivid One+ Medium
-# class camera about 1 m above the bin (Eye-to-Hand). Every key not given here keeps its
-# default; `binpick config --defaults` prints all of them with their meaning.
-part:
-  model: ../tests/data/bracket.stl   # part model (mesh or cloud), relative to this file
-  units: mm                          # unit of the model file
+# binpick camera and bin profile: millimetre scenes seen by a Zivid One+ Medium class camera
+# about 1 m above the bin (Eye-to-Hand). It holds what depends on the camera and the bin only;
+# the part's model, symmetry and size-dependent settings come from its part profile
+# (`binpick part --mesh PART.stl --out part.yaml`, then `part.profile:` or `locate --part`),
+# which scales the camera values below where the part needs it. Every key not given here keeps
+# its default; `binpick config --defaults` prints all of them with their meaning.
 scene:
   units: mm                          # Zivid point clouds are in millimetres
 localize:
@@ -28,7 +28,6 @@ localize:
   clusters:
     enabled: true
     tolerance_mm: 3.0                # about 4 point spacings at 960x600
-    min_points: 200
     max_points: 5000000
   normals:
     k_neighbors: 0                   # use a radius: independent of the resolution
@@ -40,8 +39,6 @@ localize:
   scene_keypoints:
     radius_mm: 3.0
   shot:
-    descriptor_radius_mm: 20.0       # about a quarter of the part's diameter
-    frame_radius_mm: 20.0
     frames: board                    # BOARD frames (Petrelli 2011)
     threads: 1
   matcher:
@@ -52,14 +49,8 @@ localize:
                                      # clustering splits (measured: bench/RESULTS.md)
     explained_mm: 3.0                # a point this close to an accepted part is explained
   ppf:
-    sampling_fraction: 0.05          # 3.9 mm for the 78 mm bracket
     angle_bins: 30
     reference_stride: 2
-    max_bucket: 400                  # cells with more model pairs vote with weight 400/size
-    max_cell_pairs: 1200             # ... and with more than 1200 not at all: such cells hold the face-to-face
-                                     # pairs of flat faces, which fit every face point at every angle; below
-                                     # the default 1500 the vote is faster at about the same recall
-                                     # (measured: bench/RESULTS.md)
     spread_angles: false             # a pair near a cell border also votes in the neighbouring cell along
                                      # the distance only, not the angles (Vidal et al. 2018;
                                      # measured: bench/RESULTS.md)
@@ -79,7 +70,6 @@ localize:
     max_squared_distance: 0.25       # PCL tutorial / thesis
     neighbors: 3                     # multi-view model: several views of one spot
   hough:
-    bin_size_mm: 10.0
     threshold: 3.0                   # low: verification rejects the wrong ones
     max_hypotheses: 20
   icp:
@@ -149,4 +139,3 @@ localize:
                                      # (measured: bench/RESULTS.md)
     max_samples: 200000
     verify_spacing_mm: 2.0
-    symmetry: none                   # the L-bracket has no rotational symmetry

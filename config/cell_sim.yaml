@@ -2,7 +2,7 @@
 # simulated robot. `binpick run --config config/cell_sim.yaml`, then
 # `curl -s 127.0.0.1:8090/status`. Every key not given here keeps the value of the base
 # profile or its default (`binpick config --defaults`).
-base: bin_mm.yaml                  # part, scene units and the localization profile
+base: bin_bracket.yaml              # part, scene units and the localization profile
 camera:
   kind: synthetic
   timeout_ms: 5000

@@ -140,7 +140,10 @@ std::vector<RestingFace> restingFaces(const Mesh& mesh) {
   qhull.reconstruct(hullPts, polygons);
 
   const double size = (meshBounds(mesh).max() - meshBounds(mesh).min()).cast<double>().norm();
-  const double planeTol = 1e-4 * size + 1e-4;  // vertices this close to a face plane support it
+  // Vertices this close to a face plane support it: 0.5 % of the size, so that a faceted round
+  // part rests on several of its facets, as the round part does, and lies on its side (on one
+  // facet alone a cylinder of 64 facets has 0.4 % of its width under its centre of mass).
+  const double planeTol = 5e-3 * size;
   const double margin = 0.01 * size;            // centre of mass at least this far inside
 
   Eigen::Vector3d interior = Eigen::Vector3d::Zero();

@@ -156,8 +156,36 @@ MeshVerdict judgeMesh(const PartMeasures& m, const std::string& units) {
   return v;
 }
 
+std::uint32_t ppfCapLeavingOut(const std::vector<std::uint32_t>& cell_pairs, double fraction) {
+  std::vector<std::uint32_t> v(cell_pairs);
+  std::sort(v.begin(), v.end(), std::greater<std::uint32_t>());
+  double total = 0;
+  for (auto x : v) total += x;
+  double cut = 0;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    // Cells of equal count are cut together or not at all.
+    std::size_t j = i;
+    double run = 0;
+    while (j < v.size() && v[j] == v[i]) run += v[j++];
+    if (cut + run > fraction * total) return v[i];
+    cut += run;
+    i = j - 1;
+  }
+  return 1;
+}
+
+double ppfFractionAbove(const std::vector<std::uint32_t>& cell_pairs, std::uint32_t cap) {
+  double total = 0, above = 0;
+  for (auto x : cell_pairs) {
+    total += x;
+    if (x > cap) above += x;
+  }
+  return total > 0 ? above / total : 0;
+}
+
 std::vector<DerivedSetting> derivePartSettings(const PartMeasures& m, const SymmetryGroup& symmetry,
-                                               LocalizeConfig& c, std::size_t ppf_points) {
+                                               LocalizeConfig& c, std::size_t ppf_points,
+                                               const std::vector<std::uint32_t>* ppf_cell_pairs) {
   const double s = c.subsample.target_spacing_mm;
   if (!(s > 0))
     throw std::invalid_argument(
@@ -193,8 +221,13 @@ std::vector<DerivedSetting> derivePartSettings(const PartMeasures& m, const Symm
       round2(std::min(c.ppf.boundary_jump_mm, std::max(2 * s, 0.5 * t))),
       "min(the camera's " + number(c.ppf.boundary_jump_mm) + ", max(2 x spacing, 0.5 x wall " +
           number(t) + "))");
+  // PPF samples the model every 5 % of its diameter (Drost et al. 2010), but a long thin part
+  // must keep a few samples across its width: at most a quarter of its middle extent.
+  const double step = std::min(c.ppf.sampling_fraction * D, 0.25 * m.extents.y());
+  set("ppf.sampling_fraction", c.ppf.sampling_fraction, std::round(step / D * 1e4) / 1e4,
+      "min(the camera's " + number(c.ppf.sampling_fraction) + " x diameter, 0.25 x middle extent " +
+          number(m.extents.y()) + ") / diameter");
   // After the PPF vote a pose is off by about one sampling step: the coarse ICP must reach it.
-  const double step = c.ppf.sampling_fraction * D;
   set("icp.coarse_distance_mm", c.icp.coarse_distance_mm,
       round2(std::max(c.icp.coarse_distance_mm, 1.25 * step)),
       "max(the camera's " + number(c.icp.coarse_distance_mm) + ", 1.25 x PPF step " +
@@ -211,8 +244,18 @@ std::vector<DerivedSetting> derivePartSettings(const PartMeasures& m, const Symm
   // PPF cell caps as fractions of all the model's pairs (the 78 mm bracket, where the caps
   // were measured, samples 490 points: 1,200 and 400 of its 490^2 pairs).
   const double N = ppf_points > 0 ? static_cast<double>(ppf_points) : A / (step * step);
-  seti("ppf.max_cell_pairs", c.ppf.max_cell_pairs, std::max(50.0, 0.005 * N * N),
-       "0.5 % of the " + number(N) + "^2 model pairs");
+  if (ppf_cell_pairs && !ppf_cell_pairs->empty()) {
+    // Leave out the most crowded cells (flat face pairs) up to the share of all pairs that the
+    // 78 mm bracket's measured cap of 1,200 leaves out of its table (a third): a part of flat
+    // faces has more such pairs, a turned part fewer, and none must lose all its cells.
+    seti("ppf.max_cell_pairs", c.ppf.max_cell_pairs,
+         std::max(50.0, static_cast<double>(ppfCapLeavingOut(*ppf_cell_pairs, 0.33))),
+         "the cap that leaves out the most crowded third of the " + number(N) +
+             "^2 model pairs");
+  } else {
+    seti("ppf.max_cell_pairs", c.ppf.max_cell_pairs, std::max(50.0, 0.005 * N * N),
+         "0.5 % of the " + number(N) + "^2 model pairs");
+  }
   seti("ppf.max_bucket", c.ppf.max_bucket, std::max(20.0, c.ppf.max_cell_pairs / 3.0),
        "a third of max_cell_pairs");
   // The descriptor's support and the Hough bin (reference mode) scale with the part.

@@ -6,6 +6,7 @@
 /// derivePartSettings, so a part nobody here has seen gets settings by the same rules.
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -59,8 +60,17 @@ struct DerivedSetting {
 /// camera's settings: subsample.target_spacing_mm is the scene's point spacing, s) and returns
 /// each with its rule. `ppf_points` is the number of model points the PPF table samples at
 /// sampling_fraction x diameter (prepareModel's count; 0: estimated as area / step^2).
+/// `ppf_cell_pairs`, when given, is the PPF table's pair count per feature cell (PpfModel::pairs
+/// of the part's table): the crowded-cell caps then follow from its distribution.
 /// Throws std::invalid_argument when the spacing s is 0 (no camera spacing to scale by).
-std::vector<DerivedSetting> derivePartSettings(const PartMeasures& m, const SymmetryGroup& symmetry,
-                                               LocalizeConfig& config, std::size_t ppf_points = 0);
+std::vector<DerivedSetting> derivePartSettings(
+    const PartMeasures& m, const SymmetryGroup& symmetry, LocalizeConfig& config,
+    std::size_t ppf_points = 0, const std::vector<std::uint32_t>* ppf_cell_pairs = nullptr);
+
+/// The smallest cap on a PPF cell's pair count that leaves out at most `fraction` of all pairs
+/// (the most crowded cells first).
+std::uint32_t ppfCapLeavingOut(const std::vector<std::uint32_t>& cell_pairs, double fraction);
+/// The fraction of all pairs in cells with more than `cap` pairs.
+double ppfFractionAbove(const std::vector<std::uint32_t>& cell_pairs, std::uint32_t cap);
 
 }  // namespace binpick

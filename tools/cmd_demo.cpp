@@ -216,7 +216,7 @@ Action addDemo(CLI::App& app) {
     int found = 0;
     {
       LocateArgs a;
-      a.config = configPath("bin_mm.yaml");
+      a.config = configPath("bin_bracket.yaml");
       a.scene = dataPath("bin_bracket.pcd");
       a.json = dir + "bin_bracket.json";
       a.png = dir + "bin_bracket.png";

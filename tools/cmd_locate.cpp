@@ -20,6 +20,10 @@ int runLocate(const LocateArgs& a) {
   const Units scene_units = parseUnits(a.units.value_or(cfg.scene.units));
 
   std::vector<std::string> warnings;
+  if (a.part.empty() && cfg.part.profile.empty() && isMeshFile(model_path))
+    warnings.push_back("no part profile (--part or part.profile): the size-dependent settings and "
+                       "the symmetry are the config's; `binpick part --mesh " +
+                       model_path + " --out part.yaml` derives them from the mesh");
   const Model model = loadModel(model_path, model_units, cfg.localize, &warnings);
   const CloudPtr scene = loadCloud(a.scene, scene_units, CloudRole::Scene, &warnings);
   for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
@@ -54,8 +58,10 @@ int runLocate(const LocateArgs& a) {
 
 Action addLocate(CLI::App& app) {
   auto* cmd = app.add_subcommand("locate", "find every part in one scene cloud");
-  cmd->footer("Examples:\n  binpick locate --model tests/data/bracket.stl --scene tests/data/bin_bracket.pcd "
-              "--config config/bin_mm.yaml --png found.png --json found.json\n"
+  cmd->footer("Examples:\n  binpick locate --part config/bracket_part.yaml --scene tests/data/bin_bracket.pcd "
+              "--png found.png --json found.json\n"
+              "  binpick part --mesh my_part.stl --out my_part.yaml && "
+              "binpick locate --part my_part.yaml --scene bin.pcd\n"
               "  binpick locate --config config/milk_m.yaml "
               "--scene tests/data/pcl/milk_cartoon_all_small_clorox.pcd --png milk.png");
   auto a = std::make_shared<LocateArgs>();

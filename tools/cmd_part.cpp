@@ -39,33 +39,28 @@ Action addPart(CLI::App& app) {
   return [a]() -> int {
     const std::string camera = a->camera.empty() ? configPath("bin_mm.yaml") : a->camera;
     const AppConfig base = loadAppConfig(camera);
-    Mesh mesh;
-    try {
-      mesh = loadMesh(a->mesh, toMillimetres(parseUnits(a->units)));
-    } catch (const std::exception& e) {
-      throw std::runtime_error(std::string(e.what()));
-    }
+    const Mesh mesh = loadMesh(a->mesh, toMillimetres(parseUnits(a->units)));
+    LocalizeConfig derived = base.localize;
+    std::vector<std::string> warnings;
     PartProfile p;
-    p.units = a->units;
-    p.camera_profile = fs::path(camera).filename().string();
     try {
-      p.measures = measurePart(mesh);
-    } catch (const std::exception& e) {
+      p = makePartProfile(mesh, a->units, derived, &warnings);
+    } catch (const std::invalid_argument& e) {
       throw std::runtime_error(a->mesh + ": " + e.what());
     }
-    const MeshVerdict verdict = judgeMesh(p.measures, a->units);
-    for (const auto& w : verdict.warnings) std::cerr << "binpick part: warning: " << a->mesh << ": " << w << "\n";
-    if (!verdict.error.empty()) throw std::runtime_error(a->mesh + ": " + verdict.error);
-    p.symmetry = findSymmetry(mesh);
-    if (!p.symmetry.complete)
-      std::cerr << "binpick part: warning: " << a->mesh << ": " << p.symmetry.note << "\n";
-    LocalizeConfig derived = base.localize;
-    p.settings = derivePartSettings(p.measures, p.symmetry.group, derived);
+    for (const auto& w : warnings) std::cerr << "binpick part: warning: " << a->mesh << ": " << w << "\n";
+    p.camera_profile = fs::path(camera).filename().string();
     const fs::path out = fs::absolute(a->out);
     p.model = fs::relative(fs::absolute(a->mesh), out.parent_path()).string();
     writeFileWhole(out, partProfileYaml(p));
-    // What was written must read back as a config layer.
-    loadAppConfig(camera, out.string());
+    // What was written must read back as a config layer; if not, it is not left behind.
+    try {
+      loadAppConfig(camera, out.string());
+    } catch (...) {
+      std::error_code ec;
+      fs::remove(out, ec);
+      throw;
+    }
     std::cout << "wrote " << a->out << ": " << p.symmetry.group.name() << ", diameter "
               << p.measures.diameter_mm << " mm, wall " << p.measures.wall_mm << " mm, "
               << p.settings.size() << " settings derived\n";

@@ -31,7 +31,7 @@ std::string messageOf(const std::function<void()>& f) {
   return "";
 }
 
-LocalizeConfig binConfig() { return loadAppConfig(data("../../config/bin_mm.yaml")).localize; }
+LocalizeConfig binConfig() { return loadAppConfig(data("../../config/bin_bracket.yaml")).localize; }
 }  // namespace
 
 TEST(BadInput, MissingFileIsNamed) {

@@ -32,7 +32,7 @@ fs::path tmpDir(const std::string& name) {
 
 using binpick::testing::runCli;
 
-LocalizeConfig binConfig() { return loadAppConfig(data("../../config/bin_mm.yaml")).localize; }
+LocalizeConfig binConfig() { return loadAppConfig(data("../../config/bin_bracket.yaml")).localize; }
 
 /// One bracket alone in the bin, and the same part moved and turned on the floor (same face
 /// down, so that the taught view is what the camera sees again).
@@ -144,7 +144,7 @@ TEST(Teach, ReferencePosesFollowEquation17) {
 TEST(Teach, CellConfigKeysAreUpdatedInPlaceOnlyWhenTheyExist) {
   const auto dir = tmpDir("cellcfg");
   const auto cfg = dir / "cell.yaml";
-  fs::copy_file(data("../../config/bin_mm.yaml"), cfg, fs::copy_options::overwrite_existing);
+  fs::copy_file(data("../../config/bracket_part.yaml"), cfg, fs::copy_options::overwrite_existing);
   // part.model is relative to the config: point it at the shipped mesh first.
   std::ofstream(dir / "reference.yaml") << "T_rob_ref_pvar: [1, 2, 3, 4, 5, 6]\n";
   const auto msgs =
@@ -158,7 +158,9 @@ TEST(Teach, CellConfigKeysAreUpdatedInPlaceOnlyWhenTheyExist) {
   EXPECT_EQ(fs::canonical(c.cell.reference.file), fs::canonical(dir / "reference.yaml"));
   EXPECT_TRUE(fs::exists(cfg.string() + ".bak"));
   // The rest of the profile survived.
-  EXPECT_EQ(c.localize.matcher.method, "ppf");
+  EXPECT_EQ(c.localize.ppf.max_cell_pairs,
+            loadAppConfig(data("../../config/bracket_part.yaml")).localize.ppf.max_cell_pairs);
+  EXPECT_NE(c.localize.ppf.max_cell_pairs, LocalizeConfig{}.ppf.max_cell_pairs);
 }
 
 namespace {

@@ -242,7 +242,8 @@ TEST(Config, DumpedDefaultsLoadBackIdentically) {
 }
 
 TEST(Config, ShippedProfilesLoad) {
-  for (const char* name : {"bin_mm.yaml", "milk_m.yaml", "cell_sim.yaml", "cell_motoplus.yaml"}) {
+  for (const char* name : {"bin_mm.yaml", "bin_bracket.yaml", "bracket_part.yaml", "milk_m.yaml",
+                           "cell_sim.yaml", "cell_motoplus.yaml"}) {
     EXPECT_NO_THROW(loadAppConfig(configPath(name))) << name;
   }
   const auto milk = loadAppConfig(configPath("milk_m.yaml"));

@@ -67,7 +67,7 @@ TEST(RealData, MilkCartonFoundAtIdentity) {
 
 /// Five brackets dropped into the bin with `seed`, rendered at 960x600, localized.
 Match runSeed(std::uint64_t seed) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;
   sc.count = 5;
@@ -104,7 +104,7 @@ INSTANTIATE_TEST_SUITE_P(Seeds, SyntheticBin, ::testing::Values(1u, 2u, 3u));
 // of the tuned suite (8 parts at 960x600) has two such parts; with the clusters alone, neither
 // was found.
 TEST(SyntheticBin, StandingPartsWhoseFacesDoNotTouchAreFound) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   SynthConfig sc;
@@ -135,7 +135,7 @@ TEST(SyntheticBin, StandingPartsWhoseFacesDoNotTouchAreFound) {
 // unexplained; with none, every finite point; with all but the two standing parts, what is
 // left lies on those two.
 TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   ASSERT_GT(cfg.matcher.residual_hypotheses, 0);
   const Mesh mesh = loadMesh(data("bracket.stl"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
@@ -189,7 +189,7 @@ TEST(SyntheticBin, UnexplainedPointsAreThoseNoAcceptedPartCovers) {
 
 // The demo's scene (seed 7) has two partly covered parts (74 % and 89 % visible).
 TEST(SyntheticBin, ShippedDemoSceneMatchesItsTruth) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   const CloudPtr cloud = loadCloud(data("bin_bracket.pcd"), Units::Millimetres, CloudRole::Scene);
   const SynthScene truth = readTruthJson(data("bin_bracket_truth.json"));
@@ -218,7 +218,7 @@ Eigen::Isometry3d smallOffset() {
 // leaves a shallow valley in its plane). Self-occluded model points left in, or the final
 // pass moving in unobserved directions, break it.
 TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   for (std::uint64_t seed : {5u, 8u}) {
@@ -255,7 +255,7 @@ TEST(SyntheticBin, IcpConvergesToTheTruthOnANoiseFreePart) {
 // model.polish_edge_band_mm of an edge, sparser inside the faces; the case was found with an even
 // 0.5 mm sample) none is, and no part is lost.
 TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;
   sc.count = 9;
@@ -325,7 +325,7 @@ TEST(SyntheticBin, DensePolishSampleSettlesTheInPlanePose) {
 // about its z axis, and its pose was 1.08 deg off. With the dropped points (those off the bin
 // floor) in the final pass, all 8 parts are found and none is off.
 TEST(SyntheticBin, PolishFinalPassTakesBackWhatTheOutlierFilterDrops) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   ASSERT_TRUE(cfg.localize.icp.polish_on_scene);
   ASSERT_TRUE(cfg.localize.icp.polish_unfiltered_final);
   const Mesh mesh = loadMesh(data("bracket.stl"));
@@ -366,7 +366,7 @@ TEST(SyntheticBin, PolishFinalPassTakesBackWhatTheOutlierFilterDrops) {
 // (12 parts, 960x600): the parts lying on their side that are at least half visible, and how
 // many of them have a hypothesis within 5 mm and 10 deg, without and with the boundary pairs.
 TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Mesh mesh = loadMesh(data("bracket.stl"));
   SynthConfig sc;
   sc.count = 12;
@@ -413,7 +413,7 @@ TEST(SyntheticBin, BoundaryPairsGiveHypothesesForPartsOnTheirSide) {
 // hold 3,859 votes in all without the angle spreading, 2,184 with it; their sum need not grow,
 // for each reference point keeps only its strongest peak).
 TEST(SyntheticBin, PpfSpreadingAlongTheAnglesOrNotFindsTheParts) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   ASSERT_FALSE(cfg.localize.ppf.spread_angles);
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   SynthConfig sc;
@@ -442,7 +442,7 @@ TEST(SyntheticBin, PpfSpreadingAlongTheAnglesOrNotFindsTheParts) {
 // bin. Putting the pairs between them back changes no hypothesis, to the bit; leaving out the last
 // of each run does (so the comparison can tell).
 TEST(SyntheticBin, PpfTableKeepsTheEndsOfEachAlphaRunAndVotesTheSame) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   const PpfModel& m = *model.ppf;
   ASSERT_EQ(m.pairs.size() + 1, m.first.size());
@@ -524,7 +524,7 @@ TEST(SyntheticBin, PpfTableKeepsTheEndsOfEachAlphaRunAndVotesTheSame) {
 // estimate over the whole cloud, and are that estimate to the bit; with a normal radius wider
 // than the clusters' tolerance they cannot be, and are not offered.
 TEST(SyntheticBin, ResidualNormalsFromTheClustersAreTheWholeCloudsNormals) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   SynthConfig sc;
   sc.count = 8;
@@ -569,7 +569,7 @@ TEST(SyntheticBin, ResidualNormalsFromTheClustersAreTheWholeCloudsNormals) {
 // (icp.settled_mm / settled_deg), and only then: a settled pose 10 mm away, or the check turned
 // off, leaves the refinement as it was, to the bit.
 TEST(SyntheticBin, IcpStopsWhereAnEarlierHypothesisEnded) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg.localize);
   SynthConfig sc;
   sc.count = 1;
@@ -658,7 +658,7 @@ std::unique_ptr<SearchedBrackets> searchFiveBrackets(const LocalizeConfig& cfg) 
 // pass: as a duplicate when that one was accepted. With the check off (icp.settled_mm: 0) every
 // hypothesis gets every pass; the accepted detections must be the same parts at the same poses.
 TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
   const SynthScene scene = fiveBrackets();
   const auto shared = localize(scene.cloud, model, cfg);
@@ -690,7 +690,7 @@ TEST(SyntheticBin, DuplicateHypothesesShareTheirPartsRefinement) {
 // verified and accepted near its true pose. Without it the part has no detection; a near miss on
 // a part that already has a verified detection is not polished (its verdict stands).
 TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
   // The case was set up with the coarse pass on every pixel. The chosen part may have more than
   // one accepted pose; the test takes all of them.
@@ -761,7 +761,7 @@ TEST(SyntheticBin, NearMissOnAPartWithoutDetectionIsPolishedAndAccepted) {
 // the fraction. A part under others then fits on what the camera sees of it (the test
 // without it stopped such parts: bench/RESULTS.md); a part in full view fits the same.
 TEST(SyntheticBin, CoarseFitLeavesOutWhatTheSceneHides) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
   SynthConfig sc;
   sc.count = 12;
@@ -807,7 +807,7 @@ TEST(SyntheticBin, CoarseFitLeavesOutWhatTheSceneHides) {
 // passing, the part gets no pick at all. The other way round (true pose accepted, the flipped one a
 // rejected rival covering as much) the true pose stays.
 TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   cfg.matcher.residual_hypotheses = 0;  // the residual search would find the part again
   ASSERT_GT(cfg.icp.rival_coverage_ratio, 0);
   ASSERT_LE(cfg.icp.rival_coverage_ratio, 1.0);  // the staged rivals cover at least as much
@@ -884,7 +884,7 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
 // passes, 17 mm from the part. With its rivals polished and judged as an accepted detection's
 // (icp.near_miss_rivals), no accepted pose is more than 5 mm / 5 deg off.
 TEST(SyntheticBin, NearMissFlippedOntoOneFaceIsJudgedAgainstItsRivals) {
-  auto cfg = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   cfg.icp.dense_fine_pass = false;
   ASSERT_GT(cfg.icp.rival_coverage_ratio, 0);
   const Model model = loadModel(data("bracket.stl"), Units::Millimetres, cfg);
@@ -924,7 +924,7 @@ TEST(SyntheticBin, NearMissFlippedOntoOneFaceIsJudgedAgainstItsRivals) {
 // pixels that only the tree can serve, on PCL's Kinect scene, and on a grid that is no pinhole
 // (shuffled), which must go to the tree whole.
 TEST(OutlierRemoval, GridWindowsGiveTheTreeDistancesExactly) {
-  const auto cfg = loadAppConfig(data("../../config/bin_mm.yaml"));
+  const auto cfg = loadAppConfig(data("../../config/bin_bracket.yaml"));
   SynthConfig sc;
   sc.count = 8;
   sc.seed = 104;
@@ -1003,7 +1003,7 @@ std::vector<GridCase> gridCases() {
       loadCloud(data("pcl/milk_cartoon_all_small_clorox.pcd"), Units::Metres, CloudRole::Scene);
   std::vector<GridCase> cases;
   for (const auto& [grid, profile] :
-       {std::pair{bin, "bin_mm.yaml"}, std::pair{milk, "milk_m.yaml"}}) {
+       {std::pair{bin, "bin_bracket.yaml"}, std::pair{milk, "milk_m.yaml"}}) {
     GridCase c;
     c.config = loadAppConfig(data(std::string("../../config/") + profile)).localize;
     c.K = estimateIntrinsics(*grid);

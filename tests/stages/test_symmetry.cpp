@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <random>
 
 #include "cloud/mesh.hpp"
@@ -215,4 +216,34 @@ TEST(Symmetry, KeysRoundTripAndRefuseNonsense) {
   bad.flip_axis = Eigen::Vector3d(0, 0, -1);
   EXPECT_THROW(binpick::symmetryFromKeys(bad), std::invalid_argument);
   EXPECT_THROW(binpick::findSymmetry(Mesh{}), std::invalid_argument);
+}
+
+// Every part of the library (tests/data/parts/parts.yaml): the group found is the one the
+// manifest gives, per kind: continuous (ring, pipe, rod, washer, stepped shaft), discrete (hex
+// nut, flange, gear, square plate, U-channel, T-fitting), near-symmetric and none.
+TEST(Symmetry, EveryLibraryPartHasItsListedGroup) {
+  const std::string dir = std::string(BINPICK_TEST_DATA_DIR) + "/parts/";
+  const YAML::Node manifest = YAML::LoadFile(dir + "parts.yaml");
+  std::map<std::string, int> kinds;
+  for (const auto& p : manifest["parts"]) {
+    const std::string name = p["name"].as<std::string>();
+    SCOPED_TRACE(name);
+    const auto s = p["symmetry"];
+    const auto found = binpick::findSymmetry(binpick::loadMesh(dir + p["file"].as<std::string>()));
+    const int order = s["order"].as<int>();
+    const bool flip = s["flip"].as<bool>();
+    EXPECT_EQ(found.group.order, order) << found.note;
+    EXPECT_EQ(found.group.flip, flip) << found.note;
+    if (!(order == 1 && !flip)) {
+      const Eigen::Vector3d axis(s["axis"][0].as<double>(), s["axis"][1].as<double>(),
+                                 s["axis"][2].as<double>());
+      // Two-fold groups with a flip (D2) may name any of their three axes first.
+      if (!(order == 2 && flip)) EXPECT_LT(axisAngle(found.group.axis, axis), 1e-3) << found.note;
+    }
+    ++kinds[p["kind"].as<std::string>()];
+  }
+  EXPECT_GE(kinds["continuous"], 3);
+  EXPECT_GE(kinds["discrete"], 4);
+  EXPECT_GE(kinds["near"], 1);
+  EXPECT_GE(kinds["none"], 1);
 }

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "cloud/cloud_io.hpp"
+#include "cloud/mesh.hpp"
 #include "support/run_process.hpp"
 
 using namespace binpick;
@@ -50,7 +51,7 @@ TEST(BadInput, CliNamesTheFileAndFails) {
 TEST(BadInput, CliJsonThatCannotBeWrittenFails) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
   auto [rc, out] = run("locate --model " + data("bracket.stl") + " --scene " +
-                       data("bin_bracket.pcd") + " --config " + data("../../config/bin_mm.yaml") +
+                       data("bin_bracket.pcd") + " --config " + data("../../config/bin_bracket.yaml") +
                        " --json /dev/full");
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("/dev/full"), std::string::npos) << out;
@@ -120,4 +121,64 @@ TEST(ConfigCheck, RefusesWhatRunRefusesNamingTheKey) {
   auto [rc, out] = run("config --check " + good);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find(": ok"), std::string::npos) << out;
+}
+
+// binpick part: a profile that locate reads, and meshes it must refuse (nothing written) or
+// warn about, each named with the file and what is wrong.
+TEST(PartCli, WritesAProfileThatLocateReads) {
+  const fs::path out = tmp("ring_profile.yaml");
+  auto [rc, text] = run("part --mesh " + data("parts/ring.stl") + " --out " + out.string());
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream in(out);
+  const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(yaml.find("symmetry: group"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("order: 0"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("flip: true"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("min_points:"), std::string::npos) << yaml;
+  const fs::path scene = tmp("rings.pcd");
+  std::tie(rc, text) = run("synth --model " + data("parts/ring.stl") +
+                           " --count 5 --seed 4 --downscale 3 --out " + scene.string());
+  ASSERT_EQ(rc, 0) << text;
+  std::tie(rc, text) = run("locate --part " + out.string() + " --scene " + scene.string() +
+                           " --json " + tmp("rings.json").string());
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream j(tmp("rings.json"));
+  const std::string json((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
+  EXPECT_NE(json.find("\"symmetry\": \"Dinf about [0 0 1]\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"rank\": 1"), std::string::npos) << text;
+}
+
+TEST(PartCli, RefusesBrokenMeshesNamingTheFileAndWritesNothing) {
+  const Mesh ring = loadMesh(data("parts/ring.stl"));
+  struct Case {
+    std::string name, expect;
+    Mesh mesh;
+    int rc;
+  };
+  Mesh inverted = ring, flipped = ring, metres = ring, open = ring;
+  for (auto& t : inverted.triangles) std::swap(t[1], t[2]);
+  std::swap(flipped.triangles[7][1], flipped.triangles[7][2]);
+  for (auto& v : metres.vertices) v *= 0.001f;
+  open.triangles.pop_back();
+  const std::vector<Case> cases = {{"inverted.stl", "wound inwards", inverted, 2},
+                                   {"flipped.stl", "faces are flipped", flipped, 2},
+                                   {"metres.stl", "looks like metres", metres, 2},
+                                   {"open.stl", "not watertight", open, 0}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path mesh = tmp(c.name), out = tmp(c.name + ".yaml");
+    fs::remove(out);
+    saveMeshStl(c.mesh, mesh);
+    auto [rc, text] = run("part --mesh " + mesh.string() + " --out " + out.string());
+    EXPECT_EQ(rc, c.rc) << text;
+    EXPECT_NE(text.find(mesh.string()), std::string::npos) << text;
+    EXPECT_NE(text.find(c.expect), std::string::npos) << text;
+    EXPECT_EQ(fs::exists(out), c.rc == 0);
+  }
+  std::ofstream(tmp("empty.stl")).close();
+  auto [rc, text] = run("part --mesh " + tmp("empty.stl").string() + " --out " +
+                        tmp("empty.yaml").string());
+  EXPECT_EQ(rc, 2) << text;
+  EXPECT_NE(text.find("empty.stl"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(tmp("empty.yaml")));
 }
