@@ -49,11 +49,42 @@ void loadLayer(const std::string& file, AppConfig& c, int depth, PathOrigins& or
 }
 }  // namespace
 
+BinModel loadBinFile(const std::string& file) {
+  const YAML::Node root = loadYamlFile(file);
+  if (!root.IsMap() || !root["bin"])
+    throw ConfigError(file + ": no 'bin:' section (a file of binpick teach --empty-bin)");
+  for (const auto& kv : root)
+    if (kv.first.as<std::string>() != "bin")
+      throw ConfigError(file + ": unknown key '" + kv.first.as<std::string>() +
+                        "' (a bin file holds only the 'bin:' section)");
+  BinModel bin;
+  const LoadContext context{file, nullptr};
+  try {
+    YamlLoader loader(root["bin"], "localize.bin", &context);
+    loader.load(bin);
+  } catch (const ConfigError& e) {
+    throw ConfigError(file + ": " + e.what());
+  }
+  if (!bin.taught())
+    throw ConfigError(file + ": config key 'localize.bin.floor.normal': the bin file gives no floor");
+  return bin;
+}
+
 AppConfig loadAppConfig(const std::string& file) {
   AppConfig c;
   PathOrigins origins;
   loadLayer(file, c, 0, origins);
   checkPaths(c, origins, file);
+  // The taught bin's file replaces its inline keys.
+  if (const std::string& bin = c.localize.bin.file; !bin.empty()) {
+    const auto it = origins.find("localize.bin.file");
+    const std::string where = it != origins.end() ? it->second.file : file;
+    try {
+      c.localize.bin.model = loadBinFile(bin);
+    } catch (const ConfigError& e) {
+      throw ConfigError(where + ": config key 'localize.bin.file': " + e.what());
+    }
+  }
   return c;
 }
 

@@ -67,8 +67,14 @@ void check(const AppConfig& config);
 /// Loads and checks a cell config: every key against its range and its struct's check() while
 /// loading, then every path key against the file system. Paths inside it are resolved relative
 /// to its folder; with `base:` the named profile is loaded (and checked) first and this file's
-/// keys override it. Throws ConfigError naming the file, key and line.
+/// keys override it. A `localize.bin.file` is then read (loadBinFile) into the taught bin's keys.
+/// Throws ConfigError naming the file, key and line.
 AppConfig loadAppConfig(const std::string& file);
+
+/// The taught bin of a file `binpick teach --empty-bin` wrote: its `bin:` section, the keys of
+/// BinModel (stages/bin.hpp), checked as a config section. Throws ConfigError naming the file
+/// and the key (localize.bin.<key>).
+BinModel loadBinFile(const std::string& file);
 
 /// What `binpick run` needs beyond a valid config: a part model, a mesh for the synthetic bin,
 /// a build with the Zivid SDK for a Zivid camera. Throws ConfigError naming the key.

@@ -1,6 +1,9 @@
 /// \file cell_rig.cpp
 #include "app/cell_rig.hpp"
 
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include "cloud/mesh.hpp"
 #include "app/model_io.hpp"
 #include "robot_link/robot_link.hpp"
@@ -89,6 +92,12 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   hooks.on_frame = user.on_frame;
 
   CellSettings s;
+  if (!config.localize.bin.model.taught()) {
+    if (!options.log)
+      options.log = std::make_shared<spdlog::logger>(
+          "cell", std::make_shared<spdlog::sinks::stderr_sink_mt>());
+    options.log->warn(untaughtBinWarning());
+  }
   s.cell = config.cell;
   s.camera = config.camera;
   s.frames = rig->frames;

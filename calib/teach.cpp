@@ -47,7 +47,10 @@ std::string fmtMm(double v) {
 TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& cfg) {
   TeachExtraction t;
   t.input_points = capture.size();
-  const CloudPtr cropped = cropBox(capture, cfg.crop_box);
+  // With a taught bin, the crop and the floor of every frame (prepareScene).
+  const bool taught = cfg.bin.model.taught();
+  const CloudPtr cropped = taught ? cropToBin(capture, cfg.bin.model, cfg.crop_box)
+                                  : cropBox(capture, cfg.crop_box);
   t.cropped = cropped->size();
   if (cropped->empty())
     throw std::runtime_error(
@@ -55,7 +58,8 @@ TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& cfg) {
         "(localize.crop_box) - wrong unit or wrong box?");
   const CloudPtr sor = removeOutliers(*cropped, cfg.outliers);
   t.after_outliers = sor->size();
-  const PlaneRemovalResult planes = removePlanes(*sor, cfg.plane);
+  const PlaneRemovalResult planes =
+      taught ? removeBinFloor(*sor, cfg.bin, cfg.plane) : removePlanes(*sor, cfg.plane);
   t.after_planes = planes.cloud->size();
   if (planes.cloud->empty()) throw std::runtime_error("teach: nothing is left after plane removal");
   const auto clusters = clusterEuclidean(*planes.cloud, cfg.clusters);
@@ -207,6 +211,45 @@ std::vector<std::string> cellConfigKeys() {
   KeyCollector k{"", &keys};
   describe(k, c);
   return {keys.begin(), keys.end()};
+}
+
+void writeBinYaml(const fs::path& path, const BinModel& bin, const std::string& source,
+                  const TeachBinReport& report) {
+  std::ostringstream os;
+  os << "# The bin, taught by `binpick teach --empty-bin` from the capture of the empty bin\n"
+     << "#   " << source << "\n"
+     << "# Camera frame, mm. A cell config uses it with\n"
+     << "#   localize:\n#     bin:\n#       file: " << path.filename().string() << "\n"
+     << std::setprecision(3) << "# Measured: point spacing " << report.spacing_mm << " mm, "
+     << report.points << " finite points; floor " << report.floor_points << " points, RMS "
+     << report.floor_rms_mm << " mm; walls " << report.wall_points[0]
+     << ", " << report.wall_points[1] << ", " << report.wall_points[2] << ", "
+     << report.wall_points[3] << " points; " << report.raised_points << " of "
+     << report.inside_points << " points inside more than " << report.parts_height_mm
+     << " mm above the floor.\n"
+     << "bin:\n";
+  BinModel copy = bin;
+  YamlWriter writer(os, 2);
+  describe(writer, copy);
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error(path.string() + ": cannot write (" + tmp.string() + ")");
+    out << os.str();
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw std::runtime_error(path.string() + ": error while writing");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error(path.string() + ": cannot write (rename failed)");
+  }
 }
 
 std::vector<std::string> updateCellConfig(

@@ -62,6 +62,13 @@ TaughtReference referenceFromMesh(const std::string& model, const Eigen::Isometr
 void writeReferenceYaml(const std::filesystem::path& path, const TaughtReference& ref,
                         const std::string& source);
 
+/// Writes the bin taught from `source` (an empty-bin capture) as commented YAML: the `bin:`
+/// section that a cell config names with `localize.bin.file` (loadBinFile reads it), and the
+/// figures of `report` as comments. Written to a temporary file beside `path`, then renamed:
+/// an error leaves no half-written file. Throws std::runtime_error naming the file.
+void writeBinYaml(const std::filesystem::path& path, const BinModel& bin, const std::string& source,
+                  const TeachBinReport& report);
+
 /// Sets dotted keys (e.g. "cell.hand_eye.file") in a cell config YAML file in place, for the
 /// keys the cell config (AppConfig) describes; a key it does not describe is left alone and
 /// reported. Values that are paths are written relative to the config's folder. Keeps a copy

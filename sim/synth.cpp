@@ -338,6 +338,7 @@ Eigen::Isometry3d matrixFromJson(const nlohmann::json& a, const std::string& wha
 }  // namespace
 
 std::vector<Eigen::Isometry3d> dropParts(const Mesh& part, const SynthConfig& config) {
+  if (config.count <= 0) return {};  // the empty bin needs no part
   if (part.triangles.empty()) throw std::invalid_argument("dropParts: mesh has no triangles");
   const BinGeometry& bin = config.bin;
   Random rng(config.seed);
@@ -546,6 +547,8 @@ SynthScene renderScene(const Mesh& part, const std::vector<Eigen::Isometry3d>& T
 SynthScene synthesizeScene(const Mesh& part, const SynthConfig& config) {
   return renderScene(part, dropParts(part, config), config);
 }
+
+SynthScene renderEmptyBin(const SynthConfig& config) { return renderScene(Mesh{}, {}, config); }
 
 void writeTruthJson(const SynthScene& scene, const std::filesystem::path& path) {
   nlohmann::json j;

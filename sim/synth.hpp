@@ -47,7 +47,7 @@ struct SynthScene {
   std::vector<SynthInstance> instances;
 };
 
-/// Drops `config.count` parts one after the other at random positions with random resting
+/// Drops `config.count` parts (none for 0, whatever the mesh) one after the other at random positions with random resting
 /// orientations; each comes to rest on top of what is already in the bin (height-map contact),
 /// so no two parts interpenetrate. Returns T_world_obj per part.
 std::vector<Eigen::Isometry3d> dropParts(const Mesh& part, const SynthConfig& config);
@@ -56,8 +56,12 @@ std::vector<Eigen::Isometry3d> dropParts(const Mesh& part, const SynthConfig& co
 SynthScene renderScene(const Mesh& part, const std::vector<Eigen::Isometry3d>& T_world_obj,
                        const SynthConfig& config);
 
-/// dropParts + renderScene.
+/// dropParts + renderScene (no part, and no mesh needed, when config.count is 0).
 SynthScene synthesizeScene(const Mesh& part, const SynthConfig& config);
+
+/// The bin with no part in it (floor and walls only, config.count ignored): the capture
+/// `binpick teach --empty-bin` teaches the bin from (stages/bin.hpp).
+SynthScene renderEmptyBin(const SynthConfig& config);
 
 /// Writes the truth JSON: intrinsics, T_cam_world, and per instance T_cam_obj (4x4, row-major,
 /// mm), visible_fraction, visible_pixels.

@@ -59,8 +59,12 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   // A camera's grid stays a grid through the crop (NaN outside) unless the voxel filter follows:
   // the outlier filter then searches pixel windows, not a k-d tree over every point.
   const bool keep_grid = sampled->isOrganized() && !(config.voxel.leaf_mm > 0);
-  auto cropped =
-      timings.run("crop_box", [&] { return cropBox(*sampled, config.crop_box, keep_grid); });
+  // A taught bin: its inside is the crop, and its floor is refined instead of found.
+  const bool taught = config.bin.model.taught();
+  auto cropped = timings.run("crop_box", [&] {
+    return taught ? cropToBin(*sampled, config.bin.model, config.crop_box, keep_grid)
+                  : cropBox(*sampled, config.crop_box, keep_grid);
+  });
   auto reduced = timings.run("voxel", [&] { return downsampleVoxel(*cropped, config.voxel); });
   // The polish searches the whole scene (icp.polish_on_scene), and its final pass takes back
   // what the filter drops (icp.polish_unfiltered_final).
@@ -71,7 +75,10 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   auto filtered = timings.run("outliers", [&] {
     return removeOutliers(*reduced, config.outliers, keep_dropped ? &dropped : nullptr);
   });
-  auto planes = timings.run("plane", [&] { return removePlanes(*filtered, config.plane); });
+  auto planes = timings.run("plane", [&] {
+    return taught ? removeBinFloor(*filtered, config.bin, config.plane)
+                  : removePlanes(*filtered, config.plane);
+  });
   // The grid's intrinsics (of the subsampled grid, not the camera's): clustering and normals
   // search pixel windows.
   if (keep_grid) p.grid = estimateIntrinsics(*sampled);

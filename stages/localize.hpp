@@ -6,6 +6,7 @@
 /// searchClusters, gatherDetections). The result types are in detection.hpp, the region search in
 /// region_search.hpp, the ranking in rank.hpp; all three are included here.
 
+#include "stages/bin.hpp"
 #include "stages/detection.hpp"
 #include "stages/features.hpp"
 #include "stages/matching.hpp"
@@ -88,6 +89,7 @@ struct LocalizeConfig {
   VerifyConfig verify;
   RankConfig rank;
   ModelConfig model;
+  BinConfig bin;
 };
 template <class V>
 void describe(V& v, LocalizeConfig& c) {
@@ -109,9 +111,15 @@ void describe(V& v, LocalizeConfig& c) {
   BINPICK_SECTION(v, c, verify, "step 13: hypothesis verification");
   BINPICK_SECTION(v, c, rank, "step 14: ranking and duplicate merging");
   BINPICK_SECTION(v, c, model, "model preparation");
+  BINPICK_SECTION(v, c, bin,
+                  "the bin taught from its empty capture (binpick teach --empty-bin): with it, "
+                  "steps 3 and 5 crop to its inside and refine its floor; without, the floor is "
+                  "each frame's largest plane");
 }
 
-/// Crop, voxel, outliers, planes, clusters and the verification view (and, for the polish,
+/// Crop, voxel, outliers, planes, clusters and the verification view. With a taught bin
+/// (bin.floor.normal given) the crop is cropToBin and the plane removal removeBinFloor
+/// (stages/bin.hpp) (and, for the polish,
 /// what the outlier filter dropped off the planes: icp.polish_unfiltered_final). Never throws on
 /// bad clouds: empty or all-NaN input gives no clusters and a reason.
 PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& config,

@@ -133,6 +133,8 @@ void describe(V& v, PlaneConfig& c) {
 struct PlaneRemovalResult {
   CloudPtr cloud;                          ///< what is left
   std::vector<Eigen::Vector4d> planes;     ///< removed planes, ax + by + cz + d = 0
+  bool floor_refined = false;  ///< with a taught bin: the floor is the frame's refined plane,
+                               ///< not the taught one (removeBinFloor, stages/bin.hpp)
 };
 /// RANSAC planes (Fischler & Bolles 1981), largest first, each fitted by least squares to its
 /// inliers (PCL's SACSegmentation with optimized coefficients). With `sample_points`, RANSAC

@@ -22,6 +22,7 @@ int runLocate(const LocateArgs& a) {
   std::vector<std::string> warnings;
   const Model model = loadModel(model_path, model_units, cfg.localize, &warnings);
   const CloudPtr scene = loadCloud(a.scene, scene_units, CloudRole::Scene, &warnings);
+  if (!cfg.localize.bin.model.taught()) warnings.push_back(untaughtBinWarning());
   for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
 
   std::optional<PickFrames> frames;

@@ -5,13 +5,17 @@
 #include "sim/synth.hpp"
 
 #include <iostream>
+#include <stdexcept>
+#include <string>
 
 namespace binpick::cli {
 
 Action addSynth(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "render a synthetic Eye-to-Hand bin scene with known truth");
-  cmd->footer("Example:\n  binpick synth --model tests/data/bracket.stl --count 5 --seed 7 "
-              "--out scene.pcd --truth truth.json --downscale 2");
+  cmd->footer("Examples:\n  binpick synth --model tests/data/bracket.stl --count 5 --seed 7 "
+              "--out scene.pcd --truth truth.json --downscale 2\n"
+              "  binpick synth --count 0 --out empty_bin.pcd   # the empty bin, for "
+              "`binpick teach --empty-bin`");
   // Every option below shows the value it has when not given (CLI11 prints it as =VALUE).
   cmd->option_defaults()->always_capture_default();
   struct Args {
@@ -19,7 +23,7 @@ Action addSynth(CLI::App& app) {
     SynthConfig cfg;
   };
   auto a = std::make_shared<Args>();
-  cmd->add_option("--model", a->model, "part mesh (STL or PLY)")->required();
+  cmd->add_option("--model", a->model, "part mesh (STL or PLY); not needed with --count 0");
   cmd->add_option("--count", a->cfg.count, "parts in the bin")->check(CLI::Range(0, 200));
   cmd->add_option("--seed", a->cfg.seed, "random seed (same seed, same scene)");
   cmd->add_option("--out", a->out, "organized scene cloud to write (PCD, mm)")->required();
@@ -28,8 +32,13 @@ Action addSynth(CLI::App& app) {
   cmd->add_option("--noise", a->cfg.noise_mm, "Gaussian depth noise, mm (1 sigma)")->check(CLI::Range(0.0, 10.0));
   cmd->add_option("--model-units", a->units, "unit of the mesh file")->check(CLI::IsMember({"m", "mm"}));
   return [a] {
-    const Mesh mesh = loadMesh(a->model, toMillimetres(parseUnits(a->units)));
-    const SynthScene s = synthesizeScene(mesh, a->cfg);
+    if (a->model.empty() && a->cfg.count > 0)
+      throw std::runtime_error("--model: a bin of " + std::to_string(a->cfg.count) +
+                               " parts needs the part's mesh (--count 0 renders the empty bin)");
+    const SynthScene s = a->model.empty()
+                             ? renderEmptyBin(a->cfg)
+                             : synthesizeScene(
+                                   loadMesh(a->model, toMillimetres(parseUnits(a->units))), a->cfg);
     saveCloud(*s.cloud, a->out);
     if (!a->truth.empty()) writeTruthJson(s, a->truth);
     std::cout << "wrote " << a->out << " (" << s.cloud->width << "x" << s.cloud->height << ", "

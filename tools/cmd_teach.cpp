@@ -1,6 +1,8 @@
 // binpick teach: the model cloud and the taught reference pose of a part.
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <stdexcept>
 
 #include "app/app_config.hpp"
 #include "calib/calibration.hpp"
@@ -15,10 +17,47 @@ namespace binpick::cli {
 
 namespace fs = std::filesystem;
 
+namespace {
+/// `--empty-bin CAPTURE --out BIN.yaml [--config CELL]`: the bin taught from its empty capture.
+template <class Args>
+int teachEmptyBin(const Args& a) {
+  if (a.out.empty()) throw std::runtime_error("--empty-bin needs --out BIN.yaml");
+  if (!a.capture.empty() || !a.mesh.empty())
+    throw std::runtime_error("--empty-bin teaches the bin: give no --capture or --mesh with it");
+  std::vector<std::string> warnings;
+  const CloudPtr cap = loadCloud(a.empty_bin, parseUnits(a.units), CloudRole::Scene, &warnings);
+  for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
+  TeachBinReport report;
+  BinModel bin;
+  try {
+    bin = teachBin(*cap, TeachBinConfig{}, &report);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(a.empty_bin + ": " + e.what());
+  }
+  writeBinYaml(a.out, bin, fs::absolute(a.empty_bin).string(), report);
+  const Eigen::Vector3d& n = bin.floor.normal;
+  std::printf(
+      "%s: %zu points, spacing %.3f mm; floor n = (%.5f, %.5f, %.5f), d = %.3f mm (%zu points, "
+      "RMS %.3f mm); walls %zu, %zu, %zu, %zu points, %.1f mm high\ninside box [%.1f, %.1f, "
+      "%.1f] .. [%.1f, %.1f, %.1f] mm\nwrote %s\n",
+      a.empty_bin.c_str(), report.points, report.spacing_mm, n.x(), n.y(), n.z(), bin.floor.d,
+      report.floor_points, report.floor_rms_mm, report.wall_points[0], report.wall_points[1],
+      report.wall_points[2], report.wall_points[3], bin.wall_height_mm, bin.inside_min.x(),
+      bin.inside_min.y(), bin.inside_min.z(), bin.inside_max.x(), bin.inside_max.y(),
+      bin.inside_max.z(), a.out.c_str());
+  if (!a.config.empty())
+    for (const auto& m :
+         updateCellConfig(a.config, {{"localize.bin.file", fs::absolute(a.out).string()}}))
+      std::cout << a.config << ": " << m << "\n";
+  return 0;
+}
+}  // namespace
+
 Action addTeach(CLI::App& app) {
   auto* cmd = app.add_subcommand("teach",
                                  "teach a part: model cloud from one capture (or a mesh) "
-                                 "and the reference pose T_rob_ref / T_cam_ref");
+                                 "and the reference pose T_rob_ref / T_cam_ref; or the bin "
+                                 "from a capture of it empty (--empty-bin)");
   cmd->footer(
       "Examples (hand_eye.yaml is the result of `binpick calibrate`, see its help):\n"
       "  binpick synth --model tests/data/bracket.stl --count 1 --seed 3 --downscale 2 --out part.pcd\n"
@@ -29,20 +68,27 @@ Action addTeach(CLI::App& app) {
       "  binpick config --defaults > cell.yaml\n"
       "  binpick teach --mesh tests/data/bracket.stl --hand-eye hand_eye.yaml --grasp-xyz 0 0 5 "
       "--grasp-rxyz 180 0 0 --out-dir taught --config cell.yaml\n"
+      "  binpick synth --count 0 --out empty_bin.pcd\n"
+      "  binpick teach --empty-bin empty_bin.pcd --out bin.yaml [--config cell.yaml]\n"
+      "The bin (--empty-bin): its floor, walls and inside from a capture of it empty, written to\n"
+      "--out as the `bin:` section that localize.bin.file names (set in place with --config).\n"
       "The reference (--pvar in Yaskawa units, or --reference-file with T_rob_ref 4x4 / any robot\n"
       "pose file) is the robot's TCP taught on the part as it lies in the capture.\n"
       "Exit status: 0 taught, 2 bad input.");
   struct Args {
     std::string capture, mesh, hand_eye, reference_file, out_dir = "taught", config, units = "mm",
-                                                         name = "part";
+                                                         name = "part", empty_bin, out;
     std::vector<double> pvar, grasp_xyz, grasp_rxyz;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--capture", a->capture,
                   "organized cloud of the part alone in the bin (PCD/PLY)");
   cmd->add_option("--mesh", a->mesh, "CAD mesh (STL/PLY) instead of a capture");
-  cmd->add_option("--hand-eye", a->hand_eye, "YAML with T_rob_cam (binpick calibrate's output)")
-      ->required();
+  cmd->add_option("--hand-eye", a->hand_eye,
+                  "YAML with T_rob_cam (binpick calibrate's output); needed to teach a part");
+  cmd->add_option("--empty-bin", a->empty_bin,
+                  "teach the bin instead: organized cloud of the empty bin (PCD/PLY)");
+  cmd->add_option("--out", a->out, "with --empty-bin: the bin YAML to write");
   cmd->add_option("--pvar", a->pvar,
                   "taught TCP as P-variable X Y Z Rx Ry Rz (0.001 mm, 0.0001 deg)")
       ->expected(6);
@@ -63,9 +109,12 @@ Action addTeach(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--config", a->config,
                   "cell config: its localize settings are used, and part.model and "
-                  "cell.reference.file are set in place (a .bak copy is kept); "
-                  "default: config/bin_mm.yaml's localize settings, nothing set");
+                  "cell.reference.file (with --empty-bin: localize.bin.file) are set in place "
+                  "(a .bak copy is kept); default: config/bin_mm.yaml's localize settings, "
+                  "nothing set");
   return [a] {
+    if (!a->empty_bin.empty()) return teachEmptyBin(*a);
+    if (a->hand_eye.empty()) throw std::runtime_error("--hand-eye is required to teach a part");
     if (a->capture.empty() == a->mesh.empty())
       throw std::runtime_error("give exactly one of --capture or --mesh");
     const Eigen::Isometry3d T_rob_cam = loadPoseFile(a->hand_eye, "T_rob_cam");

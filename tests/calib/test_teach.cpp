@@ -296,3 +296,54 @@ TEST(EndToEnd, CalibrateRefusesABadDatasetWithAMessage) {
   EXPECT_NE(out.find("img01.pcd"), std::string::npos) << out;
   EXPECT_NE(out.find("no rgb or intensity"), std::string::npos) << out;
 }
+
+// The bin from the command line: `binpick synth --count 0` renders the empty bin, `binpick teach
+// --empty-bin` teaches it and writes the file a cell config names; `--config` sets the key.
+TEST(TeachBin, EmptyBinFromTheCommandLineIsReadByTheCellConfig) {
+  const fs::path dir = tmpDir("bin_cli");
+  auto [rc, out] = runCli("synth --count 0 --downscale 3 --out " + (dir / "empty.pcd").string(),
+                          dir / "synth.log");
+  ASSERT_EQ(rc, 0) << out;
+  std::ofstream(dir / "cell.yaml") << "base: " << fs::absolute(data("../../config/bin_mm.yaml")).string()
+                                   << "\n";
+  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "empty.pcd").string() + " --out " +
+                                 (dir / "bin.yaml").string() + " --config " +
+                                 (dir / "cell.yaml").string(),
+                             dir / "teach.log");
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("set localize.bin.file"), std::string::npos) << out;
+  const AppConfig c = loadAppConfig((dir / "cell.yaml").string());
+  ASSERT_TRUE(c.localize.bin.model.taught());
+  EXPECT_NEAR(c.localize.bin.model.floor.d, 1000.0, 0.5);
+  EXPECT_NEAR(c.localize.bin.model.floor.normal.z(), -1.0, 1e-4);
+}
+
+// Bad input: exit 2 naming the file, and nothing written.
+TEST(TeachBin, BadCaptureExitsTwoNamingItAndWritesNothing) {
+  const fs::path dir = tmpDir("bin_bad");
+  // A bin with parts in it.
+  auto [rc, out] = runCli("synth --model " + data("bracket.stl") + " --count 5 --downscale 3 --out " +
+                              (dir / "full.pcd").string(),
+                          dir / "synth.log");
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "full.pcd").string() + " --out " +
+                                 (dir / "bin.yaml").string(),
+                             dir / "teach.log");
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("full.pcd"), std::string::npos) << out;
+  EXPECT_NE(out.find("parts in the empty bin"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "bin.yaml"));
+  EXPECT_FALSE(fs::exists(dir / "bin.yaml.tmp"));
+  // A file that is no cloud.
+  std::ofstream(dir / "junk.pcd") << "not a point cloud\n";
+  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "junk.pcd").string() + " --out " +
+                                 (dir / "bin.yaml").string(),
+                             dir / "junk.log");
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("junk.pcd"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "bin.yaml"));
+  // No --out.
+  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "full.pcd").string(), dir / "out.log");
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("--out"), std::string::npos) << out;
+}

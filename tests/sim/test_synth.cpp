@@ -208,6 +208,35 @@ TEST_F(Synth, NoiseFreePointsLieExactlyOnSurfacesAndOwnershipMatches) {
   }
 }
 
+// The empty bin (the capture the bin is taught from): floor and walls only, with or without a
+// mesh, and no part.
+TEST_F(Synth, EmptyBinShowsFloorAndWallsOnly) {
+  SynthConfig cfg = smallConfig(0, 5);
+  cfg.noise_mm = 0;
+  const SynthScene s = binpick::renderEmptyBin(cfg);
+  EXPECT_TRUE(s.instances.empty());
+  const Attribution a = attribute(bracket(), s, cfg.bin, 0.01);
+  ASSERT_GT(a.distance.size(), s.cloud->size() / 2) << "the floor fills most of the view";
+  int walls = 0;
+  const Eigen::Isometry3d T_world_cam = s.T_cam_world.inverse();
+  for (std::size_t k = 0; k < a.distance.size(); ++k) {
+    EXPECT_EQ(a.owner[k], -1);
+    EXPECT_LT(a.distance[k], 2e-3);
+  }
+  for (const auto& p : s.cloud->points)
+    if (std::isfinite(p.z)) walls += (T_world_cam * p.getVector3fMap().cast<double>()).z() > 1.0;
+  EXPECT_GT(walls, 1000) << "the walls are seen";
+  // A bin of zero parts from synthesizeScene is the same, whatever the mesh.
+  const SynthScene z = binpick::synthesizeScene(Mesh{}, cfg);
+  EXPECT_TRUE(z.instances.empty());
+  ASSERT_EQ(z.cloud->size(), s.cloud->size());
+  for (std::size_t k = 0; k < z.cloud->size(); ++k) {
+    if (std::isfinite(s.cloud->points[k].z)) {
+      EXPECT_EQ(z.cloud->points[k].z, s.cloud->points[k].z);
+    }
+  }
+}
+
 TEST_F(Synth, NoisyPointsLieNearSurfacesAlongTheRay) {
   SynthConfig cfg = smallConfig(8, 9);
   cfg.noise_mm = 0.15;
