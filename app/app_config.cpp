@@ -66,7 +66,8 @@ BinModel loadBinFile(const std::string& file) {
     throw ConfigError(file + ": " + e.what());
   }
   if (!bin.taught())
-    throw ConfigError(file + ": config key 'localize.bin.floor.normal': the bin file gives no floor");
+    throw ConfigError(file +
+                      ": config key 'localize.bin.floor.normal': the bin file gives no floor");
   return bin;
 }
 

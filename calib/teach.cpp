@@ -49,8 +49,8 @@ TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& cfg) {
   t.input_points = capture.size();
   // With a taught bin, the crop and the floor of every frame (prepareScene).
   const bool taught = cfg.bin.model.taught();
-  const CloudPtr cropped = taught ? cropToBin(capture, cfg.bin.model, cfg.crop_box)
-                                  : cropBox(capture, cfg.crop_box);
+  const CloudPtr cropped =
+      taught ? cropToBin(capture, cfg.bin.model, cfg.crop_box) : cropBox(capture, cfg.crop_box);
   t.cropped = cropped->size();
   if (cropped->empty())
     throw std::runtime_error(
@@ -222,11 +222,10 @@ void writeBinYaml(const fs::path& path, const BinModel& bin, const std::string& 
      << "#   localize:\n#     bin:\n#       file: " << path.filename().string() << "\n"
      << std::setprecision(3) << "# Measured: point spacing " << report.spacing_mm << " mm, "
      << report.points << " finite points; floor " << report.floor_points << " points, RMS "
-     << report.floor_rms_mm << " mm; walls " << report.wall_points[0]
-     << ", " << report.wall_points[1] << ", " << report.wall_points[2] << ", "
-     << report.wall_points[3] << " points; " << report.raised_points << " of "
-     << report.inside_points << " points inside more than " << report.parts_height_mm
-     << " mm above the floor.\n"
+     << report.floor_rms_mm << " mm; walls " << report.wall_points[0] << ", "
+     << report.wall_points[1] << ", " << report.wall_points[2] << ", " << report.wall_points[3]
+     << " points; " << report.raised_points << " of " << report.inside_points
+     << " points inside more than " << report.parts_height_mm << " mm above the floor.\n"
      << "bin:\n";
   BinModel copy = bin;
   YamlWriter writer(os, 2);

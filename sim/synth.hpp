@@ -47,9 +47,9 @@ struct SynthScene {
   std::vector<SynthInstance> instances;
 };
 
-/// Drops `config.count` parts (none for 0, whatever the mesh) one after the other at random positions with random resting
-/// orientations; each comes to rest on top of what is already in the bin (height-map contact),
-/// so no two parts interpenetrate. Returns T_world_obj per part.
+/// Drops `config.count` parts (none for 0, whatever the mesh) one after the other at random
+/// positions with random resting orientations; each comes to rest on top of what is already in the
+/// bin (height-map contact), so no two parts interpenetrate. Returns T_world_obj per part.
 std::vector<Eigen::Isometry3d> dropParts(const Mesh& part, const SynthConfig& config);
 
 /// Renders the bin with the parts at `T_world_obj` (z-buffer, noise, grazing-angle dropouts).

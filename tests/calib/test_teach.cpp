@@ -304,12 +304,12 @@ TEST(TeachBin, EmptyBinFromTheCommandLineIsReadByTheCellConfig) {
   auto [rc, out] = runCli("synth --count 0 --downscale 3 --out " + (dir / "empty.pcd").string(),
                           dir / "synth.log");
   ASSERT_EQ(rc, 0) << out;
-  std::ofstream(dir / "cell.yaml") << "base: " << fs::absolute(data("../../config/bin_mm.yaml")).string()
-                                   << "\n";
-  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "empty.pcd").string() + " --out " +
-                                 (dir / "bin.yaml").string() + " --config " +
-                                 (dir / "cell.yaml").string(),
-                             dir / "teach.log");
+  std::ofstream(dir / "cell.yaml")
+      << "base: " << fs::absolute(data("../../config/bin_mm.yaml")).string() << "\n";
+  std::tie(rc, out) =
+      runCli("teach --empty-bin " + (dir / "empty.pcd").string() + " --out " +
+                 (dir / "bin.yaml").string() + " --config " + (dir / "cell.yaml").string(),
+             dir / "teach.log");
   ASSERT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("set localize.bin.file"), std::string::npos) << out;
   const AppConfig c = loadAppConfig((dir / "cell.yaml").string());
@@ -322,13 +322,13 @@ TEST(TeachBin, EmptyBinFromTheCommandLineIsReadByTheCellConfig) {
 TEST(TeachBin, BadCaptureExitsTwoNamingItAndWritesNothing) {
   const fs::path dir = tmpDir("bin_bad");
   // A bin with parts in it.
-  auto [rc, out] = runCli("synth --model " + data("bracket.stl") + " --count 5 --downscale 3 --out " +
-                              (dir / "full.pcd").string(),
+  auto [rc, out] = runCli("synth --model " + data("bracket.stl") +
+                              " --count 5 --downscale 3 --out " + (dir / "full.pcd").string(),
                           dir / "synth.log");
   ASSERT_EQ(rc, 0) << out;
-  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "full.pcd").string() + " --out " +
-                                 (dir / "bin.yaml").string(),
-                             dir / "teach.log");
+  std::tie(rc, out) = runCli(
+      "teach --empty-bin " + (dir / "full.pcd").string() + " --out " + (dir / "bin.yaml").string(),
+      dir / "teach.log");
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("full.pcd"), std::string::npos) << out;
   EXPECT_NE(out.find("parts in the empty bin"), std::string::npos) << out;
@@ -336,9 +336,9 @@ TEST(TeachBin, BadCaptureExitsTwoNamingItAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir / "bin.yaml.tmp"));
   // A file that is no cloud.
   std::ofstream(dir / "junk.pcd") << "not a point cloud\n";
-  std::tie(rc, out) = runCli("teach --empty-bin " + (dir / "junk.pcd").string() + " --out " +
-                                 (dir / "bin.yaml").string(),
-                             dir / "junk.log");
+  std::tie(rc, out) = runCli(
+      "teach --empty-bin " + (dir / "junk.pcd").string() + " --out " + (dir / "bin.yaml").string(),
+      dir / "junk.log");
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("junk.pcd"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "bin.yaml"));

@@ -14,6 +14,7 @@
 
 #include <httplib.h>
 #include <spdlog/sinks/null_sink.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
 #include <spdlog/spdlog.h>
 
 #include <fcntl.h>
@@ -163,6 +164,33 @@ TEST(CellRun, HsesLinkAgainstTheControllerSimulatorInHsesOnlyMode) {
   c.hses.poll_ms = 5;
   c.hses.status_ms = 50;
   pickSmallBinThrough(c, sim);
+}
+
+// A cell without a taught bin says so once when it is built; with one, it does not.
+TEST(CellRig, WarnsOnceWithoutATaughtBin) {
+  for (const bool taught : {false, true}) {
+    AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
+    cfg.camera.synthetic.parts = 1;
+    cfg.camera.synthetic.downscale = 4;
+    if (taught) {
+      cfg.localize.bin.model.floor = BinPlane{{0, 0, -1}, 1000};
+      cfg.localize.bin.model.wall_1 = BinPlane{{1, 0, 0}, 280};
+      cfg.localize.bin.model.wall_2 = BinPlane{{-1, 0, 0}, 280};
+      cfg.localize.bin.model.wall_3 = BinPlane{{0, 1, 0}, 180};
+      cfg.localize.bin.model.wall_4 = BinPlane{{0, -1, 0}, 180};
+      cfg.localize.bin.model.inside_max = {275, 175, 1005};
+      cfg.localize.bin.model.inside_min = {-275, -175, 700};
+    }
+    auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(64);
+    RigOptions opt;
+    opt.log = std::make_shared<spdlog::logger>("test", sink);
+    opt.localizer = truthLocalizer({});
+    auto rig = buildCell(cfg, opt);
+    int warned = 0;
+    for (const auto& line : sink->last_formatted())
+      warned += line.find("no taught bin") != std::string::npos;
+    EXPECT_EQ(warned, taught ? 0 : 1) << (taught ? "taught" : "untaught");
+  }
 }
 
 TEST(CellEndToEnd, RealLocalizerPicksASmallBin) {
