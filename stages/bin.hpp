@@ -146,8 +146,8 @@ void describe(V& v, TeachBinConfig& c) {
               "a point inside the walls this high above the floor (or 8 times the floor's RMS "
               "residual, if more) is not floor");
   BINPICK_KEY(v, c, max_parts_fraction, "", Range{0, 1},
-              "more such points than this fraction of the inside: parts in the empty bin (one "
-              "78 mm bracket in a 560 x 360 mm bin is 0.45 %)");
+              "more such points than this fraction of the inside: parts in the empty bin (a "
+              "60 x 30 mm part covers 0.9 % of a 560 x 360 mm floor)");
   BINPICK_KEY(v, c, max_iterations, "", Range{1, 100000}, "RANSAC iterations per plane");
   BINPICK_KEY(v, c, sample_points, "", Range{100, 1e8},
               "RANSAC runs on every n-th point, at most this many; inliers are counted on all");
