@@ -73,8 +73,14 @@ void check(const AppConfig& config);
 /// to its folder; with `base:` the named profile is loaded (and checked) first and this file's
 /// keys override it; with `part.profile:` that profile is loaded after the base and before this
 /// file. `part_profile`, when not empty, is loaded last, over everything (binpick locate --part).
+/// A `localize.bin.file` is then read (loadBinFile) into the taught bin's keys.
 /// Throws ConfigError naming the file, key and line.
 AppConfig loadAppConfig(const std::string& file, const std::string& part_profile = "");
+
+/// The taught bin of a file `binpick teach --empty-bin` wrote: its `bin:` section, the keys of
+/// BinModel (stages/bin.hpp), checked as a config section. Throws ConfigError naming the file
+/// and the key (localize.bin.<key>).
+BinModel loadBinFile(const std::string& file);
 
 /// What `binpick run` needs beyond a valid config: a part model, a mesh for the synthetic bin,
 /// a build with the Zivid SDK for a Zivid camera. Throws ConfigError naming the key.
