@@ -50,6 +50,7 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
         LocalizeConfig resolved = config;
         resolved.model.symmetry = "group";
         resolved.model.symmetry_group = keysFromSymmetry(found.group);
+        resolved.model.near_symmetry_group = keysFromSymmetry(found.near);
         if (warnings && !found.complete) warnings->push_back(path + ": " + found.note);
         Model m = prepareModel(s.points, s.normals, resolved, name);
         m.mesh = std::make_shared<const Mesh>(mesh);

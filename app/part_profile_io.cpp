@@ -52,6 +52,7 @@ PartProfile makePartProfile(const Mesh& mesh, const std::string& units, Localize
   const auto table = buildPpfModel(*sample.points, *sample.normals, p.measures.diameter_mm, first.ppf);
   p.settings = derivePartSettings(p.measures, p.symmetry.group, config, table->points->size(),
                                   &table->pairs);
+  config.model.near_symmetry_group = keysFromSymmetry(p.symmetry.near);
   return p;
 }
 
@@ -99,6 +100,13 @@ std::string partProfileYaml(const PartProfile& p) {
         << line(std::string("      flip: ") + (g.flip ? "true" : "false"),
                 "also the same turned over (a half turn about flip_axis)")
         << line("      flip_axis: " + vec(g.flip_axis), "perpendicular to axis");
+      const SymmetryGroup& n = p.symmetry.near;
+      o << "    near_symmetry_group:" << (n.trivial() ? "                      # none found\n" : "\n")
+        << line("      axis: " + vec(n.axis), "")
+        << line("      center: " + vec(n.center), "")
+        << line("      order: " + std::to_string(n.order), "")
+        << line(std::string("      flip: ") + (n.flip ? "true" : "false"), "")
+        << line("      flip_axis: " + vec(n.flip_axis), "");
     }
   }
   return o.str();

@@ -36,6 +36,7 @@ Model prepareModel(const CloudConstPtr& points, const NormalCloudConstPtr& norma
   Model m;
   m.name = std::move(name);
   m.symmetry = symmetryFromConfig(config.model);
+  m.near_symmetry = symmetryFromKeys(config.model.near_symmetry_group);
 
   // Dense surface with normals; non-finite points dropped.
   m.points = std::make_shared<Cloud>();
@@ -303,6 +304,12 @@ pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, cons
 std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d& a,
                                     const Eigen::Isometry3d& b) {
   return poseError(model.symmetry, a, b);
+}
+
+double rivalTurn(const Model& model, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  const double r = poseError(model.symmetry, a, b).second;
+  if (model.near_symmetry.trivial()) return r;
+  return std::min(r, poseError(model.near_symmetry, a, b).second);
 }
 
 }  // namespace binpick

@@ -24,6 +24,7 @@ struct ModelConfig {
   double verify_spacing_mm = 2.0;
   std::string symmetry = "none";
   SymmetryKeys symmetry_group;
+  SymmetryKeys near_symmetry_group;
   int views = 40;
   double view_cell_mm = 1.0;
   double polish_spacing_mm = 0.5;
@@ -44,6 +45,11 @@ void describe(V& v, ModelConfig& c) {
               "is prepared, stages/symmetry.hpp); \"group\" (as symmetry_group gives it, which "
               "binpick part writes)");
   BINPICK_SECTION(v, c, symmetry_group, "the symmetry group when symmetry is \"group\"");
+  BINPICK_SECTION(v, c, near_symmetry_group,
+                  "turns under which the part looks the same but for a small feature (a hole off "
+                  "centre; binpick part finds them): each accepted pose is tried turned by them "
+                  "too, and kept only when it explains the scene clearly better; order 1 and no "
+                  "flip: none");
   BINPICK_KEY(v, c, views, "", Range{0, 1000},
               "mesh models: SHOT computed on this many simulated views (0: whole surface)");
   BINPICK_KEY(v, c, view_cell_mm, "mm", Range{0.01, 100},
@@ -89,6 +95,7 @@ struct Model {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
   SymmetryGroup symmetry;            ///< the part's rotational symmetry (model frame)
+  SymmetryGroup near_symmetry;       ///< model.near_symmetry_group (trivial: none)
 };
 
 struct LocalizeConfig;
@@ -133,5 +140,9 @@ pcl::Indices visibleOnMesh(const Cloud& points, const NormalCloud& normals, cons
 /// Pose error modulo the model's symmetry (stages/symmetry.hpp poseError).
 std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d& a,
                                     const Eigen::Isometry3d& b);
+/// How far `b` is turned from `a` as a rival pose on the same part (rad): modulo the symmetry,
+/// and modulo the near symmetry too, whose twins the polish tells apart on their own feature
+/// (polish.cpp, near twins) rather than the ranking by score.
+double rivalTurn(const Model& model, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
 
 }  // namespace binpick

@@ -57,6 +57,10 @@ class Polish {
     timings.add("polish", std::chrono::duration<double, std::milli>(Clock::now() - p0).count());
     vetoByRivals();
     apply();
+    const auto t0 = Clock::now();
+    nearTwins(whole);
+    if (!model.near_symmetry.trivial())
+      timings.add("near_twins", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
 
  private:
@@ -107,7 +111,7 @@ class Polish {
       const auto rivals_a = [&](const Detection& a, const Detection& d) {
         return !d.verified && (d.refined || d.coarse_only) &&
                (d.T_cam_obj * model.centroid - a.T_cam_obj * model.centroid).norm() < merge &&
-               poseError(model, a.T_cam_obj, d.T_cam_obj).second > turned;
+               rivalTurn(model, a.T_cam_obj, d.T_cam_obj) > turned;
       };
       // Of each accepted detection (and each near miss: the polish can make a flipped pose pass
       // as well): the best refined rival by coverage, the best refined one by support at the
@@ -291,6 +295,72 @@ class Polish {
       std::stable_sort(accepted.begin(), accepted.end(),
                        [](const Detection& a, const Detection& b) { return a.score > b.score; });
     }
+  }
+
+  /// Near-symmetric twins (model.near_symmetry): a part symmetric but for a small feature (a
+  /// hole off centre) verifies nearly as well turned by a near symmetry, and only that feature
+  /// tells the two apart. Each accepted detection is polished and verified turned by each such
+  /// turn too; the pose that explains the scene best (supported minus violated points) stays,
+  /// and when the runner-up comes within 1 % of the judged points (at least 5) the part is
+  /// ambiguous: no pick rather than a turned one.
+  void nearTwins(const ScenePatch& whole) {
+    if (model.near_symmetry.trivial() || accepted.empty()) return;
+    const double same = deg2rad(1.0);
+    std::vector<Eigen::Isometry3d> turns;  // of the near group, not of the part's own
+    for (const auto& e : model.near_symmetry.elements(12)) {
+      const auto [t, r] = poseError(model, Eigen::Isometry3d::Identity(), e);
+      if (r > same || t > 0.1) turns.push_back(e);
+    }
+    if (turns.empty()) return;
+    std::vector<std::string> why(accepted.size());
+    tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t k) {
+      Detection& d = accepted[k];
+      const ScenePatch* patch = whole.cloud ? &whole : patch_of[static_cast<std::size_t>(d.cluster)];
+      if (!patch) return;
+      const Verification own = verifyHypothesis(model, d.T_cam_obj, scene.view, config.verify);
+      const auto net = [](const Verification& v) { return v.supported - v.violated; };
+      int best = net(own), second = -1 << 30;
+      std::optional<std::pair<IcpResult, Verification>> winner;
+      for (const auto& g : turns) {
+        auto icp = polishIcp(model, *patch, d.T_cam_obj * g, config.icp);
+        if (!icp.converged) continue;
+        const Verification ver = verifyHypothesis(model, icp.T, scene.view, config.verify);
+        if (poseError(model, icp.T, d.T_cam_obj).second < same) continue;  // slid back
+        const int n = net(ver);
+        if (n > best) {
+          second = best;
+          best = n;
+          if (ver.accepted) winner.emplace(std::move(icp), ver);
+          else winner.reset();
+        } else {
+          second = std::max(second, n);
+        }
+      }
+      const int margin = std::max(5, static_cast<int>(0.01 * own.judged));
+      if (best - second < margin) {
+        char b[160];
+        std::snprintf(b, sizeof b,
+                      "ambiguous: turned by a near symmetry it explains the scene as well (%d "
+                      "against %d supported minus violated points)",
+                      second, best);
+        why[k] = b;
+      } else if (winner) {
+        winner->first.T_icp = winner->first.T * d.T_init.inverse();  // eq. 18
+        setRefined(d, winner->first, winner->second);
+      } else if (best != net(own)) {
+        why[k] = "ambiguous: turned by a near symmetry it explains the scene better, but fails "
+                 "verification there";
+      }
+    });
+    for (std::size_t i = accepted.size(); i-- > 0;) {
+      if (why[i].empty()) continue;
+      accepted[i].accepted = false;
+      accepted[i].reason = why[i];
+      rejected.push_back(accepted[i]);
+      accepted.erase(accepted.begin() + static_cast<std::ptrdiff_t>(i));
+    }
+    std::stable_sort(accepted.begin(), accepted.end(),
+                     [](const Detection& a, const Detection& b) { return a.score > b.score; });
   }
 
   const PreparedScene& scene;

@@ -27,7 +27,7 @@ void rankDetections(std::vector<Detection>& accepted, std::vector<Detection>& re
     if (same >= 0) {
       const auto& best = kept[static_cast<std::size_t>(same)];
       if (d.score >= config.ambiguity_ratio * best.score &&
-          poseError(model, best.T_cam_obj, d.T_cam_obj).second > deg2rad(config.ambiguity_deg))
+          rivalTurn(model, best.T_cam_obj, d.T_cam_obj) > deg2rad(config.ambiguity_deg))
         ambiguous[static_cast<std::size_t>(same)] = true;
       d.accepted = false;
       d.reason = "duplicate of a better detection";

@@ -188,7 +188,6 @@ class Tester {
     tol_ = config.tolerance_mm > 0 ? config.tolerance_mm : std::max(0.1, 0.002 * diameter);
     const double spacing = std::sqrt(meshArea(mesh) / config.reference_points);
     reach2_ = std::pow(2 * spacing + tol_, 2);
-    max_miss_ = config.max_miss_fraction;
   }
   double tolerance() const { return tol_; }
 
@@ -221,10 +220,10 @@ class Tester {
     }
     return static_cast<double>(missed) / static_cast<double>(std::max<std::size_t>(1, total));
   }
-  bool holds(const Eigen::Isometry3d& g, double* dev = nullptr) const {
+  bool holds(const Eigen::Isometry3d& g, double max_miss, double* dev = nullptr) const {
     // A quick look at a tenth of the sample first: most candidates fail by far.
-    if (miss(g, 10) > 10 * max_miss_ + 0.02) return false;
-    return miss(g, 1, dev) <= max_miss_;
+    if (miss(g, 10) > 10 * max_miss + 0.02) return false;
+    return miss(g, 1, dev) <= max_miss;
   }
 
  private:
@@ -232,33 +231,45 @@ class Tester {
   NormalCloudPtr ref_normals_;
   PointIndex index_;
   std::vector<Eigen::Vector3d> points_, normals_;
-  double tol_ = 0.1, reach2_ = 1, max_miss_ = 0.005;
+  double tol_ = 0.1, reach2_ = 1;
 };
 
 }  // namespace
 
-SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config) {
-  if (mesh.triangles.empty()) throw std::invalid_argument("the mesh has no triangles");
-  const auto [c, C] = surfaceMoments(mesh);
-  const Eigen::AlignedBox3f box = meshBounds(mesh);
-  const double diameter = static_cast<double>((box.max() - box.min()).norm());
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
-  const Eigen::Vector3d lam = es.eigenvalues();  // ascending
-  const Eigen::Matrix3d E = es.eigenvectors();
-  const double scale = std::max(lam(2), 1e-12);
-  const bool eq01 = (lam(1) - lam(0)) / scale < config.equal_moments;
-  const bool eq12 = (lam(2) - lam(1)) / scale < config.equal_moments;
+namespace {
 
-  const Tester tester(mesh, config, diameter);
+/// The principal axes and moments of a mesh's surface.
+struct SymmetryGeometry {
+  SymmetryGeometry(const Mesh& mesh, const SymmetrySearchConfig& config) {
+    const auto mc = surfaceMoments(mesh);
+    c = mc.first;
+    const Eigen::AlignedBox3f box = meshBounds(mesh);
+    diameter = static_cast<double>((box.max() - box.min()).norm());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(mc.second);
+    lam = es.eigenvalues();  // ascending
+    E = es.eigenvectors();
+    const double scale = std::max(lam(2), 1e-12);
+    eq01 = (lam(1) - lam(0)) / scale < config.equal_moments;
+    eq12 = (lam(2) - lam(1)) / scale < config.equal_moments;
+  }
+  Eigen::Vector3d c, lam;
+  Eigen::Matrix3d E;
+  double diameter = 0;
+  bool eq01 = false, eq12 = false;
+};
+
+/// The group of the candidate turns that hold with at most `max_miss` of the sample missing.
+SymmetryFound searchGroup(const SymmetryGeometry& geo, const Tester& tester,
+                          const SymmetrySearchConfig& config, double max_miss) {
+  const Eigen::Vector3d& c = geo.c;
+  const Eigen::Matrix3d& E = geo.E;
+  const bool eq01 = geo.eq01, eq12 = geo.eq12;
   SymmetryFound found;
   found.group.center = c;
-  std::ostringstream note;
-  note << "principal moments " << std::sqrt(lam(0)) << ", " << std::sqrt(lam(1)) << ", "
-       << std::sqrt(lam(2)) << " mm (rms); tolerance " << tester.tolerance() << " mm; ";
   double worst = 0;
   auto holds = [&](const Eigen::Isometry3d& g) {
     double dev = 0;
-    const bool ok = tester.holds(g, &dev);
+    const bool ok = tester.holds(g, max_miss, &dev);
     if (ok) worst = std::max(worst, dev);
     return ok;
   };
@@ -298,7 +309,7 @@ SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config)
       const int steps = 180;
       for (int s = 0; s < steps; ++s) {
         const double phi = range * s / steps;
-        const double m = tester.miss(turnAbout(c, across(phi), kPi), 10);
+        const double m = tester.miss(turnAbout(c, across(phi), kPi), 10);  // NOLINT
         if (m < best_miss) best_miss = m, best_phi = phi;
       }
       const double step = range / steps;
@@ -318,8 +329,8 @@ SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config)
     // eigensolver's three are tried, and the search says it is incomplete.
     if (eq01 && eq12) {
       found.complete = false;
-      note << "all three principal moments equal: only three axes tested, set "
-              "model.symmetry_group by hand; ";
+      found.note = "all three principal moments equal: only three axes tested, set "
+                   "model.symmetry_group by hand; ";
     }
     std::vector<int> two_fold;
     for (int k = 2; k >= 0; --k)
@@ -350,7 +361,27 @@ SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config)
   found.group.axis = canon(found.group.axis);
   found.group.flip_axis = canon(found.group.flip_axis);
   found.deviation_mm = worst;
-  note << "found " << found.group.name();
+  return found;
+}
+
+}  // namespace
+
+SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config) {
+  if (mesh.triangles.empty()) throw std::invalid_argument("the mesh has no triangles");
+  const SymmetryGeometry geo(mesh, config);
+  const Tester tester(mesh, config, geo.diameter);
+  SymmetryFound found = searchGroup(geo, tester, config, config.max_miss_fraction);
+  // The near symmetry: the same search with near_miss_fraction; kept when it finds more.
+  const SymmetryFound near = searchGroup(geo, tester, config, config.near_miss_fraction);
+  const auto count = [](const SymmetryGroup& g) {
+    return g.continuous() ? 1000000 : g.order * (g.flip ? 2 : 1);
+  };
+  if (count(near.group) > count(found.group)) found.near = near.group;
+  std::ostringstream note;
+  note << "principal moments " << std::sqrt(geo.lam(0)) << ", " << std::sqrt(geo.lam(1)) << ", "
+       << std::sqrt(geo.lam(2)) << " mm (rms); tolerance " << tester.tolerance() << " mm; "
+       << found.note << "found " << found.group.name();
+  if (!found.near.trivial()) note << ", nearly " << found.near.name();
   found.note = note.str();
   return found;
 }

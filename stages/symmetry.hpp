@@ -105,6 +105,9 @@ struct SymmetrySearchConfig {
   /// At most this fraction of the mapped sample may miss: a feature smaller than this (a hole
   /// off centre, a notch) breaks the symmetry; one below it is not seen by a camera either.
   double max_miss_fraction = 0.005;
+  /// A turn that holds with at most this fraction missing is a near symmetry (a plate whose one
+  /// hole is off centre): the localization tries each detection turned by it as well.
+  double near_miss_fraction = 0.05;
   int max_order = 72;             ///< n-fold tested up to this n
   int test_points = 3000;         ///< points mapped per candidate
   int reference_points = 150000;  ///< points of the surface they are looked up in
@@ -115,6 +118,9 @@ struct SymmetrySearchConfig {
 
 struct SymmetryFound {
   SymmetryGroup group;
+  /// A larger group that holds but for a small feature (near_miss_fraction), trivial when none:
+  /// its turns beyond `group` are the poses a camera can mistake the part for.
+  SymmetryGroup near;
   double deviation_mm = 0;   ///< the worst candidate kept: 99th percentile of its misses
   bool complete = true;      ///< false: all three principal moments equal (see note)
   std::string note;          ///< how it was found, for the profile's comment
