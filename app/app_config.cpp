@@ -1,8 +1,9 @@
 #include "app/app_config.hpp"
 
-#include "app/model_io.hpp"
-
 #include <filesystem>
+
+#include "app/model_io.hpp"
+#include "robot_link/secret_file.hpp"
 
 namespace binpick {
 
@@ -26,6 +27,9 @@ void checkRunnable(const AppConfig& c) {
         "config key 'part.model': binpick run renders the part for a synthetic bin "
         "(camera.kind: synthetic), so it needs a mesh (STL, PLY with faces), got '" +
         c.part.model + "'");
+  // the secret is read when the link starts; a file that would be refused then is refused here
+  if (c.robot.link.kind == "motoplus")
+    (void)readSecretFile(c.robot.link.motoplus.secret_file, "robot.motoplus.secret_file");
 #if !BINPICK_HAVE_ZIVID
   if (c.camera.kind == "zivid")
     throw ConfigError(

@@ -71,7 +71,8 @@ void check(const AppConfig& config);
 AppConfig loadAppConfig(const std::string& file);
 
 /// What `binpick run` needs beyond a valid config: a part model, a mesh for the synthetic bin,
-/// a build with the Zivid SDK for a Zivid camera. Throws ConfigError naming the key.
+/// a build with the Zivid SDK for a Zivid camera, a usable secret file for a motoplus robot
+/// (robot_link/secret_file.hpp). Throws ConfigError naming the key.
 void checkRunnable(const AppConfig& config);
 
 /// loadAppConfig and checkRunnable: what `binpick run` loads and `binpick config --check` tests,

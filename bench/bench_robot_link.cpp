@@ -5,11 +5,16 @@
 //  - an HSES P-variable write (0x7F, service 0x02) through HsesClient: request -> answer.
 // Median and p99 are reported as counters (microseconds).
 #include <benchmark/benchmark.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
+#include <cstring>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -46,6 +51,16 @@ struct Controller {
     cfg.port = 0;
     cfg.bindAddr = 0x7F000001UL;
     cfg.verbose = 0;
+    // the shared secret of the HELLO challenge, for both sides
+    static constexpr const char* kSecret = "bench-secret-0123456789";
+    char err[128];
+    bpConfigSetSecret(&cfg, kSecret, static_cast<int>(std::strlen(kSecret)), err, sizeof(err));
+    secret_file = "/tmp/binpick_bench_secret_" + std::to_string(getpid());
+    if (FILE* f = std::fopen(secret_file.c_str(), "w")) {
+      std::fputs(kSecret, f);
+      std::fclose(f);
+    }
+    chmod(secret_file.c_str(), 0600);
     g_bpConfig = cfg;
     mpUsrRoot(0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
     for (int k = 0; k < 400 && (port = mpHostLastBoundPort()) == 0; ++k)
@@ -56,8 +71,10 @@ struct Controller {
     hses.stop();
     bpServerRequestStop();
     mpHostJoinTasks();
+    std::remove(secret_file.c_str());
   }
   int port = 0;
+  std::string secret_file;
   binpick::sim::HsesServer hses;
 };
 
@@ -65,6 +82,7 @@ void BM_LinePickToAck(benchmark::State& state) {
   Controller ctl;
   binpick::RobotLinkConfig cfg;
   cfg.port = ctl.port;
+  cfg.motoplus.secret_file = ctl.secret_file;
   binpick::MotoPlusLink link(cfg);
   std::mutex mu;
   std::condition_variable cv;

@@ -43,6 +43,10 @@ endif()
 install(TARGETS binpick binpick-controller-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         COMPONENT runtime)
 
+# The simulator's demo secret of cell_motoplus.yaml, private to its owner as the link requires.
+install(FILES ${PROJECT_SOURCE_DIR}/config/sim.secret DESTINATION ${BINPICK_INSTALL_SHAREDIR}/config
+        PERMISSIONS OWNER_READ OWNER_WRITE COMPONENT runtime)
+
 # The profiles refer to the model next to the sources (../tests/data/...); the installed copies
 # refer to the installed data (../data/...). An installed binary finds both from its own
 # location (configPath/dataPath in app/app_config.cpp).

@@ -4,13 +4,13 @@
 find_package(Threads REQUIRED)
 
 set(BINPICK_MP_APP_SOURCES
-  src/bp_config.c src/bp_debug.c src/bp_parser.c src/bp_pose.c src/bp_io.c src/bp_session.c
+  src/bp_config.c src/bp_debug.c src/bp_hmac.c src/bp_parser.c src/bp_pose.c src/bp_io.c src/bp_session.c
   src/bp_server.c src/mpMain.c)
 
 # The application sources must build with the MotoPlus SDK's old compiler: prove C89 here.
 set_source_files_properties(${BINPICK_MP_APP_SOURCES} PROPERTIES
   COMPILE_OPTIONS "-std=c89;-pedantic-errors;-Wdeclaration-after-statement;-Werror=declaration-after-statement"
-  COMPILE_DEFINITIONS "_DEFAULT_SOURCE")
+  COMPILE_DEFINITIONS "_DEFAULT_SOURCE;BP_HOST")
 set_source_files_properties(host/mp_host.c PROPERTIES COMPILE_OPTIONS "-std=gnu99")
 
 add_library(binpick_motoplus_host STATIC ${BINPICK_MP_APP_SOURCES} host/mp_host.c)

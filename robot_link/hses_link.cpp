@@ -325,6 +325,10 @@ struct HsesLink::Impl {
         t.failed = true;
         out.push_back({RobotEventKind::Failed, id, "unreachable"});
         break;
+      case 6:  // the job's own workspace check (BINPICK.JBI, D020..D025)
+        t.failed = true;
+        out.push_back({RobotEventKind::Failed, id, "workspace"});
+        break;
       default:
         t.failed = true;
         out.push_back({RobotEventKind::Failed, id, "job_event_" + std::to_string(code)});

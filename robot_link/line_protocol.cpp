@@ -1,5 +1,8 @@
 #include "robot_link/line_protocol.hpp"
 
+#include <openssl/evp.h>
+#include <openssl/hmac.h>
+
 #include <charconv>
 #include <cmath>
 #include <vector>
@@ -112,15 +115,45 @@ std::string formatPick(std::uint64_t seq, const Eigen::Isometry3d& T, double app
   return out;
 }
 
-std::string formatHello(std::uint64_t seq, std::string_view session) {
+std::string formatHello(std::uint64_t seq, std::string_view session, std::string_view mac) {
   std::string out = "HELLO ";
   appendUint(out, seq);
-  out.append(" 1");
-  if (!session.empty()) {
-    out.push_back(' ');
-    out.append(session);
-  }
+  out.push_back(' ');
+  appendUint(out, kProtocolVersion);
+  out.push_back(' ');
+  out.append(session);
+  out.push_back(' ');
+  out.append(mac);
   out.push_back('\n');
+  return out;
+}
+
+std::string formatJournal(std::uint64_t seq, std::uint64_t pick_seq) {
+  std::string out = "JOURNAL ";
+  appendUint(out, seq);
+  out.push_back(' ');
+  appendUint(out, pick_seq);
+  out.push_back('\n');
+  return out;
+}
+
+std::string helloMac(std::string_view secret, std::string_view nonce, std::string_view session,
+                     int version) {
+  std::string msg;
+  msg.append(nonce).push_back(' ');
+  msg.append(session).push_back(' ');
+  msg.append(std::to_string(version));
+  unsigned char mac[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  if (HMAC(EVP_sha256(), secret.data(), static_cast<int>(secret.size()),
+           reinterpret_cast<const unsigned char*>(msg.data()), msg.size(), mac, &len) == nullptr)
+    return "";
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (unsigned int k = 0; k < len; ++k) {
+    out.push_back(kHex[mac[k] >> 4]);
+    out.push_back(kHex[mac[k] & 15]);
+  }
   return out;
 }
 
@@ -191,6 +224,21 @@ std::optional<ControllerMsg> parseControllerLine(std::string_view line) {
         !parseField(t[3], "active=", m.active) || !parseField(t[4], "queued=", m.queued))
       return std::nullopt;
     m.type = MsgType::Status;
+  } else if (kw == "CHALLENGE") {
+    // CHALLENGE 0 <32 hex digits>
+    if (n != 3 || m.seq != 0 || t[2].size() != 32) return std::nullopt;
+    for (char c : t[2])
+      if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return std::nullopt;
+    m.type = MsgType::Challenge;
+    m.text = std::string(t[2]);
+  } else if (kw == "JOURNAL") {
+    // JOURNAL seq pick_seq fate [reason]
+    if (n < 4 || n > 5 || !parseSeq(t[2], m.pick_seq, false) || !isReason(t[3]))
+      return std::nullopt;
+    if (n == 5 && !isReason(t[4])) return std::nullopt;
+    m.type = MsgType::Journal;
+    m.text = std::string(t[3]);
+    if (n == 5) m.reason = std::string(t[4]);
   } else if (kw == "POSE") {
     if (n != 15 || t[2] != "P500") return std::nullopt;
     for (int k = 0; k < 12; ++k)

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "robot_link/line_protocol.hpp"
+#include "robot_link/secret_file.hpp"
 
 namespace binpick {
 
@@ -55,7 +56,8 @@ struct MotoPlusLink::Impl {
     std::string line;
     St st = St::Queued;
     bool failed = false;
-    bool verify = false;  // accepted before a reconnect: ask STATUS whether it still exists
+    bool verify = false;  // accepted before a reconnect: ask the journal what became of it
+    bool picked = false, cleared = false;
     int sends = 0;
     Clock::time_point next_send{}, sent_at{}, busy_since{};
     bool busy = false;
@@ -66,6 +68,7 @@ struct MotoPlusLink::Impl {
   MotoPlusLinkConfig mc;
   int port = 11000;
   std::string session_token;
+  std::string secret;  ///< never logged, never sent
 
   mutable std::mutex mu;
   std::map<std::uint64_t, Item> items;  // by id: ids increase, so this is submit order
@@ -84,13 +87,15 @@ struct MotoPlusLink::Impl {
   bool discarding = false;
   bool hello_done = false;
   bool reported_down = false;
-  std::uint64_t ctl_seq = 0, hello_seq = 0, status_seq = 0;
+  std::uint64_t ctl_seq = 0, hello_seq = 0;
+  std::map<std::uint64_t, std::uint64_t> journal_asks;  // JOURNAL seq -> pick id
   int backoff_ms = 0;
   Clock::time_point next_connect{}, hello_deadline{}, last_rx{}, last_tx{};
 
   Impl(MotoPlusLink& link, const RobotLinkConfig& c) : owner(link), cfg(c), mc(c.motoplus) {
     port = cfg.port > 0 ? cfg.port : 11000;
     session_token = line::validSession(mc.session) ? mc.session : makeSession();
+    secret = readSecretFile(mc.secret_file, "robot.motoplus.secret_file");
     backoff_ms = std::max(1, mc.reconnect_min_ms);
     wake_fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     thread = std::thread([this] { run(); });
@@ -217,10 +222,9 @@ struct MotoPlusLink::Impl {
     hello_done = false;
     hello_deadline = now + milliseconds(mc.connect_timeout_ms);
     last_rx = now;
-    hello_seq = nextCtl();
-    status_seq = 0;
-    queueTx(line::formatHello(hello_seq, session_token), now);
-    state = "connected, waiting for HELLO";
+    hello_seq = 0;  // HELLO goes out with the answer to the controller's CHALLENGE
+    journal_asks.clear();
+    state = "connected, waiting for CHALLENGE";
   }
 
   // mu held.
@@ -264,46 +268,61 @@ struct MotoPlusLink::Impl {
     switch (m->type) {
       case MsgType::Hello:
         if (m->version != line::kProtocolVersion) {
-          closeConn("controller speaks protocol version " + std::to_string(m->version), now, out);
+          closeConn("controller speaks protocol version " + std::to_string(m->version) +
+                        ", this PC " + std::to_string(line::kProtocolVersion),
+                    now, out);
           return;
         }
-        if (m->seq == hello_seq && !hello_done) {
+        if (hello_seq != 0 && m->seq == hello_seq && !hello_done) {
           hello_done = true;
           is_ready = true;
           reported_down = false;
           ++st.connects;
           backoff_ms = std::max(1, mc.reconnect_min_ms);
           state = "ready";
-          bool any = false;
+          // Ask the journal for every pick accepted before the reconnect (its events may have
+          // been lost with the old connection); the queued events arrive before the answers.
           for (auto& [id, it] : items)
-            if (it.st == St::Accepted) any = it.verify = true;
-          if (any) {
-            status_seq = nextCtl();
-            queueTx(line::formatStatus(status_seq), now);
-          }
+            if (it.st == St::Accepted) {
+              it.verify = true;
+              const std::uint64_t q = nextCtl();
+              journal_asks[q] = id;
+              queueTx(line::formatJournal(q, id), now);
+            }
         }
+        return;
+      case MsgType::Challenge:
+        if (hello_seq == 0 && !hello_done) {
+          hello_seq = nextCtl();
+          queueTx(line::formatHello(hello_seq, session_token,
+                                    line::helloMac(secret, m->text, session_token)),
+                  now);
+          state = "connected, waiting for HELLO";
+        }
+        return;
+      case MsgType::Journal:
+        onJournal(*m, out);
         return;
       case MsgType::Heartbeat:
       case MsgType::Pose:
-        return;
       case MsgType::Status:
-        if (m->seq != 0 && m->seq == status_seq) {
-          status_seq = 0;
-          for (auto it = items.begin(); it != items.end();) {
-            auto cur = it++;
-            Item& item = cur->second;
-            if (item.st != St::Accepted || !item.verify) continue;
-            item.verify = false;
-            if (cur->first != m->pending && cur->first != m->active) {
-              out.push_back({RobotEventKind::Failed, cur->first, "lost_in_controller_restart"});
-              finish(cur);
-            }
-          }
-        }
         return;
       default:
         break;
     }
+    if (m->type == MsgType::Nak && m->seq == 0 && m->text == "in_use") {
+      closeConn("controller serves another PC (NAK 0 in_use)", now, out);
+      return;
+    }
+    if (m->type == MsgType::Nak && hello_seq != 0 && m->seq == hello_seq) {
+      closeConn(m->text == "auth"
+                    ? "controller refused the HELLO (NAK auth): robot.motoplus.secret_file must "
+                      "hold the controller's secret"
+                    : "controller refused the HELLO (NAK " + m->text + ")",
+                now, out);
+      return;
+    }
+    if (m->type == MsgType::Nak && journal_asks.erase(m->seq) > 0) return;
     if (m->seq == 0) {  // NAK 0 (a line of ours it could not read) or a thesis-mode event
       ++st.unknown_seq;
       if (m->type == MsgType::Nak) last_error = "NAK 0 " + m->text;
@@ -351,13 +370,14 @@ struct MotoPlusLink::Impl {
           item.st = St::Accepted;
           out.push_back({RobotEventKind::Accepted, id, ""});
         }
-        item.verify = false;
         if (m->type == MsgType::Picked) {
+          item.picked = true;
           out.push_back({RobotEventKind::Picked, id, ""});
         } else if (m->type == MsgType::Failed) {
           item.failed = true;
           out.push_back({RobotEventKind::Failed, id, m->text});
         } else if (m->type == MsgType::Clear) {
+          item.cleared = true;
           out.push_back({RobotEventKind::Clear, id, ""});
           for (auto& [oid, o] : items)  // the slot frees up: retry a busy pose now
             if (o.st == St::Queued && o.busy) o.next_send = now;
@@ -371,6 +391,52 @@ struct MotoPlusLink::Impl {
       default:
         return;
     }
+  }
+
+  /// The journal's word on a pick accepted before a reconnect: count it as what it was.
+  void onJournal(const line::ControllerMsg& m, std::vector<RobotEvent>& out) {
+    const auto ask = journal_asks.find(m.seq);
+    if (ask == journal_asks.end() || ask->second != m.pick_seq) {
+      ++st.unknown_seq;
+      return;
+    }
+    journal_asks.erase(ask);
+    const auto it = items.find(m.pick_seq);
+    if (it == items.end()) return;  // its events came first and finished it
+    Item& item = it->second;
+    const std::uint64_t id = it->first;
+    if (item.st != St::Accepted || !item.verify) return;
+    item.verify = false;
+    ++st.journal_answers;
+    if (m.text == "placed") {
+      if (!item.picked) out.push_back({RobotEventKind::Picked, id, ""});
+      if (!item.cleared) out.push_back({RobotEventKind::Clear, id, ""});
+      out.push_back({RobotEventKind::Placed, id, ""});
+      finish(it);
+    } else if (m.text == "failed") {
+      if (!item.failed) out.push_back({RobotEventKind::Failed, id, m.reason});
+      if (!item.cleared) out.push_back({RobotEventKind::Clear, id, ""});
+      finish(it);
+    } else if (m.text == "failing") {  // its CLEAR follows as a live event and finishes it
+      if (!item.failed) {
+        item.failed = true;
+        out.push_back({RobotEventKind::Failed, id, m.reason});
+      }
+      if (item.cleared) finish(it);
+    } else if (m.text == "picked") {  // its Picked was lost: the hooks still see the part held
+      if (!item.picked) {
+        item.picked = true;
+        out.push_back({RobotEventKind::Picked, id, ""});
+      }
+    } else if (m.text == "refused") {
+      out.push_back({RobotEventKind::Rejected, id, m.reason});
+      finish(it);
+    } else if (m.text == "unknown") {
+      // Not in the controller's journal: it restarted and lost its RAM (PROTOCOL.md section 6).
+      if (!item.failed) out.push_back({RobotEventKind::Failed, id, "lost_in_controller_restart"});
+      finish(it);
+    }
+    // waiting, running: still under way; its events follow
   }
 
   void onBytes(const char* data, std::size_t n, Clock::time_point now,

@@ -50,6 +50,7 @@ struct MotoPlusLinkConfig {
   int busy_retry_ms = 200;
   int busy_timeout_ms = 30000;
   std::string session;
+  std::string secret_file;
 };
 
 /// Ranges: periods from 1 ms (the link's event loop) and timeouts up to 10 min (1 h for a busy
@@ -59,7 +60,8 @@ void describe(V& v, MotoPlusLinkConfig& c) {
   BINPICK_KEY(v, c, connect_timeout_ms, "ms", Range{10, 600000},
               "TCP connect and HELLO answer timeout");
   BINPICK_KEY(v, c, heartbeat_ms, "ms", Range{10, 60000},
-              "PC heartbeat period when it has nothing to send");
+              "PC heartbeat period when it has nothing to send (below the controller's "
+              "pc_timeout_ms, 5000 by default, which drops a silent PC)");
   BINPICK_KEY(v, c, heartbeat_timeout_ms, "ms", Range{10, 600000},
               "controller silent this long: drop the connection and reconnect");
   BINPICK_KEY(v, c, answer_timeout_ms, "ms", Range{10, 600000},
@@ -74,6 +76,10 @@ void describe(V& v, MotoPlusLinkConfig& c) {
   BINPICK_KEY(v, c, session, "", Any{},
               "HELLO session token (1-16 of A-Z a-z 0-9 _ - .); empty = generated from the start "
               "time");
+  // Optional here: only kind motoplus needs it (check(RobotLinkConfig)).
+  BINPICK_KEY(v, c, secret_file, "", Path{Path::File, Path::Optional},
+              "file holding the shared secret of the HELLO challenge (16-128 bytes, mode 0600; "
+              "the same as the controller's)");
 }
 inline void check(const MotoPlusLinkConfig& c) {
   checkNotAbove(c.reconnect_min_ms, c.reconnect_max_ms, "reconnect_min_ms", "reconnect_max_ms");
@@ -171,6 +177,10 @@ void describe(V& v, RobotLinkConfig& c) {
 /// the PC refuse every pick.
 inline void check(const RobotLinkConfig& c) {
   check(c.limits);
+  if (c.kind == "motoplus" && c.motoplus.secret_file.empty())
+    throw KeyError("motoplus.secret_file",
+                   "empty; the controller signs a PC in with this shared secret (PROTOCOL.md "
+                   "section 3)");
   if (c.approach_mm >= 0)
     checkNotAbove(c.approach_mm, c.limits.max_approach_mm, "approach_mm", "max_approach_mm");
 }

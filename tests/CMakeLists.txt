@@ -47,6 +47,10 @@ foreach(name ${BINPICK_MP_TESTS})
   binpick_test(${name} SOURCES motoplus/${name}.cpp LINK binpick_controller_sim_core PREFIX "motoplus."
     TIMEOUT 120)
 endforeach()
+# The controller's HMAC against OpenSSL's, and the PC's HELLO answer.
+binpick_test(test_motoplus_hmac SOURCES motoplus/test_motoplus_hmac.cpp
+  LINK binpick_controller_sim_core binpick_robot_link OpenSSL::Crypto PREFIX "motoplus." TIMEOUT 120)
+list(APPEND BINPICK_MP_TESTS test_motoplus_hmac)
 add_custom_target(binpick_motoplus_tests DEPENDS ${BINPICK_MP_TESTS} binpick-controller-sim)
 
 # The PC side of the robot link against the controller application.

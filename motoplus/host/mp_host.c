@@ -487,6 +487,7 @@ LONG mpPutUserVars(MP_USR_VAR_INFO *info)
 HOST_GETSET(B, g_b, MP_HOST_NUM_B, int)
 HOST_GETSET(I, g_i, MP_HOST_NUM_I, int)
 HOST_GETSET(R, g_r, MP_HOST_NUM_R, float)
+HOST_GETSET(D, g_d, MP_HOST_NUM_D, long)
 
 int mpHostGetP(int n, MP_P_VAR_BUFF *p)
 {

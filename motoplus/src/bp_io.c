@@ -168,6 +168,10 @@ static void forwardEvent(BP_HANDSHAKE *h, int code, BP_EMIT_FN emit, void *ctx)
     case BP_EV_FAIL_REACH:
         sprintf(line, "FAILED %ld unreachable\n", seq);
         break;
+    case BP_EV_FAIL_WORKSPACE:
+        sprintf(line, "FAILED %ld workspace\n", seq);
+        bpAlarm(BP_ALM_WORKSPACE, "BINPICK P506 outside workspace", 1);
+        break;
     default:
         sprintf(line, "FAILED %ld job_event_%d\n", seq, code);
         break;

@@ -163,6 +163,8 @@ const char *bpReasonText(int reason)
     case BP_E_BUSY: return "busy";
     case BP_E_VERSION: return "version";
     case BP_E_REG_READ: return "reg_read";
+    case BP_E_AUTH: return "auth";
+    case BP_E_IN_USE: return "in_use";
     default: return "internal";
     }
 }
@@ -300,12 +302,12 @@ int bpParseLine(const char *line, int len, BP_MSG *msg)
     if (tokEquals(&tok[0], "HELLO")) {
         long version = 0;
         msg->type = BP_MSG_HELLO;
-        if (msg->seq < 1 || ntok < 3 || ntok > 4)
+        if (msg->seq < 1 || ntok < 3 || ntok > 5)
             return BP_E_PARSE;
         if (tok[2].n > 4 || bpParseSeq(tok[2].p, tok[2].n, &version) != BP_OK)
             return BP_E_PARSE;
         msg->version = (int)version;
-        if (ntok == 4) {
+        if (ntok >= 4) {
             if (tok[3].n > BP_MAX_SESSION)
                 return BP_E_PARSE;
             for (k = 0; k < tok[3].n; ++k) {
@@ -315,6 +317,24 @@ int bpParseLine(const char *line, int len, BP_MSG *msg)
             memcpy(msg->session, tok[3].p, (size_t)tok[3].n);
             msg->session[tok[3].n] = '\0';
         }
+        if (ntok == 5) {
+            if (tok[4].n != BP_MAC_HEX)
+                return BP_E_PARSE;
+            for (k = 0; k < tok[4].n; ++k) {
+                char c = tok[4].p[k];
+                if (!(isDigit(c) || (c >= 'a' && c <= 'f')))
+                    return BP_E_PARSE;
+            }
+            memcpy(msg->mac, tok[4].p, (size_t)BP_MAC_HEX);
+            msg->mac[BP_MAC_HEX] = '\0';
+        }
+        return BP_OK;
+    }
+    if (tokEquals(&tok[0], "JOURNAL")) {
+        msg->type = BP_MSG_JOURNAL;
+        if (msg->seq < 1 || ntok != 3 || bpParseSeq(tok[2].p, tok[2].n, &msg->target) != BP_OK ||
+            msg->target < 1)
+            return BP_E_PARSE;
         return BP_OK;
     }
     if (tokEquals(&tok[0], "STATUS") || tokEquals(&tok[0], "HEARTBEAT")) {

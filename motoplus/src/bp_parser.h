@@ -14,6 +14,7 @@
 #define BP_MSG_THESIS 3 /**< bare 12 comma-separated numbers -> P501 */
 #define BP_MSG_STATUS 4
 #define BP_MSG_HEARTBEAT 5
+#define BP_MSG_JOURNAL 6 /**< JOURNAL seq pickseq: the fate of one PICK of this session */
 
 /** Reasons; the text of each is what NAK carries (bpReasonText). */
 #define BP_OK 0
@@ -26,8 +27,11 @@
 #define BP_E_BUSY 7
 #define BP_E_VERSION 8
 #define BP_E_REG_READ 9 /**< signal 10035: an R register (R000..R011) could not be read */
+#define BP_E_AUTH 10    /**< not signed in (no valid HELLO), or a HELLO whose answer is wrong */
+#define BP_E_IN_USE 11  /**< another PC holds the connection: this one is closed */
 
 #define BP_MAX_SESSION 16
+#define BP_MAC_HEX 64 /**< HELLO's answer: hex HMAC-SHA256, lower case */
 #define BP_MAX_SEQ 999999999L
 
 typedef struct {
@@ -38,6 +42,8 @@ typedef struct {
     double approach;   /**< mm */
     int version;       /**< HELLO */
     char session[BP_MAX_SESSION + 1]; /**< HELLO, "" when absent */
+    char mac[BP_MAC_HEX + 1];          /**< HELLO, "" when absent */
+    long target;                       /**< JOURNAL: the PICK's seq */
 } BP_MSG;
 
 /**

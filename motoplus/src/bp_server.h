@@ -1,6 +1,7 @@
 /**
- * bp_server.h - the TCP connection server: one PC at a time (a new connection replaces the old
- * one, so a PC that restarted without closing is not locked out), partial lines assembled,
+ * bp_server.h - the TCP connection server: one PC at a time (the served connection keeps the
+ * controller until it closes or falls silent for pcTimeoutMs; another connection gets
+ * `NAK 0 in_use` and is closed), events only to a signed-in connection, partial lines assembled,
  * lines over BP_MAX_LINE discarded up to their LF, close on mpRecv <= 0, and the job handshake
  * polled between socket events so events flow even with no PC connected.
  */

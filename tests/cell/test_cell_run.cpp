@@ -132,6 +132,7 @@ void pickSmallBinThrough(const RobotLinkConfig& link, binpick::testing::SimProce
   EXPECT_TRUE(cell.stop(kWait, 2 * kWait));
   const auto st = cell.status();
   EXPECT_EQ(st.metrics.picks, 3u);
+  EXPECT_EQ(st.metrics.failures, 0u);
   EXPECT_EQ(camera.partsLeft(), 0u);
   for (int t : camera.takenCounts()) EXPECT_EQ(t, 1);
   robot->stop();
@@ -149,7 +150,69 @@ TEST(CellRun, MotoPlusLinkAgainstTheControllerSimulator) {
   c.motoplus.connect_timeout_ms = 300;
   c.motoplus.heartbeat_ms = 100;
   c.motoplus.busy_retry_ms = 30;
+  c.motoplus.secret_file = binpick::testing::testSecretFile();
   pickSmallBinThrough(c, sim);
+}
+
+// One client reconnecting every few ms is refused by the controller (NAK 0 in_use) and the cell
+// picks on: never in robot_error, no pick lost.
+TEST(CellRun, IntruderReconnectingInALoopDoesNotDisturbTheCell) {
+  binpick::testing::SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  RobotLinkConfig c;
+  c.kind = "motoplus";
+  c.port = sim.port();
+  c.motoplus.connect_timeout_ms = 300;
+  c.motoplus.heartbeat_ms = 100;
+  c.motoplus.busy_retry_ms = 30;
+  c.motoplus.secret_file = binpick::testing::testSecretFile();
+  auto robot = makeRobotLink(c);
+  // the cell holds the controller first; then the intruder starts knocking
+  ASSERT_TRUE(waitUntil([&] { return robot->ready(); }, kWait)) << robot->describeState();
+  std::atomic<bool> stop{false};
+  std::atomic<int> refused{0};
+  std::thread intruder([&] {
+    while (!stop) {
+      binpick::testing::RawClient r(sim.port());
+      if (r.ok() && r.line(5000) == "NAK 0 in_use") ++refused;
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+  SyntheticCameraConfig cc;
+  cc.parts = 3;
+  cc.downscale = 8;
+  SyntheticCellCamera camera(loadMesh(std::string(BINPICK_TEST_DATA_DIR) + "/bracket.stl"), cc);
+  CellSettings s;
+  s.cell.empty_poll_ms = 50;
+  s.frames = resolvePickFrames(s.cell);
+  s.log = quietLog();
+  CellHooks hooks;
+  hooks.on_picked = [&](const PickRequest& r) {
+    camera.takePart(detectionFromPick(s.frames, r.T_rob_pick));
+  };
+  std::atomic<int> robot_errors{0};
+  std::string error_reason;
+  Cell cell(s, camera, *robot, truthLocalizer({}), hooks);
+  cell.start();
+  EXPECT_TRUE(cell.waitFor(
+      [&](const CellStatus& st) {
+        if (st.state == CellState::RobotError && robot_errors++ == 0) error_reason = st.reason;
+        return st.state == CellState::BinEmpty;
+      },
+      kWait))
+      << toString(cell.status().state) << " " << robot->describeState();
+  EXPECT_TRUE(cell.stop(kWait, 2 * kWait));
+  stop = true;
+  intruder.join();
+  const auto st = cell.status();
+  EXPECT_EQ(st.metrics.picks, 3u);
+  EXPECT_EQ(st.metrics.failures, 0u);
+  EXPECT_EQ(robot_errors.load(), 0) << error_reason;
+  EXPECT_GT(refused.load(), 0);
+  robot->stop();
+  const auto summary = sim.terminate();
+  ASSERT_TRUE(summary.ok);
+  EXPECT_EQ(summary.taken, 3u);
 }
 
 TEST(CellRun, HsesLinkAgainstTheControllerSimulatorInHsesOnlyMode) {

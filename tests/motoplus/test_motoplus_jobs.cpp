@@ -167,6 +167,20 @@ TEST(MpJobs, HandshakeMatchesApplication) {
     ASSERT_NE(pos, std::string::npos) << "missing or out of order: " << step;
     at = pos + step.size();
   }
+  // the workspace box D020..D025 is checked on both copies before the first motion
+  const std::size_t first_move = text.find("MOVJ " + var("P", BP_PVAR_JOB_APPR));
+  for (int pv : {BP_PVAR_JOB_PICK, BP_PVAR_JOB_APPR})
+    for (int k = 1; k <= 3; ++k) {
+      const std::size_t at = text.find("GETE D0" + std::to_string(BP_DVAR_SCRATCH) + " " +
+                                       var("P", pv) + " (" + std::to_string(k) + ")");
+      ASSERT_NE(at, std::string::npos) << pv << " " << k;
+      EXPECT_LT(at, first_move);
+    }
+  for (int d = BP_DVAR_BOX; d < BP_DVAR_BOX + 6; ++d)
+    EXPECT_TRUE(has("IF D0" + std::to_string(BP_DVAR_SCRATCH) + (d % 2 == 0 ? "<" : ">") + "D0" +
+                    std::to_string(d)))
+        << d;
+  EXPECT_TRUE(has("SET " + ev + " " + std::to_string(BP_EV_FAIL_WORKSPACE)));
   const std::string evwait = read_all(kDir + "/BP_EVWAIT.JBI");
   EXPECT_NE(evwait.find("JUMP *DONE IF " + ev + "=0"), std::string::npos);
 }

@@ -1,13 +1,13 @@
 // End to end on loopback: the host build of the MotoPlus application's server, the BINPICK job
 // runner, a real TCP client. Also the binpick-controller-sim executable and its clean exit.
-#include <gtest/gtest.h>
-
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,6 +23,7 @@
 
 extern "C" {
 #include "bp_config.h"
+#include "bp_hmac.h"
 #include "bp_server.h"
 #include "mp_host.h"
 }
@@ -34,6 +35,7 @@ using binpick::sim::JobConfig;
 using binpick::sim::JobRunner;
 
 const char* kPickBody = "1 0 0 600 0 -1 0 100 0 0 -1 -400";
+const char* kSecret = "loopback-secret-0123456789";
 
 class Client {
  public:
@@ -84,7 +86,7 @@ class Client {
 
 class MpLoopback : public ::testing::Test {
  protected:
-  void start(double fail_rate = 0.0) {
+  void start(double fail_rate = 0.0, int pc_timeout_ms = 5000) {
     mpHostReset();
     binpick::sim::seed_controller_state();
     BP_CONFIG cfg;
@@ -93,6 +95,11 @@ class MpLoopback : public ::testing::Test {
     cfg.bindAddr = 0x7F000001UL;
     cfg.verbose = 0;
     cfg.heartbeatMs = 200;
+    cfg.pcTimeoutMs = pc_timeout_ms;
+    char err[128];
+    ASSERT_EQ(
+        bpConfigSetSecret(&cfg, kSecret, static_cast<int>(std::strlen(kSecret)), err, sizeof(err)),
+        0);
     g_bpConfig = cfg;
     // mpHostLastBoundPort is process-wide: wait for a fresh bind of this server
     mpUsrRoot(0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
@@ -115,10 +122,21 @@ class MpLoopback : public ::testing::Test {
     bpServerRequestStop();
     mpHostJoinTasks();
   }
+  /// Reads the greeting and the challenge; returns the nonce.
   std::string hello(Client& c) {
-    std::string banner = c.line();
-    EXPECT_EQ(banner, "HELLO 0 1 binpick-fs100\n");
-    return banner;
+    EXPECT_EQ(c.line(), "HELLO 0 2 binpick-fs100\n");
+    const std::string ch = c.line();
+    EXPECT_EQ(ch.rfind("CHALLENGE 0 ", 0), 0u) << ch;
+    return ch.size() == 45 ? ch.substr(12, 32) : "";
+  }
+  /// Greeting, challenge, and a HELLO answered with the shared secret.
+  void signIn(Client& c, const std::string& session = "loopback") {
+    const std::string nonce = hello(c);
+    char mac[2 * BP_SHA256_LEN + 1];
+    bpHelloMac(reinterpret_cast<const unsigned char*>(kSecret),
+               static_cast<int>(std::strlen(kSecret)), nonce.c_str(), session.c_str(), 2, mac);
+    ASSERT_TRUE(c.send_raw("HELLO 1 2 " + session + " " + mac + "\n"));
+    ASSERT_EQ(c.line(), "HELLO 1 2 binpick-fs100\n");
   }
   int port_ = 0;
   static int last_port_;
@@ -130,9 +148,7 @@ TEST_F(MpLoopback, PickCycleOverRealSocket) {
   start();
   Client c(port_);
   ASSERT_TRUE(c.ok());
-  hello(c);
-  ASSERT_TRUE(c.send_raw("HELLO 1 1 loopback\n"));
-  EXPECT_EQ(c.line(), "HELLO 1 1 binpick-fs100\n");
+  signIn(c);
   ASSERT_TRUE(c.send_raw(std::string("PICK 2 ") + kPickBody + "\n"));
   EXPECT_EQ(c.line(), "ACK 2 P501\n");
   EXPECT_EQ(c.line(), "PICKED 2\n");
@@ -163,7 +179,7 @@ TEST_F(MpLoopback, DroppedMidLineThenReconnect) {
   {
     Client c(port_);
     ASSERT_TRUE(c.ok());
-    hello(c);
+    signIn(c);
     ASSERT_TRUE(c.send_raw("PICK 5 1 0 0 600 0 -1 0 100"));  // no LF: connection drops here
     std::this_thread::sleep_for(milliseconds(50));
     c.close_now();
@@ -175,7 +191,7 @@ TEST_F(MpLoopback, DroppedMidLineThenReconnect) {
   EXPECT_EQ(mpHostPWriteCount(BP_PVAR_PICK), 0u);
   Client c2(port_);
   ASSERT_TRUE(c2.ok());
-  hello(c2);
+  signIn(c2);
   // the old partial line must not be glued to the new connection's first line
   ASSERT_TRUE(c2.send_raw(" 0 0 -1 -400\n"));
   EXPECT_EQ(c2.line(), "NAK 0 parse\n");
@@ -190,15 +206,22 @@ TEST_F(MpLoopback, EventsWhileDisconnectedAreDeliveredOnReconnect) {
   start();
   {
     Client c(port_);
-    hello(c);
+    signIn(c);
     ASSERT_TRUE(c.send_raw(std::string("PICK 8 ") + kPickBody + "\n"));
     EXPECT_EQ(c.line(), "ACK 8 P501\n");
   }
   for (int k = 0; k < 300 && runner_->picks_placed() == 0; ++k)
     std::this_thread::sleep_for(milliseconds(10));
   ASSERT_EQ(runner_->picks_placed(), 1u);
+  {
+    Client look(port_);  // not signed in: the queued events are not given to it
+    hello(look);
+    ASSERT_TRUE(look.send_raw("STATUS 3\n"));
+    EXPECT_EQ(look.line(), "STATUS 3 pending=0 active=0 queued=3\n");
+  }
+  std::this_thread::sleep_for(milliseconds(50));  // the controller notices the close
   Client c(port_);
-  hello(c);
+  signIn(c);
   EXPECT_EQ(c.line(), "PICKED 8\n");
   EXPECT_EQ(c.line(), "CLEAR 8\n");
   EXPECT_EQ(c.line(), "PLACED 8\n");
@@ -212,7 +235,7 @@ TEST_F(MpLoopback, EventsWhileDisconnectedAreDeliveredOnReconnect) {
 TEST_F(MpLoopback, VacuumFailureAndRefusals) {
   start(1.0);  // every pick loses vacuum
   Client c(port_);
-  hello(c);
+  signIn(c);
   ASSERT_TRUE(c.send_raw(std::string("PICK 1 ") + kPickBody + "\n"));
   EXPECT_EQ(c.line(), "ACK 1 P501\n");
   EXPECT_EQ(c.line(), "FAILED 1 vacuum\n");
@@ -231,19 +254,64 @@ TEST_F(MpLoopback, VacuumFailureAndRefusals) {
   EXPECT_EQ(runner_->picks_placed(), 0u);
 }
 
-TEST_F(MpLoopback, SecondPcReplacesTheFirst) {
+// A second client does not take the robot away: it gets one line, NAK 0 in_use, and is closed;
+// the served PC goes on.
+TEST_F(MpLoopback, SecondPcIsRefusedTheFirstKeepsTheController) {
+  start();
+  Client a(port_);
+  signIn(a);
+  for (int k = 0; k < 20; ++k) {
+    Client b(port_);
+    ASSERT_TRUE(b.ok());
+    EXPECT_EQ(b.line(), "NAK 0 in_use\n");
+    EXPECT_EQ(b.line(300), "");  // closed: nothing more
+  }
+  ASSERT_TRUE(a.send_raw(std::string("PICK 2 ") + kPickBody + "\n"));
+  EXPECT_EQ(a.line(), "ACK 2 P501\n");
+  EXPECT_EQ(a.line(), "PICKED 2\n");
+  EXPECT_EQ(a.line(), "CLEAR 2\n");
+  EXPECT_EQ(a.line(), "PLACED 2\n");
+}
+
+// The slot is not held forever: a signed-in PC that falls silent, and a connection that never
+// signs in, are dropped; then the next one is served.
+TEST_F(MpLoopback, SilentPcFreesTheController) {
+  start(0.0, 300);
+  Client a(port_);
+  signIn(a);  // then says nothing
+  std::string got;
+  do got = a.line(3000);
+  while (!got.empty());  // heartbeats are skipped; "" when closed
+  Client b(port_);
+  signIn(b);
+  ASSERT_TRUE(b.send_raw("HEARTBEAT 4\n"));
+  EXPECT_EQ(b.line(), "HEARTBEAT 4\n");
+}
+
+// A connection that sends more than 16 lines without signing in is closed.
+TEST_F(MpLoopback, TooManyLinesBeforeHelloClose) {
   start();
   Client a(port_);
   hello(a);
+  for (int k = 1; k <= 17; ++k) ASSERT_TRUE(a.send_raw("STATUS " + std::to_string(k) + "\n"));
+  int answers = 0;
+  while (!a.line(1000).empty()) ++answers;
+  EXPECT_EQ(answers, 16);
   Client b(port_);
-  hello(b);
-  ASSERT_TRUE(b.send_raw("HEARTBEAT 1\n"));
-  EXPECT_EQ(b.line(), "HEARTBEAT 1\n");
-  EXPECT_EQ(a.line(300), "");  // closed by the controller
+  signIn(b);
 }
 
 // The executable: prints its ports, answers, and exits 0 within 2 s of SIGTERM / SIGINT.
 void run_sim_and_signal(int sig) {
+  const std::string secret_file =
+      ::testing::TempDir() + "/mp_loopback_secret_" + std::to_string(getpid());
+  {
+    FILE* f = std::fopen(secret_file.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(kSecret, f);
+    std::fclose(f);
+    ASSERT_EQ(chmod(secret_file.c_str(), 0600), 0);
+  }
   int out[2];
   ASSERT_EQ(pipe(out), 0);
   pid_t pid = fork();
@@ -253,7 +321,7 @@ void run_sim_and_signal(int sig) {
     close(out[0]);
     execl(BINPICK_SIM_BINARY, BINPICK_SIM_BINARY, "--port", "0", "--hses-port", "0", "--verbose",
           "0", "--pick-ms", "10", "--clear-ms", "10", "--place-ms", "10", "--return-ms", "10",
-          static_cast<char*>(nullptr));
+          "--secret-file", secret_file.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   close(out[1]);
@@ -268,7 +336,14 @@ void run_sim_and_signal(int sig) {
   {
     Client c(port);
     ASSERT_TRUE(c.ok());
-    EXPECT_EQ(c.line(), "HELLO 0 1 binpick-fs100\n");
+    EXPECT_EQ(c.line(), "HELLO 0 2 binpick-fs100\n");
+    const std::string ch = c.line();
+    ASSERT_EQ(ch.rfind("CHALLENGE 0 ", 0), 0u);
+    char mac[2 * BP_SHA256_LEN + 1];
+    bpHelloMac(reinterpret_cast<const unsigned char*>(kSecret),
+               static_cast<int>(std::strlen(kSecret)), ch.substr(12, 32).c_str(), "sim", 2, mac);
+    ASSERT_TRUE(c.send_raw(std::string("HELLO 1 2 sim ") + mac + "\n"));
+    EXPECT_EQ(c.line(), "HELLO 1 2 binpick-fs100\n");
     ASSERT_TRUE(c.send_raw(std::string("PICK 1 ") + kPickBody + "\n"));
     EXPECT_EQ(c.line(), "ACK 1 P501\n");
     EXPECT_EQ(c.line(), "PICKED 1\n");
@@ -289,6 +364,7 @@ void run_sim_and_signal(int sig) {
     EXPECT_EQ(WEXITSTATUS(status), 0);
   }
   close(out[0]);
+  std::remove(secret_file.c_str());
 }
 
 TEST(MpSimBinary, ExitsCleanlyOnSigterm) { run_sim_and_signal(SIGTERM); }

@@ -189,6 +189,17 @@ TEST(MpParser, HelloStatusHeartbeat) {
   EXPECT_EQ(m.seq, 2);
   ASSERT_EQ(parse("HELLO 3 7", &m), BP_OK);  // version check is the session's job
   EXPECT_EQ(m.version, 7);
+  const std::string mac(64, 'a');
+  ASSERT_EQ(parse("HELLO 4 2 pcA " + mac, &m), BP_OK);
+  EXPECT_STREQ(m.mac, mac.c_str());
+  EXPECT_EQ(parse("HELLO 4 2 pcA " + mac.substr(1), &m), BP_E_PARSE);         // 63 digits
+  EXPECT_EQ(parse("HELLO 4 2 pcA " + std::string(64, 'A'), &m), BP_E_PARSE);  // upper case
+  EXPECT_EQ(parse("HELLO 4 2 pcA " + mac + " x", &m), BP_E_PARSE);
+  ASSERT_EQ(parse("JOURNAL 5 17", &m), BP_OK);
+  EXPECT_EQ(m.type, BP_MSG_JOURNAL);
+  EXPECT_EQ(m.target, 17);
+  EXPECT_EQ(parse("JOURNAL 5", &m), BP_E_PARSE);
+  EXPECT_EQ(parse("JOURNAL 5 0", &m), BP_E_PARSE);
   ASSERT_EQ(parse("STATUS 4", &m), BP_OK);
   EXPECT_EQ(m.type, BP_MSG_STATUS);
   EXPECT_EQ(m.seq, 4);

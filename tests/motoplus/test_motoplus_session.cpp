@@ -1,5 +1,6 @@
 // Request handling of the MotoPlus application (bp_session.c, bp_io.c) on the host build:
-// duplicate sequence numbers, refusals, failed mp* calls, events, the thesis' functions.
+// signing in (the HELLO challenge), duplicate sequence numbers, the journal, refusals, failed
+// mp* calls, events, the thesis' functions.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,6 +11,7 @@
 
 extern "C" {
 #include "bp_config.h"
+#include "bp_hmac.h"
 #include "bp_pose.h"
 #include "bp_session.h"
 #include "mp_host.h"
@@ -19,6 +21,7 @@ namespace {
 
 // tool pointing down (a = (0, 0, -1)), at X 600 Y 100 Z -400 mm
 const char* kPick = "1 0 0 600 0 -1 0 100 0 0 -1 -400";
+const char* kSecret = "0123456789abcdef-test-secret";
 
 class MpSession : public ::testing::Test {
  protected:
@@ -27,8 +30,38 @@ class MpSession : public ::testing::Test {
     binpick::sim::seed_controller_state();
     bpConfigDefaults(&cfg_);
     cfg_.verbose = 0;
+    char err[128];
+    ASSERT_EQ(
+        bpConfigSetSecret(&cfg_, kSecret, static_cast<int>(std::strlen(kSecret)), err, sizeof(err)),
+        0)
+        << err;
     g_bpConfig = cfg_;
     bpSessionInit(&s_, &cfg_);
+    signIn("pcA");
+  }
+  /// A new connection: the greeting and the challenge; returns the nonce.
+  std::string connect() {
+    char out[BP_MAX_OUT];
+    const int n = bpSessionConnect(&s_, out, sizeof(out));
+    const std::string banner(out, n > 0 ? n : 0);
+    const auto at = banner.find("CHALLENGE 0 ");
+    EXPECT_EQ(banner.rfind("HELLO 0 2 binpick-fs100\n", 0), 0u) << banner;
+    EXPECT_NE(at, std::string::npos) << banner;
+    if (at == std::string::npos) return "";
+    return banner.substr(at + 12, 32);
+  }
+  static std::string helloLine(long seq, const std::string& session, const std::string& nonce,
+                               const char* secret = kSecret) {
+    char mac[2 * BP_SHA256_LEN + 1];
+    bpHelloMac(reinterpret_cast<const unsigned char*>(secret),
+               static_cast<int>(std::strlen(secret)), nonce.c_str(), session.c_str(), 2, mac);
+    return "HELLO " + std::to_string(seq) + " 2 " + session + " " + mac;
+  }
+  void signIn(const std::string& session) {
+    bpSessionDisconnect(&s_);
+    const std::string nonce = connect();
+    ASSERT_EQ(send(helloLine(1, session, nonce)), "HELLO 1 2 binpick-fs100\n");
+    ASSERT_TRUE(bpSessionSignedIn(&s_));
   }
   std::string send(const std::string& line) {
     char out[BP_MAX_OUT];
@@ -165,20 +198,119 @@ TEST_F(MpSession, ThesisLineGoesToP501) {
   EXPECT_EQ(send("1,0,0,600,0,-1,0,100,0,0,-1"), "NAK 0 parse\n");
 }
 
-TEST_F(MpSession, HelloVersionAndSessions) {
-  EXPECT_EQ(send("HELLO 1 1 pcA"), "HELLO 1 1 binpick-fs100\n");
-  EXPECT_EQ(send("HELLO 2 2"), "NAK 2 version\n");
+// Everything that changes state (PICK, the thesis line) and the journal need a signed-in
+// connection; STATUS and HEARTBEAT do not.
+TEST_F(MpSession, NothingChangesStateBeforeHello) {
+  bpSessionDisconnect(&s_);
+  connect();
+  const unsigned long writes = mpHostPWriteCount(BP_PVAR_PICK);
+  EXPECT_EQ(pick(3), "NAK 3 auth\n");
+  EXPECT_EQ(send("1,0,0,600,0,-1,0,100,0,0,-1,-400"), "NAK 0 auth\n");
+  EXPECT_EQ(send("JOURNAL 4 3"), "NAK 4 auth\n");
+  EXPECT_EQ(send("STATUS 5"), "STATUS 5 pending=0 active=0 queued=0\n");
+  EXPECT_EQ(send("HEARTBEAT 6"), "HEARTBEAT 6\n");
+  EXPECT_EQ(mpHostPWriteCount(BP_PVAR_PICK), writes);
+  EXPECT_EQ(b(BP_BVAR_POSE_READY), 0);
+  EXPECT_EQ(s_.executed, 0u);
+  EXPECT_FALSE(s_.closeAfter);
+}
+
+// A wrong answer, a v1 HELLO, a HELLO without answer, a replayed answer: refused (NAK auth or
+// version), the connection closed, one attempt per challenge.
+TEST_F(MpSession, HelloMustAnswerThisChallenge) {
+  bpSessionDisconnect(&s_);
+  std::string nonce = connect();
+  const std::string good = helloLine(7, "pcA", nonce);
+  EXPECT_EQ(send(helloLine(7, "pcA", nonce, "another-secret-of-16+")), "NAK 7 auth\n");
+  EXPECT_TRUE(s_.closeAfter);
+  EXPECT_FALSE(bpSessionSignedIn(&s_));
+  EXPECT_EQ(send(good), "NAK 7 auth\n");  // the challenge is used up
+  EXPECT_EQ(pick(8), "NAK 8 auth\n");
+  bpSessionDisconnect(&s_);
+  nonce = connect();
+  EXPECT_EQ(send(good), "NAK 7 auth\n");  // a recorded answer does not fit a new challenge
+  bpSessionDisconnect(&s_);
+  connect();
+  EXPECT_EQ(send("HELLO 1 1 pcA"), "NAK 1 version\n");  // a v1 PC
+  EXPECT_TRUE(s_.closeAfter);
+  bpSessionDisconnect(&s_);
+  connect();
+  EXPECT_EQ(send("HELLO 1 2 pcA"), "NAK 1 auth\n");  // no answer
+  bpSessionDisconnect(&s_);
+  nonce = connect();
+  std::string bad = helloLine(2, "pcA", nonce);
+  bad.back() = bad.back() == '0' ? '1' : '0';  // one hex digit off
+  EXPECT_EQ(send(bad), "NAK 2 auth\n");
+  // and a controller without a secret refuses every HELLO
+  BP_CONFIG none;
+  bpConfigDefaults(&none);
+  none.verbose = 0;
+  BP_SESSION s2;
+  bpSessionInit(&s2, &none);
+  char out[BP_MAX_OUT];
+  int n = bpSessionConnect(&s2, out, sizeof(out));
+  const std::string banner(out, n);
+  const std::string line = helloLine(3, "pcA", banner.substr(banner.find("CHALLENGE 0 ") + 12, 32));
+  n = bpSessionHandleLine(&s2, line.data(), static_cast<int>(line.size()), out, sizeof(out));
+  EXPECT_EQ(std::string(out, n), "NAK 3 auth\n");
+}
+
+// A new session resets nothing that could make a pick run twice: the memory of answered
+// sequence numbers is kept by session and survives other sessions.
+TEST_F(MpSession, NewSessionResetsNothing) {
   ASSERT_EQ(pick(3), "ACK 3 P501\n");
   mpHostSetB(BP_BVAR_POSE_READY, 0);
-  EXPECT_EQ(send("HELLO 4 1 pcA"), "HELLO 4 1 binpick-fs100\n");  // same session: memory kept
+  signIn("pcA");  // a reconnect of the same PC: its resend is answered from memory
   EXPECT_EQ(pick(3), "ACK 3 P501\n");
   EXPECT_EQ(s_.executed, 1u);
-  EXPECT_EQ(send("HELLO 1 1 pcB"), "HELLO 1 1 binpick-fs100\n");  // new session: memory cleared
+  signIn("pcB");  // another PC process: its own numbers
+  EXPECT_EQ(pick(5), "ACK 5 P501\n");
+  mpHostSetB(BP_BVAR_POSE_READY, 0);
+  EXPECT_EQ(s_.executed, 2u);
+  signIn("pcA");  // the first one comes back and resends: still not run again
   EXPECT_EQ(pick(3), "ACK 3 P501\n");
   EXPECT_EQ(s_.executed, 2u);
   EXPECT_EQ(send("HEARTBEAT 9"), "HEARTBEAT 9\n");
   EXPECT_EQ(send("HEARTBEAT 0"), "");
-  EXPECT_EQ(send("STATUS 10"), "STATUS 10 pending=3 active=3 queued=0\n");
+  EXPECT_EQ(send("STATUS 10"), "STATUS 10 pending=5 active=3 queued=0\n");
+}
+
+// The journal: the fate of each PICK of the session by its seq (PROTOCOL.md section 6).
+TEST_F(MpSession, JournalTellsTheFateOfEachPick) {
+  EXPECT_EQ(send("JOURNAL 1 21"), "JOURNAL 1 21 unknown\n");
+  ASSERT_EQ(pick(21), "ACK 21 P501\n");
+  EXPECT_EQ(send("JOURNAL 2 21"), "JOURNAL 2 21 waiting\n");
+  mpHostSetB(BP_BVAR_POSE_READY, 0);  // the job takes it
+  bpSessionPoll(&s_);
+  EXPECT_EQ(send("JOURNAL 3 21"), "JOURNAL 3 21 running\n");
+  mpHostSetB(BP_BVAR_EVENT, BP_EV_PICKED);
+  bpSessionPoll(&s_);
+  EXPECT_EQ(send("JOURNAL 4 21"), "JOURNAL 4 21 picked\n");
+  mpHostSetB(BP_BVAR_EVENT, BP_EV_CLEAR);
+  bpSessionPoll(&s_);
+  mpHostSetB(BP_BVAR_EVENT, BP_EV_PLACED);
+  bpSessionPoll(&s_);
+  EXPECT_EQ(send("JOURNAL 5 21"), "JOURNAL 5 21 placed\n");
+  ASSERT_EQ(pick(22), "ACK 22 P501\n");
+  mpHostSetB(BP_BVAR_POSE_READY, 0);
+  mpHostSetB(BP_BVAR_EVENT, BP_EV_FAIL_VACUUM);
+  bpSessionPoll(&s_);
+  EXPECT_EQ(send("JOURNAL 6 22"), "JOURNAL 6 22 failing vacuum\n");  // finished at its CLEAR
+  mpHostSetB(BP_BVAR_EVENT, BP_EV_CLEAR);
+  bpSessionPoll(&s_);
+  EXPECT_EQ(send("JOURNAL 7 22"), "JOURNAL 7 22 failed vacuum\n");
+  EXPECT_EQ(pick(23, "1 0 0 600 0 -1 0 100 0 0 -1 -4000"), "NAK 23 workspace\n");
+  EXPECT_EQ(send("JOURNAL 8 23"), "JOURNAL 8 23 refused workspace\n");
+  signIn("pcB");  // another session's journal is its own
+  EXPECT_EQ(send("JOURNAL 9 21"), "JOURNAL 9 21 unknown\n");
+  signIn("pcA");
+  EXPECT_EQ(send("JOURNAL 10 21"), "JOURNAL 10 21 placed\n");
+  // a journal full of refusals never forgets a pick in progress
+  ASSERT_EQ(pick(24), "ACK 24 P501\n");
+  for (long q = 100; q < 100 + 2 * BP_MEMO_SIZE; ++q)
+    ASSERT_EQ(pick(q, "1 0 0 600 0 -1 0 100 0 0 -1 -4000"),
+              "NAK " + std::to_string(q) + " workspace\n");
+  EXPECT_EQ(send("JOURNAL 11 24"), "JOURNAL 11 24 waiting\n");
 }
 
 TEST_F(MpSession, JobEventsCarryTheSequenceNumber) {

@@ -313,8 +313,17 @@ TEST(LineProtocol, PickIsFormattedInTheThesisOrderAndParsesOnTheController) {
   const std::string b = line::formatPick(999999999, big, 500);
   EXPECT_LE(b.size() - 1, line::kMaxLine);
   ASSERT_EQ(bpParseLine(b.c_str(), static_cast<int>(b.size() - 1), &m), BP_OK);
-  EXPECT_EQ(line::formatHello(1, "pc-1"), "HELLO 1 1 pc-1\n");
-  ASSERT_EQ(bpParseLine("HELLO 1 1 pc-1", 14, &m), BP_OK);
+  const std::string mac = line::helloMac("a-secret-of-16-bytes", std::string(32, '0'), "pc-1");
+  EXPECT_EQ(mac.size(), 64u);
+  const std::string hello = line::formatHello(1, "pc-1", mac);
+  EXPECT_EQ(hello, "HELLO 1 2 pc-1 " + mac + "\n");
+  ASSERT_EQ(bpParseLine(hello.c_str(), static_cast<int>(hello.size() - 1), &m), BP_OK);
+  EXPECT_EQ(m.version, 2);
+  EXPECT_STREQ(m.mac, mac.c_str());
+  const std::string journal = line::formatJournal(3, 42);
+  EXPECT_EQ(journal, "JOURNAL 3 42\n");
+  ASSERT_EQ(bpParseLine(journal.c_str(), static_cast<int>(journal.size() - 1), &m), BP_OK);
+  EXPECT_EQ(m.target, 42);
   EXPECT_EQ(line::formatHeartbeat(7), "HEARTBEAT 7\n");
   EXPECT_EQ(line::formatStatus(8), "STATUS 8\n");
   EXPECT_TRUE(line::validSession("pc-20261213T1200"));
@@ -337,9 +346,17 @@ TEST(LineProtocol, ControllerLinesParseStrictly) {
   ASSERT_TRUE(p);
   EXPECT_EQ(p->pending, 3u);
   EXPECT_EQ(p->queued, 2u);
-  p = line::parseControllerLine("HELLO 0 1 binpick-fs100");
+  p = line::parseControllerLine("HELLO 0 2 binpick-fs100");
   ASSERT_TRUE(p);
-  EXPECT_EQ(p->version, 1);
+  EXPECT_EQ(p->version, 2);
+  p = line::parseControllerLine("CHALLENGE 0 00112233445566778899aabbccddeeff");
+  ASSERT_TRUE(p && p->type == MsgType::Challenge);
+  EXPECT_EQ(p->text, "00112233445566778899aabbccddeeff");
+  p = line::parseControllerLine("JOURNAL 5 17 failed vacuum");
+  ASSERT_TRUE(p && p->type == MsgType::Journal && p->pick_seq == 17 && p->text == "failed" &&
+              p->reason == "vacuum");
+  p = line::parseControllerLine("JOURNAL 6 17 placed");
+  ASSERT_TRUE(p && p->type == MsgType::Journal && p->text == "placed" && p->reason.empty());
   p = line::parseControllerLine("FAILED 4 vacuum");
   ASSERT_TRUE(p && p->type == MsgType::Failed && p->text == "vacuum");
   p = line::parseControllerLine("  PLACED\t2 ");
@@ -367,6 +384,12 @@ TEST(LineProtocol, ControllerLinesParseStrictly) {
                           "STATUS 1 pending=a active=0 queued=0",
                           "HELLO 0 x binpick",
                           "HELLO 0 1",
+                          "CHALLENGE 0 00112233445566778899AABBCCDDEEFF",
+                          "CHALLENGE 0 0011",
+                          "CHALLENGE 1 00112233445566778899aabbccddeeff",
+                          "JOURNAL 5 0 placed",
+                          "JOURNAL 5 17",
+                          "JOURNAL 5 17 failed a b",
                           "HEARTBEAT",
                           "FOO 1",
                           "POSE 0 P500 1 2 3",
@@ -441,6 +464,7 @@ TEST(RobotLinkConfig, LoadsFromYamlAndRejectsUnknownKeys) {
   std::ostringstream os;
   YamlWriter w(os);
   RobotLinkConfig d;
+  d.kind = "hses";  // kind motoplus needs a secret_file, which a dump of defaults has not
   describe(w, d);
   const auto again = loadConfigString<RobotLinkConfig>(os.str());  // the dump loads back
   EXPECT_EQ(again.motoplus.heartbeat_timeout_ms, d.motoplus.heartbeat_timeout_ms);

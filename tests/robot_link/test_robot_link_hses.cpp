@@ -175,6 +175,76 @@ TEST_F(HsesSim, PcRefusalWritesNothing) {
   EXPECT_EQ(runner_->picks_taken(), 0u);
 }
 
+// HSES is unauthenticated by its design: a plain UDP client may write P501/P502 with X = 5000 mm
+// and set the handshake. The job checks its workspace box (D020..D025) before it moves: alarm
+// 8013 naming the variable, FAILED workspace (event 6) then CLEAR, no motion.
+TEST_F(HsesSim, PlainClientTargetOutsideTheWorkspaceIsRefusedWithAnAlarm) {
+  start();
+  HsesClient c("127.0.0.1", port_, 50, 1);
+  std::string err;
+  ASSERT_TRUE(c.open(&err)) << err;
+  hses::Position p;
+  ASSERT_TRUE(c.readP(BP_PVAR_AUX, p, &err)) << err;
+  p.axis = {5000000, 100000, -400000, 1800000, 0, 0, 0, 0};  // X = 5000 mm
+  ASSERT_TRUE(c.writeP(BP_PVAR_APPROACH, p, &err)) << err;
+  ASSERT_TRUE(c.writeP(BP_PVAR_PICK, p, &err)) << err;
+  ASSERT_TRUE(c.writeB(BP_BVAR_POSE_READY, 1, &err)) << err;
+  int ev = 0;
+  ASSERT_TRUE(waitUntil([&] { return c.readB(BP_BVAR_EVENT, ev, &err) && ev != 0; }, 10s));
+  EXPECT_EQ(ev, BP_EV_FAIL_WORKSPACE);
+  MP_HOST_ALARM alarm;
+  ASSERT_EQ(mpHostGetAlarm(0, &alarm), 0);
+  EXPECT_EQ(alarm.code, BP_ALM_WORKSPACE);
+  EXPECT_STREQ(alarm.text, "P501 X OUTSIDE WORKSPACE");
+  ASSERT_TRUE(c.writeB(BP_BVAR_EVENT, 0, &err));  // acknowledge: the CLEAR follows
+  ASSERT_TRUE(waitUntil([&] { return c.readB(BP_BVAR_EVENT, ev, &err) && ev != 0; }, 10s));
+  EXPECT_EQ(ev, BP_EV_CLEAR);
+  ASSERT_TRUE(c.writeB(BP_BVAR_EVENT, 0, &err));
+  EXPECT_EQ(runner_->picks_refused(), 1u);
+  EXPECT_EQ(runner_->picks_placed(), 0u);
+  EXPECT_EQ(mpHostGetIO(BP_OUT_VACUUM), 0);  // the valve never opened
+  // an approach point outside, grasp inside: refused as well, naming P502
+  mpHostClearAlarms();
+  ASSERT_TRUE(c.writeP(BP_PVAR_APPROACH, p, &err)) << err;
+  p.axis[0] = 600000;
+  ASSERT_TRUE(c.writeP(BP_PVAR_PICK, p, &err)) << err;
+  ASSERT_TRUE(c.writeB(BP_BVAR_POSE_READY, 1, &err)) << err;
+  ASSERT_TRUE(waitUntil([&] { return c.readB(BP_BVAR_EVENT, ev, &err) && ev != 0; }, 10s));
+  EXPECT_EQ(ev, BP_EV_FAIL_WORKSPACE);
+  ASSERT_EQ(mpHostGetAlarm(0, &alarm), 0);
+  EXPECT_STREQ(alarm.text, "P502 X OUTSIDE WORKSPACE");
+}
+
+// A P-variable write with numbers no pose has (X = INT_MAX) is refused (status 0x1F, added
+// 0x0014) with alarm 8014 naming it; nothing is written.
+TEST_F(HsesSim, PVariableWriteOutOfRangeIsRefusedWithAnAlarm) {
+  start();
+  HsesClient c("127.0.0.1", port_, 50, 1);
+  std::string err;
+  ASSERT_TRUE(c.open(&err)) << err;
+  hses::Position p;
+  ASSERT_TRUE(c.readP(BP_PVAR_AUX, p, &err)) << err;
+  MP_P_VAR_BUFF before;
+  mpHostGetP(BP_PVAR_PICK, &before);
+  p.axis = {2147483647, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_FALSE(c.writeP(BP_PVAR_PICK, p, &err));
+  EXPECT_FALSE(c.lastWasTimeout());
+  EXPECT_NE(err.find("0x0014"), std::string::npos) << err;
+  MP_HOST_ALARM alarm;
+  ASSERT_EQ(mpHostGetAlarm(0, &alarm), 0);
+  EXPECT_EQ(alarm.code, BP_ALM_PVAR_RANGE);
+  EXPECT_STREQ(alarm.text, "HSES P501 X OUT OF RANGE");
+  MP_P_VAR_BUFF after;
+  mpHostGetP(BP_PVAR_PICK, &after);
+  EXPECT_EQ(after.data[0], before.data[0]);
+  p.axis = {600000, 0, 0, 0, -1800001, 0, 0, 0};  // Ry beyond 180 deg
+  EXPECT_FALSE(c.writeP(BP_PVAR_PICK, p, &err));
+  ASSERT_EQ(mpHostGetAlarm(0, &alarm), 0);
+  EXPECT_STREQ(alarm.text, "HSES P501 B OUT OF RANGE");
+  p.axis = {600000, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_TRUE(c.writeP(BP_PVAR_PICK, p, &err)) << err;  // a sane one still goes in
+}
+
 TEST_F(HsesSim, ClientRequestsAndErrorAnswers) {
   start();
   HsesClient c("127.0.0.1", port_, 50, 1);

@@ -5,6 +5,7 @@
 #include <future>
 #include <random>
 
+#include "core/config_io.hpp"
 #include "robot_link/line_protocol.hpp"
 #include "robot_link/motoplus_link.hpp"
 #include "robot_link/robot_link.hpp"
@@ -41,6 +42,7 @@ RobotLinkConfig fastConfig(int port) {
   c.motoplus.reconnect_min_ms = 20;
   c.motoplus.reconnect_max_ms = 200;
   c.motoplus.busy_retry_ms = 30;
+  c.motoplus.secret_file = testSecretFile();
   return c;
 }
 
@@ -201,6 +203,188 @@ TEST(MotoPlusLink, AcceptedPickLostInControllerRestartEndsFailedNotForgotten) {
   EXPECT_EQ(s.taken, 1u);  // pick 1 was not resent to the new controller
 }
 
+// A client reconnecting every few ms (a careless telnet, an attacker) must not take the robot
+// away: the controller keeps the connection it serves, the intruder gets NAK 0 in_use each
+// time and nothing else, and the link is never disturbed.
+TEST(MotoPlusLink, IntruderReconnectingInALoopDoesNotDisturbIt) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  Linked l(fastConfig(sim.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
+  std::atomic<bool> stop{false};
+  std::atomic<int> refused{0}, other{0};
+  std::thread intruder([&] {
+    while (!stop) {
+      RawClient c(sim.port());
+      if (!c.ok()) continue;
+      // what a careless colleague types into telnet: requests, a HELLO without the secret
+      c.send("STATUS 1\nPICK 9 1 0 0 600 0 -1 0 100 0 0 -1 -400\nHELLO 2 2 intruder\n");
+      const std::string first = c.line(kLineMs);
+      (first == "NAK 0 in_use" ? refused : other)++;
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+  constexpr std::uint64_t kPicks = 6;
+  for (std::uint64_t id = 1; id <= kPicks; ++id) {
+    ASSERT_TRUE(l.link.submit(downPick(id, 500 + 10.0 * id)));
+    ASSERT_TRUE(l.rec.waitFor(K::Placed, id, kWait)) << l.rec.dump();
+  }
+  ASSERT_TRUE(waitUntil([&] { return refused.load() >= 20; }, kWait));
+  stop = true;
+  intruder.join();
+  for (std::uint64_t id = 1; id <= kPicks; ++id) EXPECT_EQ(l.rec.kinds(id), kCycle) << id;
+  EXPECT_EQ(l.rec.count(K::Disconnected), 0) << l.rec.dump();
+  EXPECT_EQ(l.link.stats().connects, 1u);
+  EXPECT_EQ(other.load(), 0);
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, kPicks);  // the intruder's PICK 9 never ran
+  EXPECT_EQ(s.placed, kPicks);
+}
+
+// A pick the controller PLACED while its event was lost with the connection is counted placed
+// (the journal's answer), not lost_in_controller_restart.
+TEST(MotoPlusLink, PickPlacedWhileTheConnectionWasDownIsCountedPlaced) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  CuttingProxy proxy(sim.port());
+  proxy.cutAfter(CuttingProxy::ToPc, "PLACED 1", 0);  // the line never reaches the PC whole
+  Linked l(fastConfig(proxy.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
+  ASSERT_TRUE(l.link.submit(downPick(1)));
+  ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
+  EXPECT_EQ(proxy.cuts(), 1);
+  EXPECT_EQ(l.rec.kinds(1), kCycle);
+  EXPECT_EQ(l.rec.count(K::Failed, 1), 0);
+  EXPECT_GE(l.link.stats().journal_answers, 1u);
+  EXPECT_EQ(l.link.stats().connects, 2u);
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 1u);
+  EXPECT_EQ(s.placed, 1u);
+}
+
+// A failed pick whose end was lost the same way is counted failed, with the controller's reason.
+TEST(MotoPlusLink, PickFailedWhileTheConnectionWasDownIsCountedFailed) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0, {"--fail-rate", "1"}));
+  CuttingProxy proxy(sim.port());
+  proxy.cutAfter(CuttingProxy::ToPc, "FAILED 1", 0);
+  Linked l(fastConfig(proxy.port()));
+  ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
+  ASSERT_TRUE(l.link.submit(downPick(1)));
+  ASSERT_TRUE(l.rec.waitFor(K::Failed, 1, kWait)) << l.rec.dump();
+  EXPECT_EQ(l.rec.reason(K::Failed, 1), "vacuum");
+  ASSERT_TRUE(l.rec.waitFor(K::Clear, 1, kWait)) << l.rec.dump();
+  EXPECT_EQ(l.rec.count(K::Failed, 1), 1);
+}
+
+// The shared secret: a link with another one is refused at HELLO and never moves the robot.
+TEST(MotoPlusLink, WrongSecretIsRefusedAndNothingMoves) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  RobotLinkConfig c = fastConfig(sim.port());
+  c.motoplus.secret_file = ::testing::TempDir() + "/wrong_secret_" + std::to_string(getpid());
+  {
+    FILE* f = std::fopen(c.motoplus.secret_file.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("not-the-controllers-secret\n", f);
+    std::fclose(f);
+    ::chmod(c.motoplus.secret_file.c_str(), 0600);
+  }
+  Linked l(c);
+  ASSERT_TRUE(l.link.submit(downPick(1)));
+  ASSERT_TRUE(waitUntil(
+      [&] { return l.link.describeState().find("NAK auth") != std::string::npos; }, kWait))
+      << l.link.describeState();
+  EXPECT_FALSE(l.link.ready());
+  l.link.stop();
+  EXPECT_EQ(l.rec.count(K::Accepted, 1), 0);
+  const auto s = sim.terminate();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.taken, 0u);
+  std::remove(c.motoplus.secret_file.c_str());
+}
+
+// The secret file: it must exist, be private to its owner and hold 16-128 bytes; the error names
+// the key and the file, never the secret.
+TEST(MotoPlusLink, SecretFileIsChecked) {
+  RobotLinkConfig c = fastConfig(1);
+  const std::string path = ::testing::TempDir() + "/secret_check_" + std::to_string(getpid());
+  auto write = [&](const char* text, mode_t mode) {
+    FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(text, f);
+    std::fclose(f);
+    ::chmod(path.c_str(), mode);
+  };
+  auto error = [&]() -> std::string {
+    c.motoplus.secret_file = path;
+    try {
+      MotoPlusLink link(c);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  write("a-secret-long-enough-1234", 0644);
+  std::string e = error();
+  EXPECT_NE(e.find("robot.motoplus.secret_file"), std::string::npos) << e;
+  EXPECT_NE(e.find("chmod 600"), std::string::npos) << e;
+  EXPECT_EQ(e.find("a-secret-long-enough"), std::string::npos) << e;
+  write("short\n", 0600);
+  e = error();
+  EXPECT_NE(e.find("expected 16 to 128"), std::string::npos) << e;
+  EXPECT_EQ(e.find("short"), std::string::npos) << e;
+  std::remove(path.c_str());
+  e = error();
+  EXPECT_NE(e.find(path), std::string::npos) << e;
+  c.motoplus.secret_file = "";
+  EXPECT_THROW(MotoPlusLink link(c), ConfigError);
+}
+
+// The listen queue holds several connections (a backlog of 1 makes rapid connects wait for a
+// SYN retry): with the controller stopped, six connects complete in its queue.
+TEST(MotoPlusLink, ListenQueueHoldsSeveralConnects) {
+  SimProcess sim;
+  ASSERT_TRUE(sim.start(0, 0));
+  sim.pause();
+  constexpr int kConns = 6;
+  std::vector<int> fds;
+  for (int k = 0; k < kConns; ++k) {
+    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(sim.port()));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    (void)!connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+    fds.push_back(fd);
+  }
+  int connected = 0;
+  for (int fd : fds) {
+    pollfd p{fd, POLLOUT, 0};
+    int err = -1;
+    socklen_t len = sizeof(err);
+    if (poll(&p, 1, 10000) == 1 && getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) == 0 &&
+        err == 0)
+      ++connected;
+  }
+  EXPECT_EQ(connected, kConns);  // a backlog of 1 completes only 2 while the controller sleeps
+  sim.resume();
+  int refused = 0, served = 0;
+  for (int fd : fds) {  // all kept open: a closed served one would let the next in
+    std::string got;
+    char ch;
+    pollfd p{fd, POLLIN, 0};
+    while (poll(&p, 1, kLineMs) == 1 && recv(fd, &ch, 1, 0) == 1 && ch != '\n') got += ch;
+    if (got == "NAK 0 in_use") ++refused;
+    if (got == "HELLO 0 2 binpick-fs100") ++served;
+  }
+  for (int fd : fds) close(fd);
+  EXPECT_EQ(served, 1);  // one is served, the others told why they are not
+  EXPECT_EQ(refused, kConns - 1);
+}
+
 TEST(MotoPlusLink, PcRefusesBadPosesWithoutSending) {
   SimProcess sim;
   ASSERT_TRUE(sim.start(0, 0));
@@ -250,7 +434,7 @@ TEST(MotoPlusLink, ControllerRefusesBadPosesToo) {
   {  // raw socket: no PC check at all
     RawClient c(sim.port());
     ASSERT_TRUE(c.ok());
-    EXPECT_EQ(c.line(kLineMs), "HELLO 0 1 binpick-fs100");
+    EXPECT_EQ(c.signIn("raw", kTestSecret, kLineMs), "HELLO 1 2 binpick-fs100");
     ASSERT_TRUE(c.send("PICK 7 1 0 0 9000 0 -1 0 100 0 0 -1 -400 80\n"));
     EXPECT_EQ(c.line(kLineMs), "NAK 7 workspace");
     ASSERT_TRUE(c.send("PICK 8 1 0.05 0 600 0 -1 0 100 0 0 -1 -400 80\n"));
@@ -290,7 +474,7 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
   std::thread peer([&, checked_done] {
     const int c = accept(lfd, nullptr, nullptr);
     auto send = [&](const std::string& s) { ::send(c, s.data(), s.size(), MSG_NOSIGNAL); };
-    send("HELLO 0 1 binpick-fs100\n");
+    send("HELLO 0 2 binpick-fs100\nCHALLENGE 0 00112233445566778899aabbccddeeff\n");
     std::string in;
     char buf[512];
     std::mt19937 rng(7);
@@ -308,7 +492,7 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
         in.erase(0, nl + 1);
         if (l.rfind("HELLO ", 0) == 0) {
           send(std::string("\x00\x01\xff garbage\n", 12));
-          send("HELLO " + l.substr(6, l.find(' ', 6) - 6) + " 1 binpick-fs100\n");
+          send("HELLO " + l.substr(6, l.find(' ', 6) - 6) + " 2 binpick-fs100\n");
           send(std::string(10000, 'x') + "\n");  // far too long
           const char* junk[] = {"ACK 99 P501",
                                 "ACK 1",

@@ -2,10 +2,12 @@
 // link_test_support.hpp - test-only helpers for tests/robot_link/test_robot_link_*.cpp: an event
 // recorder, the controller simulator as a child process, a cutting TCP proxy and raw sockets.
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -21,12 +23,29 @@
 #include <thread>
 #include <vector>
 
+#include "robot_link/line_protocol.hpp"
 #include "robot_link/robot.hpp"
 
 namespace binpick::testing {
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
+
+/// The shared secret of the tests' controller simulators and links.
+inline constexpr const char* kTestSecret = "binpick-test-secret-0123456789";
+
+/// A file holding kTestSecret, mode 0600, in the test's temporary folder (written on each call,
+/// so no state is kept between calls). Returns its path.
+inline std::string testSecretFile() {
+  const std::string path =
+      ::testing::TempDir() + "/binpick_test_secret_" + std::to_string(::getpid());
+  if (FILE* f = std::fopen(path.c_str(), "w")) {
+    std::fputs(kTestSecret, f);
+    std::fclose(f);
+  }
+  ::chmod(path.c_str(), 0600);
+  return path;
+}
 
 /// Collects a link's events; waits for conditions on them.
 class Recorder {
@@ -142,7 +161,9 @@ class SimProcess {
                                      "--return-ms",
                                      "10",
                                      "--vacuum-ms",
-                                     "5"};
+                                     "5",
+                                     "--secret-file",
+                                     testSecretFile()};
     args.insert(args.end(), extra.begin(), extra.end());
     pid_ = fork();
     if (pid_ < 0) return false;
@@ -286,6 +307,16 @@ class RawClient {
     return ::send(fd_, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size());
   }
   /// Next line that is not "HEARTBEAT 0" (without LF), "" on timeout.
+  /// Reads the greeting and the CHALLENGE, answers with a HELLO of `session` under `secret` and
+  /// returns the controller's answer to it ("" on timeout).
+  std::string signIn(const std::string& session = "raw", const std::string& secret = kTestSecret,
+                     int timeout_ms = 30000) {
+    if (line(timeout_ms) != "HELLO 0 2 binpick-fs100") return "";
+    const std::string ch = line(timeout_ms);
+    if (ch.rfind("CHALLENGE 0 ", 0) != 0) return "";
+    send(line::formatHello(1, session, line::helloMac(secret, ch.substr(12), session)));
+    return line(timeout_ms);
+  }
   std::string line(int timeout_ms = 2000) {
     const auto end = Clock::now() + std::chrono::milliseconds(timeout_ms);
     for (;;) {

@@ -92,7 +92,7 @@ TEST(ConfigCheck, RefusesWhatRunRefusesNamingTheKey) {
   struct Case {
     const char* name;
     std::string yaml;
-    const char* key;
+    std::string key;
   };
   const Case cases[] = {
       {"no_model_file.yaml", base + "part:\n  model: no_such_part.stl\n", "'part.model' (line 3)"},
@@ -102,19 +102,28 @@ TEST(ConfigCheck, RefusesWhatRunRefusesNamingTheKey) {
       {"no_hand_eye.yaml", base + "cell:\n  hand_eye:\n    file: no_such_pose.yaml\n",
        "'cell.hand_eye.file' (line 4)"},
       {"bad_bind.yaml", base + "service:\n  bind: 999.1.1.1\n", "'service.bind' (line 3)"},
+      // the robot link's shared secret: required for motoplus, and private to its owner
+      {"no_secret.yaml", base + "robot:\n  kind: motoplus\n", "'robot.motoplus.secret_file'"},
+      {"open_secret.yaml",
+       base + "robot:\n  kind: motoplus\n  motoplus:\n    secret_file: " +
+           tmp("open.secret").string() + "\n",
+       "'robot.motoplus.secret_file': '" + tmp("open.secret").string() +
+           "': readable by group or others"},
   };
+  {
+    std::ofstream(tmp("open.secret")) << "a-secret-of-sixteen-bytes\n";
+    fs::permissions(tmp("open.secret"), fs::perms(0644));
+  }
   for (const Case& c : cases) {
     const auto cfg = tmp(c.name);
     std::ofstream(cfg) << c.yaml;
     auto [rc, out] = run("config --check " + cfg.string());
     EXPECT_EQ(rc, 2) << c.name << ": " << out;
-    EXPECT_NE(out.find(std::string("config key ") + c.key), std::string::npos)
-        << c.name << ": " << out;
+    EXPECT_NE(out.find("config key " + c.key), std::string::npos) << c.name << ": " << out;
     EXPECT_EQ(out.find(": ok"), std::string::npos) << out;
     std::tie(rc, out) = run("run --config " + cfg.string());  // refuses before it starts
     EXPECT_EQ(rc, 2) << c.name << ": " << out;
-    EXPECT_NE(out.find(std::string("config key ") + c.key), std::string::npos)
-        << c.name << ": " << out;
+    EXPECT_NE(out.find("config key " + c.key), std::string::npos) << c.name << ": " << out;
   }
   const auto good = data("../../config/cell_sim.yaml");
   auto [rc, out] = run("config --check " + good);

@@ -7,6 +7,7 @@
 #include <string.h>
 #include <stdio.h>
 
+#include "bp_config.h"
 #include "mp_host.h"
 
 static void put16(uint8_t *p, uint16_t v)
@@ -238,6 +239,20 @@ size_t hses_handle(const uint8_t *req, size_t len, uint8_t *ans, size_t cap)
             p.uf_no = (int)hp.user;
             for (k = 0; k < 8; ++k)
                 p.data[k] = hp.axis[k];
+            if (p.dtype != MP_PULSE_DTYPE) {
+                /* numbers no pose has (X = INT_MAX): refused with an alarm, nothing written */
+                static const char axes[6] = {'X', 'Y', 'Z', 'A', 'B', 'C'};
+                for (k = 0; k < 6; ++k) {
+                    long lim = k < 3 ? BP_PVAR_MAX_POS : BP_PVAR_MAX_ROT;
+                    if ((long)p.data[k] > lim || (long)p.data[k] < -lim) {
+                        char text[33];
+                        snprintf(text, sizeof(text), "HSES P%03u %c OUT OF RANGE",
+                                 (unsigned)rq.instance, axes[k]);
+                        mpSetAlarm(BP_ALM_PVAR_RANGE, text, (UCHAR)(k + 1));
+                        return FAIL(HSES_ADD_BAD_DATA);
+                    }
+                }
+            }
             if (mpHostSetP(rq.instance, &p) != 0)
                 return FAIL(HSES_ADD_UNDEFINED_PVAR);
             return ANSWER(HSES_STATUS_OK, 0, NULL, 0);

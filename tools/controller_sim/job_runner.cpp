@@ -2,6 +2,7 @@
 #include "job_runner.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <random>
 
 extern "C" {
@@ -55,6 +56,22 @@ static void position_mm(int pvar, double out[3]) {
   for (int k = 0; k < 3; ++k) out[k] = static_cast<double>(p.data[k]) / 1000.0;  // um -> mm
 }
 
+/// The axis of the first target outside the box D020..D025 ("P501 X"), or nullptr. Names the
+/// variables the PC wrote (P501, P502), whose copies P506, P507 the job checks.
+static const char* outside_box(const MP_P_VAR_BUFF& pick, const MP_P_VAR_BUFF& appr) {
+  static const char* const kNames[2][3] = {{"P501 X", "P501 Y", "P501 Z"},
+                                           {"P502 X", "P502 Y", "P502 Z"}};
+  long box[6];
+  for (int k = 0; k < 6; ++k) mpHostGetD(BP_DVAR_BOX + k, &box[k]);
+  const MP_P_VAR_BUFF* targets[2] = {&pick, &appr};
+  for (int t = 0; t < 2; ++t)
+    for (int k = 0; k < 3; ++k) {
+      const long v = targets[t]->data[k];
+      if (v < box[2 * k] || v > box[2 * k + 1]) return kNames[t][k];
+    }
+  return nullptr;
+}
+
 void JobRunner::run() {
   std::mt19937_64 rng(config_.seed);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
@@ -78,6 +95,17 @@ void JobRunner::run() {
     mpHostSetB(BP_BVAR_POSE_READY, 0);
     ++taken_;
 
+    // GETE D019 P506 (k) / JUMP *OUTSIDE IF D019<D0xx ...: the job's workspace box
+    const char* outside = outside_box(pick, appr);
+    if (outside != nullptr) {
+      char text[33];
+      std::snprintf(text, sizeof(text), "%s OUTSIDE WORKSPACE", outside);
+      mpSetAlarm(BP_ALM_WORKSPACE, text, 1);
+      ++failed_;
+      ++refused_;
+      if (!post_event(BP_EV_FAIL_WORKSPACE) || !post_event(BP_EV_CLEAR)) break;
+      continue;
+    }
     double p_pick[3], p_appr[3];
     position_mm(BP_PVAR_JOB_PICK, p_pick);
     position_mm(BP_PVAR_JOB_APPR, p_appr);

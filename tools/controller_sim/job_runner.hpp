@@ -2,8 +2,11 @@
 //
 // Each step below names the JBI line it stands for. Motion is a timed wait; the vacuum switch
 // IN#(1) follows the valve OT#(1) unless the seeded draw says this pick fails. A target outside
-// the reachability box raises an alarm (as a real controller would) and is reported as
-// FAILED unreachable followed by CLEAR, a simulator convenience so a demo keeps running.
+// the job's workspace box (D020..D025, checked by BINPICK.JBI before it moves, as a cube
+// interference zone would) raises alarm 8013 naming the variable and axis and is reported as
+// FAILED workspace then CLEAR, without motion. A target outside the reachability box raises an
+// alarm (as a real controller would) and is reported as FAILED unreachable followed by CLEAR,
+// a simulator convenience so a demo keeps running.
 #pragma once
 
 #include <atomic>
@@ -54,6 +57,8 @@ class JobRunner {
   std::uint64_t picks_taken() const { return taken_.load(); }
   std::uint64_t picks_placed() const { return placed_.load(); }
   std::uint64_t picks_failed() const { return failed_.load(); }
+  /// Targets refused by the job's workspace check (no motion; counted failed too).
+  std::uint64_t picks_refused() const { return refused_.load(); }
   bool running() const { return running_.load(); }
 
  private:
@@ -68,7 +73,7 @@ class JobRunner {
   std::condition_variable cv_;
   bool stop_ = false;
   std::atomic<bool> running_{false};
-  std::atomic<std::uint64_t> taken_{0}, placed_{0}, failed_{0};
+  std::atomic<std::uint64_t> taken_{0}, placed_{0}, failed_{0}, refused_{0};
 };
 
 }  // namespace binpick::sim

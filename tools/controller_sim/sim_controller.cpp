@@ -39,6 +39,9 @@ void seed_controller_state() {
   p500.data[0] = 513422; p500.data[1] = -147647; p500.data[2] = -445163;
   p500.data[3] = -1799952; p500.data[4] = 21; p500.data[5] = -999981;
   mpHostSetP(BP_PVAR_SENDPOSE, &p500);
+  // the job's workspace box D020..D025 (0.001 mm): PROTOCOL.md's default box
+  const long box[6] = {0, 1500000, -1000000, 1000000, -800000, 500000};
+  for (int k = 0; k < 6; ++k) mpHostSetD(BP_DVAR_BOX + k, box[k]);
 }
 
 bool HsesServer::start(const std::string& addr, std::uint16_t port) {

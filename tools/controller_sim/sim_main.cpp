@@ -4,8 +4,11 @@
 #include <arpa/inet.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/stat.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -40,6 +43,11 @@ void usage() {
       "  --seed N             seed of the failure draw (default 1)\n"
       "  --fail-rate F        probability that a pick loses vacuum, 0..1 (default 0)\n"
       "  --heartbeat-ms N     controller HEARTBEAT period when idle (default 1000)\n"
+      "  --secret-file FILE   the cell's shared secret for the HELLO challenge (16-128 bytes,\n"
+      "                       readable by its owner only); without it every HELLO is refused\n"
+      "  --config FILE        the controller's configuration file (motoplus/README.md),\n"
+      "                       read before the other options, which override it\n"
+      "  --pc-timeout-ms N    drop a signed-in PC silent this long (default 5000)\n"
       "  --verbose N          0 errors, 1 info (default), 2 every line\n"
       "  --hses-only          leave the MotoPlus application out: only the BINPICK job and\n"
       "                       HSES run, so an HSES client answers the job's events itself\n");
@@ -75,6 +83,22 @@ bool parse_box(const char* s, double mn[3], double mx[3]) {
   return true;
 }
 
+/// The secret file must exist and be readable by its owner only (as ssh wants of a private key).
+bool secret_file_private(const char* path) {
+  struct stat st {};
+  if (stat(path, &st) != 0) {
+    std::fprintf(stderr, "--secret-file %s: %s\n", path, std::strerror(errno));
+    return false;
+  }
+  if ((st.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
+    std::fprintf(stderr,
+                 "--secret-file %s: readable by group or others (mode %03o): chmod 600 it\n", path,
+                 static_cast<unsigned>(st.st_mode & 0777));
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -85,6 +109,19 @@ int main(int argc, char** argv) {
   JobConfig job;
   BP_CONFIG cfg;
   bpConfigDefaults(&cfg);
+  long pc_timeout = -1;
+  std::string secret_file;
+  char err[256];
+  for (int i = 1; i + 1 < argc; ++i)  // the configuration file first: the options override it
+    if (std::string(argv[i]) == "--config") {
+      if (bpConfigLoad(&cfg, argv[i + 1], err, sizeof(err)) != 0) {
+        std::fprintf(stderr, "--config %s: %s\n", argv[i + 1], err);
+        return 2;
+      }
+      heartbeat = cfg.heartbeatMs;
+      verbose = cfg.verbose;
+      port = cfg.port;
+    }
 
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
@@ -138,6 +175,12 @@ int main(int argc, char** argv) {
       ok = end != s && *end == '\0' && job.fail_rate >= 0.0 && job.fail_rate <= 1.0;
     } else if (a == "--heartbeat-ms") {
       ok = parse_int(need(a.c_str()), 10, 600000, &heartbeat);
+    } else if (a == "--config") {
+      (void)need("--config");  // read above
+    } else if (a == "--secret-file") {
+      secret_file = need("--secret-file");
+    } else if (a == "--pc-timeout-ms") {
+      ok = parse_int(need(a.c_str()), 100, 600000, &pc_timeout);
     } else if (a == "--hses-only") {
       hses_only = true;
     } else if (a == "--verbose") {
@@ -152,6 +195,14 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (!secret_file.empty()) {
+    if (!secret_file_private(secret_file.c_str())) return 2;
+    if (bpConfigReadSecretFile(&cfg, secret_file.c_str(), err, sizeof(err)) != 0) {
+      std::fprintf(stderr, "--secret-file %s: %s\n", secret_file.c_str(), err);
+      return 2;
+    }
+  }
+  if (pc_timeout > 0) cfg.pcTimeoutMs = static_cast<int>(pc_timeout);
   in_addr ia{};
   if (inet_pton(AF_INET, bind_addr.c_str(), &ia) != 1) {
     std::fprintf(stderr, "bad --bind address %s\n", bind_addr.c_str());
@@ -168,6 +219,10 @@ int main(int argc, char** argv) {
 
   mpHostReset();
   binpick::sim::seed_controller_state();
+  for (int k = 0; k < 3; ++k) {  // the job's box (D020..D025) is the application's
+    mpHostSetD(BP_DVAR_BOX + 2 * k, std::lround(cfg.boxMin[k] * 1000.0));
+    mpHostSetD(BP_DVAR_BOX + 2 * k + 1, std::lround(cfg.boxMax[k] * 1000.0));
+  }
   cfg.port = static_cast<unsigned short>(port);
   cfg.bindAddr = ntohl(ia.s_addr);
   cfg.heartbeatMs = static_cast<int>(heartbeat);

@@ -38,6 +38,8 @@ int mpHostGetB(int n, int *value);
 int mpHostSetB(int n, int value);
 int mpHostGetI(int n, int *value);
 int mpHostSetI(int n, int value);
+int mpHostGetD(int n, long *value);
+int mpHostSetD(int n, long value);
 int mpHostGetR(int n, float *value);
 int mpHostSetR(int n, float value);
 int mpHostGetP(int n, MP_P_VAR_BUFF *p);
