@@ -17,6 +17,8 @@ struct PartConfig {
   std::string profile;
   std::string model;
   std::string units = "mm";
+  std::string cache;
+  bool cache_enabled = true;
 };
 template <class V>
 void describe(V& v, PartConfig& c) {
@@ -28,6 +30,13 @@ void describe(V& v, PartConfig& c) {
   BINPICK_KEY(v, c, model, "", Path{Path::File, Path::Optional},
               "part model: mesh (STL, PLY with faces) or cloud (PCD, PLY)");
   BINPICK_KEY(v, c, units, "", OneOf{"mm", "m"}, "unit of the model file: mm or m");
+  BINPICK_KEY(v, c, cache, "", Path{Path::Dir, Path::Optional},
+              "folder of the model preparation cache, `<mesh stem>.model-cache` (mesh models "
+              "with matcher.method ppf; app/model_cache.hpp): a restart or a second locate "
+              "reads the prepared model instead of preparing it again; empty: the part "
+              "profile's folder, or no cache without a profile");
+  BINPICK_KEY(v, c, cache_enabled, "", Any{},
+              "false: never read or write the model preparation cache");
 }
 
 /// The scene source's unit (a camera or file replay).

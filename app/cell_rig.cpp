@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cloud/mesh.hpp"
+#include "app/model_cache.hpp"
 #include "app/model_io.hpp"
 #include "robot_link/robot_link.hpp"
 
@@ -73,8 +74,15 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
     loc = std::move(*options.localizer);
   } else {
     if (config.part.model.empty()) throw ConfigError("config key 'part.model' is empty");
-    rig->model = std::make_shared<const Model>(
-        loadModel(config.part.model, parseUnits(config.part.units), config.localize));
+    // A restart reads the prepared model from the cache beside the part profile.
+    std::vector<std::string> warnings;
+    rig->model = std::make_shared<const Model>(loadModelCached(
+        config.part.model, parseUnits(config.part.units), config.localize,
+        modelCachePath(config.part, config.part.profile, config.part.model), &warnings));
+    if (!warnings.empty() && !options.log)
+      options.log = std::make_shared<spdlog::logger>(
+          "cell", std::make_shared<spdlog::sinks::stderr_sink_mt>());
+    for (const auto& w : warnings) options.log->warn(w);
     loc = pclLocalizer(rig->model, config.localize);
   }
 

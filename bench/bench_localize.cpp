@@ -5,9 +5,11 @@
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -18,6 +20,7 @@
 #include "app/app_config.hpp"
 #include "core/memory.hpp"
 #include "cloud/mesh.hpp"
+#include "app/model_cache.hpp"
 #include "app/model_io.hpp"
 #include "app/part_profile_io.hpp"
 #include "core/pose.hpp"
@@ -242,6 +245,37 @@ void partSuiteCase(benchmark::State& state, const std::string& part, int first_s
   state.counters["profile_ms"] = std::chrono::duration<double, std::milli>(p1 - p0).count();
   state.counters["prepare_ms"] = std::chrono::duration<double, std::milli>(p2 - p1).count();
 }
+/// The model preparation of `binpick locate` and the cell for a mesh (camera profile
+/// config/bin_mm.yaml under the profile binpick part derives): cold, without a cache file
+/// (sampling, symmetry, PPF table, and writing the cache), or read from the cache. The cache
+/// goes to a temporary folder.
+void prepareModelCase(benchmark::State& state, const std::string& mesh_file, bool cached) {
+  LocalizeConfig config = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+  makePartProfile(loadMesh(mesh_file), "mm", config);
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("binpick_bench_model_cache_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string cache =
+      (dir / (std::filesystem::path(mesh_file).stem().string() + ".model-cache")).string();
+  std::filesystem::remove(cache);
+  if (cached) loadModelCached(mesh_file, Units::Millimetres, config, cache);
+  std::size_t points = 0, entries = 0;
+  for (auto _ : state) {
+    if (!cached) {
+      state.PauseTiming();
+      std::filesystem::remove(cache);
+      state.ResumeTiming();
+    }
+    const Model m = loadModelCached(mesh_file, Units::Millimetres, config, cache);
+    points = m.points->size();
+    entries = m.ppf->entries.size();
+    benchmark::DoNotOptimize(m.ppf.get());
+  }
+  state.counters["model_points"] = static_cast<double>(points);
+  state.counters["ppf_entries"] = static_cast<double>(entries);
+  state.counters["cache_MB"] = static_cast<double>(std::filesystem::file_size(cache)) / 1e6;
+  std::filesystem::remove_all(dir);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -371,6 +405,18 @@ int main(int argc, char** argv) {
           ->Unit(benchmark::kMillisecond)
           ->Iterations(1);
   }
+  // prepare_model_cold/ and prepare_model_cached/: the model preparation of locate and the
+  // cell for the bracket and three library parts, without and with the cache (app/model_cache).
+  for (const auto& [part, file] : {std::pair<std::string, std::string>{"bracket", "bracket.stl"},
+                                   {"ring", "parts/ring.stl"},
+                                   {"gear", "parts/gear.stl"},
+                                   {"cover", "parts/cover.stl"}})
+    for (const bool cached : {false, true})
+      benchmark::RegisterBenchmark(
+          ((cached ? "prepare_model_cached/" : "prepare_model_cold/") + part).c_str(),
+          [f = data(file), cached](benchmark::State& s) { prepareModelCase(s, f, cached); })
+          ->Unit(benchmark::kMillisecond)
+          ->Iterations(cached ? 10 : 2);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

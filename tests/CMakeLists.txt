@@ -31,12 +31,13 @@ binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.
   stages/test_symmetry.cpp LINK binpick_app)
 binpick_test(test_localize SOURCES stages/test_localize.cpp LINK binpick_app)
 binpick_test(test_bad_input SOURCES app/test_bad_input.cpp LINK binpick_app)
+binpick_test(test_model_cache SOURCES app/test_model_cache.cpp LINK binpick_app)
 binpick_test(test_cli SOURCES tools/test_cli.cpp LINK binpick_app)
 binpick_test(test_calibration SOURCES calib/test_calibration.cpp LINK binpick_calib)
 binpick_test(test_teach SOURCES calib/test_teach.cpp LINK binpick_calib)
 binpick_test(test_bin SOURCES stages/test_bin.cpp LINK binpick_calib)
-foreach(t test_pose test_mesh test_stages test_localize test_bad_input test_cli test_calibration
-          test_teach test_bin)
+foreach(t test_pose test_mesh test_stages test_localize test_bad_input test_model_cache test_cli
+          test_calibration test_teach test_bin)
   binpick_use_pch(${t})
 endforeach()
 add_dependencies(test_cli binpick)

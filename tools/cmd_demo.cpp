@@ -61,6 +61,7 @@ int runCellDemo(const CellDemoArgs& a) {
   cfg.cell.picks_per_scan = a.picks_per_scan;
   cfg.robot.sim.fail_rate = a.fail_rate;
   cfg.service.log_cycles = false;
+  cfg.part.cache_enabled = false;  // the installed profiles' folder is shared: no cache there
   validate(cfg);
   if (!a.png_dir.empty()) std::filesystem::create_directories(a.png_dir);
 
@@ -216,6 +217,7 @@ Action addDemo(CLI::App& app) {
     int found = 0;
     {
       LocateArgs a;
+      a.model_cache = false;  // the installed profiles' folder is shared: no cache there
       a.config = configPath("bin_bracket.yaml");
       a.scene = dataPath("bin_bracket.pcd");
       a.json = dir + "bin_bracket.json";

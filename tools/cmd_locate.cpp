@@ -2,6 +2,7 @@
 
 #include "app/app_config.hpp"
 #include "cloud/cloud_io.hpp"
+#include "app/model_cache.hpp"
 #include "app/model_io.hpp"
 #include "app/picture.hpp"
 #include "app/report.hpp"
@@ -24,7 +25,11 @@ int runLocate(const LocateArgs& a) {
     warnings.push_back("no part profile (--part or part.profile): the size-dependent settings and "
                        "the symmetry are the config's; `binpick part --mesh " +
                        model_path + " --out part.yaml` derives them from the mesh");
-  const Model model = loadModel(model_path, model_units, cfg.localize, &warnings);
+  const std::string cache =
+      a.model_cache
+          ? modelCachePath(cfg.part, a.part.empty() ? cfg.part.profile : a.part, model_path)
+          : "";
+  const Model model = loadModelCached(model_path, model_units, cfg.localize, cache, &warnings);
   const CloudPtr scene = loadCloud(a.scene, scene_units, CloudRole::Scene, &warnings);
   if (!cfg.localize.bin.model.taught()) warnings.push_back(untaughtBinWarning());
   for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";

@@ -33,6 +33,8 @@ struct LocateArgs {
   std::string model, scene, config, part;
   std::optional<std::string> units, model_units;
   std::string json, png, hand_eye, reference, title;
+  /// false: no model preparation cache (the demo, whose profiles are the installed, shared ones)
+  bool model_cache = true;
 };
 /// Runs a localization, prints the table and writes the JSON and PNG asked for. Returns the
 /// number of accepted detections; throws std::runtime_error (naming the file) on bad input.
