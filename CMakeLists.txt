@@ -33,7 +33,8 @@ find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # HMAC-SHA256 of the robot link's HELLO
+# HMAC-SHA256 of the robot link's HELLO, SHA-256 of the model cache (app/model_cache.cpp)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 
 function(binpick_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
