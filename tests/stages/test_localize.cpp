@@ -10,6 +10,7 @@
 #include "app/app_config.hpp"
 #include "cloud/mesh.hpp"
 #include "app/model_io.hpp"
+#include "app/part_profile_io.hpp"
 #include "core/pose.hpp"
 #include "stages/features.hpp"
 #include "stages/localize.hpp"
@@ -1227,5 +1228,52 @@ TEST(ScenePatch, CoarsePatchIsEverySecondPixelAndSearchesLikeItsTree) {
     EXPECT_EQ(coarseStep(*cluster, *c.K, 1.4), bin ? 2 : 1);
     EXPECT_EQ(coarseStep(*cluster, *c.K, 0.0), 1);
     EXPECT_EQ(coarseStep(Cloud(), *c.K, 1.4), 1);
+  }
+}
+
+// Bins of library parts with the profile binpick part derives (app/part_profile_io.hpp), one
+// part per symmetry kind, at 640x400: a continuous
+// group (the ring, D-infinity) and a discrete one (the 18-tooth gear, D18, whose axis is along no
+// coordinate axis of its file). Errors modulo the part's group; no accepted pose may be a wrong
+// pick (5 mm / 5 deg); 85 % of the parts at least half visible are found within 1 mm / 1 deg and
+// 85 % of the accepted poses are that close (the targets of 95 % and all are not yet held).
+TEST(PartLibrary, BinsOfSymmetricPartsAreFoundWithTheirDerivedProfile) {
+  for (const char* part : {"ring", "gear"}) {
+    SCOPED_TRACE(part);
+    const std::string file = data(std::string("parts/") + part + ".stl");
+    const Mesh mesh = loadMesh(file);
+    LocalizeConfig config = loadAppConfig(data("../../config/bin_mm.yaml")).localize;
+    const PartProfile profile = makePartProfile(mesh, "mm", config);
+    ASSERT_FALSE(profile.symmetry.group.trivial());
+    const Model model = loadModel(file, Units::Millimetres, config);
+    int visible = 0, found = 0, accepted = 0, precise = 0, wrong = 0;
+    for (int i = 0; i < 4; ++i) {
+      SynthConfig sc;
+      sc.count = 6 + i;
+      sc.seed = static_cast<std::uint64_t>(601 + i);
+      sc.downscale = 3;
+      const SynthScene scene = synthesizeScene(mesh, sc);
+      const LocalizeResult r = localize(scene.cloud, model, config);
+      std::vector<bool> hit(scene.instances.size(), false);
+      for (const auto& d : r.detections) {
+        ++accepted;
+        bool near = false, exact = false;
+        for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+          const auto [t, rot] = poseError(model, d.T_cam_obj, scene.instances[k].T_cam_obj);
+          if (t <= 1.0 && rot <= deg2rad(1.0)) exact = hit[k] = true;
+          near = near || (t <= 5.0 && rot <= deg2rad(5.0));
+        }
+        precise += exact;
+        wrong += !near;
+      }
+      for (std::size_t k = 0; k < scene.instances.size(); ++k)
+        if (scene.instances[k].visible_fraction >= 0.5) {
+          ++visible;
+          found += hit[k];
+        }
+    }
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GE(found, 0.85 * visible) << found << " of " << visible;
+    EXPECT_GE(precise, 0.85 * accepted) << precise << " of " << accepted;
   }
 }
