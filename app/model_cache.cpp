@@ -25,7 +25,7 @@ using Digest = std::array<std::uint8_t, 32>;
 
 constexpr char kMagic[8] = {'B', 'P', 'M', 'O', 'D', 'E', 'L', '\n'};
 /// Raised whenever the payload's layout or the meaning of a field changes.
-constexpr std::uint32_t kFormatVersion = 1;
+constexpr std::uint32_t kFormatVersion = 2;
 /// magic, version, reserved, mesh SHA-256, settings SHA-256, payload size, payload SHA-256
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 32 + 32 + 8 + 32;
 
@@ -273,6 +273,7 @@ std::string payloadOf(const Model& m, const std::vector<std::string>& notes) {
   w.vec3(m.centroid);
   w.pod(m.diameter);
   w.symmetry(m.symmetry);
+  w.symmetry(m.near_symmetry);
 
   const PpfModel& p = *m.ppf;
   w.points(p.points);
@@ -322,6 +323,7 @@ Model modelOf(Reader& r, const LocalizeConfig& config, const std::string& name,
   m.centroid = r.vec3();
   m.diameter = r.pod<double>();
   m.symmetry = r.symmetry();
+  m.near_symmetry = r.symmetry();
 
   auto p = std::make_shared<PpfModel>();
   p->points = r.points();
@@ -556,6 +558,7 @@ Model loadModelCached(const std::string& path, Units units, const LocalizeConfig
   std::string why;
   if (auto m = readCache(cache_file, mesh_sha, settings_sha, config, name, notes, &why)) {
     if (warnings) warnings->insert(warnings->end(), notes.begin(), notes.end());
+    if (m->mesh) m->twin_turns = twinTurns(*m->mesh, m->symmetry, m->near_symmetry);
     return std::move(*m);
   }
   if (warnings && why != "no such file")

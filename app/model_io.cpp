@@ -55,11 +55,13 @@ Model loadModel(const std::string& path, Units units, const LocalizeConfig& conf
         Model m = prepareModel(s.points, s.normals, resolved, name);
         m.mesh = std::make_shared<const Mesh>(mesh);
         samplePolishPoints(m, mesh, resolved);
+        m.twin_turns = twinTurns(mesh, m.symmetry, m.near_symmetry);
         return m;
       }
       Model m = prepareModel(s.points, s.normals, config, name);
       m.mesh = std::make_shared<const Mesh>(mesh);
       samplePolishPoints(m, mesh, config);
+      m.twin_turns = twinTurns(mesh, m.symmetry, m.near_symmetry);
       return m;
     }
     const CloudPtr cloud = loadCloud(path, units, CloudRole::Model, warnings);

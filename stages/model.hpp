@@ -96,6 +96,9 @@ struct Model {
   double diameter = 0;               ///< largest extent (bounding-box diagonal), mm
   SymmetryGroup symmetry;            ///< the part's rotational symmetry (model frame)
   SymmetryGroup near_symmetry;       ///< model.near_symmetry_group (trivial: none)
+  /// Turns under which a view of the part may look the same (twinTurns): each accepted pose is
+  /// also tried turned by them (polish.cpp, twins). Empty for a cloud model.
+  std::vector<Eigen::Isometry3d> twin_turns;
 };
 
 struct LocalizeConfig;

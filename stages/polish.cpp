@@ -59,8 +59,8 @@ class Polish {
     apply();
     const auto t0 = Clock::now();
     nearTwins(whole);
-    if (!model.near_symmetry.trivial())
-      timings.add("near_twins", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    if (!model.twin_turns.empty())
+      timings.add("twins", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
 
  private:
@@ -297,21 +297,17 @@ class Polish {
     }
   }
 
-  /// Near-symmetric twins (model.near_symmetry): a part symmetric but for a small feature (a
-  /// hole off centre) verifies nearly as well turned by a near symmetry, and only that feature
-  /// tells the two apart. Each accepted detection is polished and verified turned by each such
-  /// turn too; the pose that explains the scene best (supported minus violated points) stays,
-  /// and when the runner-up comes within 1 % of the judged points (at least 5) the part is
-  /// ambiguous: no pick rather than a turned one.
+  /// Twins (model.twin_turns): a part symmetric but for a small feature (a hole off centre),
+  /// or seen from a side whose outline is symmetric (a domed cover from below), verifies nearly
+  /// as well turned by such a turn, and only that feature tells the two apart, if anything does.
+  /// Each accepted detection is verified turned by each twin turn; the turned poses that come
+  /// within half of its support are polished and verified again. The pose that explains the
+  /// scene best (supported minus violated points) stays, and when the runner-up comes within 1 %
+  /// of the judged points (at least 5) the part is ambiguous: no pick rather than a turned one.
   void nearTwins(const ScenePatch& whole) {
-    if (model.near_symmetry.trivial() || accepted.empty()) return;
+    if (model.twin_turns.empty() || accepted.empty()) return;
     const double same = deg2rad(1.0);
-    std::vector<Eigen::Isometry3d> turns;  // of the near group, not of the part's own
-    for (const auto& e : model.near_symmetry.elements(12)) {
-      const auto [t, r] = poseError(model, Eigen::Isometry3d::Identity(), e);
-      if (r > same || t > 0.1) turns.push_back(e);
-    }
-    if (turns.empty()) return;
+    const std::vector<Eigen::Isometry3d>& turns = model.twin_turns;
     std::vector<std::string> why(accepted.size());
     tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t k) {
       Detection& d = accepted[k];
@@ -322,6 +318,9 @@ class Polish {
       int best = net(own), second = -1 << 30;
       std::optional<std::pair<IcpResult, Verification>> winner;
       for (const auto& g : turns) {
+        const Verification first =
+            verifyHypothesis(model, d.T_cam_obj * g, scene.view, config.verify);
+        if (net(first) < net(own) / 2) continue;  // the turn shows, and fails by far
         auto icp = polishIcp(model, *patch, d.T_cam_obj * g, config.icp);
         if (!icp.converged) continue;
         const Verification ver = verifyHypothesis(model, icp.T, scene.view, config.verify);
@@ -340,7 +339,7 @@ class Polish {
       if (best - second < margin) {
         char b[160];
         std::snprintf(b, sizeof b,
-                      "ambiguous: turned by a near symmetry it explains the scene as well (%d "
+                      "ambiguous: turned by a twin turn it explains the scene as well (%d "
                       "against %d supported minus violated points)",
                       second, best);
         why[k] = b;
@@ -348,7 +347,7 @@ class Polish {
         winner->first.T_icp = winner->first.T * d.T_init.inverse();  // eq. 18
         setRefined(d, winner->first, winner->second);
       } else if (best != net(own)) {
-        why[k] = "ambiguous: turned by a near symmetry it explains the scene better, but fails "
+        why[k] = "ambiguous: turned by a twin turn it explains the scene better, but fails "
                  "verification there";
       }
     });

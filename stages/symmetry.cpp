@@ -386,4 +386,28 @@ SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config)
   return found;
 }
 
+std::vector<Eigen::Isometry3d> twinTurns(const Mesh& mesh, const SymmetryGroup& symmetry,
+                                         const SymmetryGroup& near) {
+  std::vector<Eigen::Isometry3d> candidates;
+  if (!near.trivial())
+    for (const auto& e : near.elements(12)) candidates.push_back(e);
+  if (!mesh.triangles.empty()) {
+    const auto [c, C] = surfaceMoments(mesh);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    for (int k = 0; k < 3; ++k) candidates.push_back(turnAbout(c, es.eigenvectors().col(k), kPi));
+  }
+  std::vector<Eigen::Isometry3d> out;
+  for (const auto& g : candidates) {
+    const auto [t, r] = poseError(symmetry, Eigen::Isometry3d::Identity(), g);
+    if (r < 1e-3 && t < 1e-3) continue;  // the identity, or a symmetry of the part
+    bool known = false;
+    for (const auto& o : out) {
+      const auto [t2, r2] = poseError(symmetry, o, g);
+      known = known || (r2 < 1e-3 && t2 < 1e-3);
+    }
+    if (!known) out.push_back(g);
+  }
+  return out;
+}
+
 }  // namespace binpick

@@ -136,6 +136,13 @@ struct SymmetryFound {
 /// std::invalid_argument for an empty mesh or one without area.
 SymmetryFound findSymmetry(const Mesh& mesh, const SymmetrySearchConfig& config = {});
 
+/// The turns a camera may mistake a part for from some side, beyond its own symmetry: the
+/// near symmetry's turns (a hole off centre), and the half turns about the surface's principal
+/// axes through its centroid (a part seen from a face whose outline is symmetric, such as a
+/// domed cover from below). Those that `symmetry` already makes equivalent are left out.
+std::vector<Eigen::Isometry3d> twinTurns(const Mesh& mesh, const SymmetryGroup& symmetry,
+                                         const SymmetryGroup& near);
+
 /// Area-weighted centroid and second-moment tensor (about that centroid, per unit area) of a
 /// mesh's surface, exact per triangle: E[x x^T] over a triangle is (sum v v^T + s s^T) / 12 with
 /// s the sum of its vertices.
