@@ -827,8 +827,14 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
   Detection flipped = right;
   flipped.T_cam_obj = Eigen::Translation3d(c) * Eigen::AngleAxisd(M_PI, c.normalized()) *
                       Eigen::Translation3d(-c) * right.T_cam_obj;
-  const auto what_the_part_gets = [&](const LocalizeConfig& config, int& wrong) {
-    const auto r = gatherDetections(prepared, searches, model, config);
+  // The rival machinery on its own: the twin step (each accepted pose also tried turned about
+  // the principal axes, polish.cpp) would turn the flipped pose back as well; it is checked
+  // below with the model's twin turns.
+  Model no_twins = model;
+  no_twins.twin_turns.clear();
+  const auto what_the_part_gets = [&](const LocalizeConfig& config, int& wrong,
+                                      const Model* with = nullptr) {
+    const auto r = gatherDetections(prepared, searches, with ? *with : no_twins, config);
     int good = 0;
     wrong = 0;
     for (const auto& d : r.detections) {
@@ -857,6 +863,9 @@ TEST(SyntheticBin, RivalOfAnAcceptedPoseIsPolishedAndTheBetterOfTheTwoKept) {
   EXPECT_EQ(what_the_part_gets(off, wrong), 0);
   EXPECT_EQ(wrong, 1) << "without the rival polish the flipped pose stands";
   EXPECT_EQ(what_the_part_gets(cfg, wrong), 1);
+  EXPECT_EQ(wrong, 0);
+  ASSERT_FALSE(model.twin_turns.empty());
+  EXPECT_EQ(what_the_part_gets(off, wrong, &model), 1) << "the twin step turns it back alone";
   EXPECT_EQ(wrong, 0);
 
   // The veto (icp.rival_inlier_fraction): when the polished true pose still fails (here under a
