@@ -47,9 +47,9 @@ PartProfile makePartProfile(const Mesh& mesh, const std::string& units, Localize
   const auto count = static_cast<std::size_t>(std::clamp(
       p.measures.area_mm2 / (spacing * spacing), 100.0, static_cast<double>(config.model.max_samples)));
   const SurfaceSample sample = sampleSurface(mesh, count, 1);
-  LocalizeConfig first = config;  // the PPF step the rules give, for the table's cells
-  derivePartSettings(p.measures, p.symmetry.group, first);
-  const auto table = buildPpfModel(*sample.points, *sample.normals, p.measures.diameter_mm, first.ppf);
+  PpfConfig ppf = config.ppf;  // with the step the rules give, for the table's cells
+  ppf.sampling_fraction = partSamplingFraction(p.measures, config);
+  const auto table = buildPpfModel(*sample.points, *sample.normals, p.measures.diameter_mm, ppf);
   p.settings = derivePartSettings(p.measures, p.symmetry.group, config, table->points->size(),
                                   &table->pairs);
   config.model.near_symmetry_group = keysFromSymmetry(p.symmetry.near);

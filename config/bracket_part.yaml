@@ -33,6 +33,12 @@ localize:
       order: 1                              # 0: every turn; n: every 1/n turn; 1: none about the axis
       flip: false                           # also the same turned over (a half turn about flip_axis)
       flip_axis: [1, 0, 0]                  # perpendicular to axis
+    near_symmetry_group:                      # none found
+      axis: [0, 0, 1]
+      center: [0, 0, 0]
+      order: 1
+      flip: false
+      flip_axis: [1, 0, 0]
   shot:
     descriptor_radius_mm: 19.53             # 0.25 x diameter 78.1
     frame_radius_mm: 19.53                  # 0.25 x diameter

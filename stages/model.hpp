@@ -145,7 +145,7 @@ std::pair<double, double> poseError(const Model& model, const Eigen::Isometry3d&
                                     const Eigen::Isometry3d& b);
 /// How far `b` is turned from `a` as a rival pose on the same part (rad): modulo the symmetry,
 /// and modulo the near symmetry too, whose twins the polish tells apart on their own feature
-/// (polish.cpp, near twins) rather than the ranking by score.
+/// (polish.cpp, twins) rather than the ranking by score.
 double rivalTurn(const Model& model, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
 
 }  // namespace binpick

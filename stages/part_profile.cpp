@@ -156,6 +156,12 @@ MeshVerdict judgeMesh(const PartMeasures& m, const std::string& units) {
   return v;
 }
 
+double partSamplingFraction(const PartMeasures& m, const LocalizeConfig& camera) {
+  const double D = m.diameter_mm;
+  const double step = std::min(camera.ppf.sampling_fraction * D, 0.25 * m.extents.y());
+  return std::round(step / D * 1e4) / 1e4;
+}
+
 std::uint32_t ppfCapLeavingOut(const std::vector<std::uint32_t>& cell_pairs, double fraction) {
   std::vector<std::uint32_t> v(cell_pairs);
   std::sort(v.begin(), v.end(), std::greater<std::uint32_t>());
@@ -221,12 +227,12 @@ std::vector<DerivedSetting> derivePartSettings(const PartMeasures& m, const Symm
       round2(std::min(c.ppf.boundary_jump_mm, std::max(2 * s, 0.5 * t))),
       "min(the camera's " + number(c.ppf.boundary_jump_mm) + ", max(2 x spacing, 0.5 x wall " +
           number(t) + "))");
-  // PPF samples the model every 5 % of its diameter (Drost et al. 2010), but a long thin part
-  // must keep a few samples across its width: at most a quarter of its middle extent.
+  // The PPF step (partSamplingFraction).
   const double step = std::min(c.ppf.sampling_fraction * D, 0.25 * m.extents.y());
-  set("ppf.sampling_fraction", c.ppf.sampling_fraction, std::round(step / D * 1e4) / 1e4,
-      "min(the camera's " + number(c.ppf.sampling_fraction) + " x diameter, 0.25 x middle extent " +
-          number(m.extents.y()) + ") / diameter");
+  const std::string step_rule = "min(the camera's " + number(c.ppf.sampling_fraction) +
+                                " x diameter, 0.25 x middle extent " + number(m.extents.y()) +
+                                ") / diameter";
+  set("ppf.sampling_fraction", c.ppf.sampling_fraction, partSamplingFraction(m, c), step_rule);
   // After the PPF vote a pose is off by about one sampling step: the coarse ICP must reach it.
   set("icp.coarse_distance_mm", c.icp.coarse_distance_mm,
       round2(std::max(c.icp.coarse_distance_mm, 1.25 * step)),

@@ -67,6 +67,11 @@ std::vector<DerivedSetting> derivePartSettings(
     const PartMeasures& m, const SymmetryGroup& symmetry, LocalizeConfig& config,
     std::size_t ppf_points = 0, const std::vector<std::uint32_t>* ppf_cell_pairs = nullptr);
 
+/// The PPF sampling fraction derivePartSettings gives the part: the camera's fraction of the
+/// diameter (Drost et al. 2010: 5 %), but at most a quarter of the middle extent across, so that
+/// a long thin part keeps a few samples across its width; rounded to 1e-4.
+double partSamplingFraction(const PartMeasures& m, const LocalizeConfig& camera);
+
 /// The smallest cap on a PPF cell's pair count that leaves out at most `fraction` of all pairs
 /// (the most crowded cells first).
 std::uint32_t ppfCapLeavingOut(const std::vector<std::uint32_t>& cell_pairs, double fraction);

@@ -58,7 +58,7 @@ class Polish {
     vetoByRivals();
     apply();
     const auto t0 = Clock::now();
-    nearTwins(whole);
+    twins(whole);
     if (!model.twin_turns.empty())
       timings.add("twins", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
@@ -304,7 +304,7 @@ class Polish {
   /// within half of its support are polished and verified again. The pose that explains the
   /// scene best (supported minus violated points) stays, and when the runner-up comes within 1 %
   /// of the judged points (at least 5) the part is ambiguous: no pick rather than a turned one.
-  void nearTwins(const ScenePatch& whole) {
+  void twins(const ScenePatch& whole) {
     if (model.twin_turns.empty() || accepted.empty()) return;
     const double same = deg2rad(1.0);
     const std::vector<Eigen::Isometry3d>& turns = model.twin_turns;

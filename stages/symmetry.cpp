@@ -309,7 +309,7 @@ SymmetryFound searchGroup(const SymmetryGeometry& geo, const Tester& tester,
       const int steps = 180;
       for (int s = 0; s < steps; ++s) {
         const double phi = range * s / steps;
-        const double m = tester.miss(turnAbout(c, across(phi), kPi), 10);  // NOLINT
+        const double m = tester.miss(turnAbout(c, across(phi), kPi), 10);
         if (m < best_miss) best_miss = m, best_phi = phi;
       }
       const double step = range / steps;
