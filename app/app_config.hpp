@@ -6,6 +6,7 @@
 
 #include "cell/cell_config.hpp"
 #include "core/config_io.hpp"
+#include "service/service.hpp"
 #include "stages/localize.hpp"
 
 #include <string>

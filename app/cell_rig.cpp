@@ -67,6 +67,7 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
     if (syn) hooks.on_picked = [take](const PickRequest& r) { take(r); };
   }
   if (syn) hooks.shake_bin = [syn] { return syn->shake(); };
+  if (syn && config.camera.synthetic.refill) hooks.bin_empty = [syn] { syn->refill(); };
 
   // localizer
   Localizer loc;
@@ -89,6 +90,7 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   // the user's hooks after the rig's
   CellHooks user = std::move(options.hooks);
   if (user.shake_bin) hooks.shake_bin = user.shake_bin;
+  if (user.bin_empty) hooks.bin_empty = user.bin_empty;
   if (user.on_picked) {
     auto mine = hooks.on_picked;
     hooks.on_picked = [mine, u = user.on_picked](const PickRequest& r) {

@@ -16,3 +16,12 @@ target_link_libraries(binpick_bench_cycle PRIVATE binpick_cell benchmark::benchm
 target_include_directories(binpick_bench_cycle PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
 binpick_warnings(binpick_bench_cycle)
 binpick_use_pch(binpick_bench_cycle)
+
+# The status endpoint under slowloris clients (service/).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BENCH_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_executable(binpick_bench_service bench_service.cpp)
+target_link_libraries(binpick_bench_service PRIVATE binpick_service PkgConfig::BENCH_HTTPLIB
+  benchmark::benchmark)
+target_include_directories(binpick_bench_service PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
+binpick_warnings(binpick_bench_service)

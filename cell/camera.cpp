@@ -107,13 +107,20 @@ Frame SyntheticCellCamera::capture() {
   std::vector<Eigen::Isometry3d> poses;
   std::vector<int> ids;
   std::uint64_t id;
+  const auto start = std::chrono::steady_clock::now();
+  // A stalled camera: no frame while the switch file is there (the capture thread's timeout
+  // sees the late frame).
+  if (!config_.stall_file.empty()) {
+    std::error_code ec;
+    while (fs::exists(config_.stall_file, ec))
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   {
     std::lock_guard<std::mutex> lk(mu_);
     poses = T_world_obj_;
     ids = ids_;
     id = id_++;
   }
-  const auto start = std::chrono::steady_clock::now();
   // The noise differs per frame, as a real camera's does.
   const SynthScene s = renderScene(part_, poses, synthConfig(config_, 1000 + id, 0));
   Frame f;
@@ -141,7 +148,10 @@ int SyntheticCellCamera::takePart(const Eigen::Isometry3d& T_cam_obj) {
       best = i;
     }
   }
-  if (best == T_world_obj_.size()) return -1;
+  if (best == T_world_obj_.size()) {
+    ++misses_;
+    return -1;
+  }
   const int id = ids_[best];
   const Eigen::Vector3d taken_at = T_world_obj_[best].translation();
   T_world_obj_.erase(T_world_obj_.begin() + static_cast<long>(best));
@@ -167,6 +177,18 @@ int SyntheticCellCamera::takePart(const Eigen::Isometry3d& T_cam_obj) {
   return id;
 }
 
+void SyntheticCellCamera::refill() {
+  std::lock_guard<std::mutex> lk(mu_);
+  ++draws_;
+  ++refills_;
+  // the parts left (the cell saw none: hidden, or outside its view) go with the new ones
+  const int count = static_cast<int>(T_world_obj_.size()) + config_.parts;
+  T_world_obj_ = dropParts(part_, synthConfig(config_, 200000 + draws_, count));
+  while (ids_.size() < T_world_obj_.size()) {
+    ids_.push_back(static_cast<int>(taken_.size()));
+    taken_.push_back(0);
+  }
+}
 bool SyntheticCellCamera::shake() {
   std::lock_guard<std::mutex> lk(mu_);
   if (T_world_obj_.empty()) return false;
@@ -181,6 +203,14 @@ std::size_t SyntheticCellCamera::partsLeft() const {
   return T_world_obj_.size();
 }
 
+std::size_t SyntheticCellCamera::refills() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return refills_;
+}
+std::size_t SyntheticCellCamera::misses() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return misses_;
+}
 std::vector<int> SyntheticCellCamera::takenCounts() const {
   std::lock_guard<std::mutex> lk(mu_);
   return taken_;

@@ -72,7 +72,8 @@ class FileReplayCamera : public Camera {
 
 /// A simulated bin under a Zivid-like camera (stages/synth.hpp). Keeps the state of the bin:
 /// `takePart` removes the part a grasp reaches (its neighbours may settle a little), and every
-/// capture renders what is left. An empty bin gives frames with the floor and walls only.
+/// capture renders what is left. An empty bin gives frames with the floor and walls only until
+/// `refill` tips in new parts.
 class SyntheticCellCamera : public Camera {
  public:
   SyntheticCellCamera(Mesh part, const SyntheticCameraConfig& config);
@@ -85,8 +86,15 @@ class SyntheticCellCamera : public Camera {
   /// Shakes the bin: the parts left are dropped again with a new seed. Returns false when the
   /// bin is empty.
   bool shake();
-  /// Parts still in the bin and, per part id, how often it was taken (0 or 1).
+  /// Tips in `parts` new parts (new ids), as an operator empties a box into the bin: they and
+  /// any parts left are dropped anew.
+  void refill();
+  /// Parts still in the bin, how often it was refilled and, per part id (ids continue across
+  /// refills), how often it was taken (0 or 1).
   std::size_t partsLeft() const;
+  std::size_t refills() const;
+  /// takePart calls that reached no part (a grasp at a part that is not, or no longer, there).
+  std::size_t misses() const;
   std::vector<int> takenCounts() const;
   /// The camera pose above the bin floor (world frame of synth.hpp).
   Eigen::Isometry3d T_cam_world() const { return T_cam_world_; }
@@ -101,6 +109,8 @@ class SyntheticCellCamera : public Camera {
   Eigen::Isometry3d T_cam_world_ = Eigen::Isometry3d::Identity();
   std::uint64_t id_ = 0;
   std::uint64_t draws_ = 0;  ///< settle and shake draws, advance the seed
+  std::size_t refills_ = 0;
+  std::size_t misses_ = 0;
 };
 
 #if BINPICK_HAVE_ZIVID

@@ -118,6 +118,9 @@ struct CellSettings {
 struct CellHooks {
   /// The cell is stuck (parts seen, none pickable): shake the bin. False when it cannot.
   std::function<bool()> shake_bin;
+  /// A scan found no part in the bin (called for every such scan; the cell polls on): a
+  /// synthetic bin refills here.
+  std::function<void()> bin_empty;
   /// The robot reported Picked for a request (the part left the bin).
   std::function<void(const PickRequest&)> on_picked;
   /// A pick ended (Placed, Failed or Rejected).

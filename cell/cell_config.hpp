@@ -1,7 +1,7 @@
 #pragma once
 /// \file cell_config.hpp
 /// Configuration of the headless cell (`binpick run`): the camera source, the robot backend,
-/// the flow graph and the service. Plain structs with defaults, described for config_io.hpp
+/// and the flow graph (the service around it: service/service.hpp). Plain structs with defaults, described for config_io.hpp
 /// (every key has a default and a comment; an unknown key is an error naming it). Units: mm
 /// and ms; angles in degrees only where a person types them (hand-eye, reference).
 
@@ -26,6 +26,8 @@ struct SyntheticCameraConfig {
   double grasp_tolerance_mm = 15.0;
   double settle_radius_mm = 60.0;
   double settle_mm = 0.5;
+  bool refill = false;
+  std::string stall_file;
 };
 /// Ranges: a bin holds up to a few hundred parts; 1920x1200 / 16 = 120x75 pixels is the coarsest
 /// image that still shows a part; a depth noise beyond 10 mm is no camera's.
@@ -46,6 +48,13 @@ void describe(V& v, SyntheticCameraConfig& c) {
               "neighbours this close to a picked part settle");
   BINPICK_KEY(v, c, settle_mm, "mm", Range{0, 100},
               "largest settling displacement of a neighbour (0: none)");
+  BINPICK_KEY(v, c, refill, "", Any{},
+              "true: each scan that finds the bin empty tips in `parts` new parts (as an "
+              "operator empties a box into it), so that a run never ends at bin_empty");
+  // Any: the file is a switch that comes and goes, so it need not exist.
+  BINPICK_KEY(v, c, stall_file, "", Any{},
+              "fault injection: while this file exists a capture does not return (a camera that "
+              "stops answering); empty = never");
 }
 
 /// File replay: PCD/PLY clouds in order.
@@ -223,31 +232,12 @@ void describe(V& v, CellConfig& c) {
       v, c, stuck_scans, "", Range{1, 10000},
       "scans in a row that show parts but give no pick: bin_not_empty_but_nothing_pickable");
   BINPICK_KEY(v, c, max_shakes, "", Range{0, 1000},
-              "when stuck, shake the bin this often (synthetic: re-drop)");
+              "when stuck, shake the bin up to this often before a pick ends the spell "
+              "(synthetic: re-drop)");
   BINPICK_KEY(v, c, empty_poll_ms, "ms", Range{1, 600000},
               "capture period while the bin is empty or stuck");
   BINPICK_SECTION(v, c, hand_eye, "hand-eye calibration T_rob_cam (camera in the robot base)");
   BINPICK_SECTION(v, c, reference, "taught reference T_rob_ref (eq. 17: T_cam_ref)");
-}
-
-/// The service around the cell.
-struct ServiceConfig {
-  int port = 8090;
-  std::string bind = "127.0.0.1";
-  double stop_timeout_ms = 1500;
-  bool log_cycles = true;
-};
-template <class V>
-void describe(V& v, ServiceConfig& c) {
-  BINPICK_KEY(v, c, port, "", Range{-1, 65535},
-              "HTTP port of the status page (/) and of /healthz, /status, /metrics; 0 = any free; "
-              "-1 = off");
-  BINPICK_KEY(
-      v, c, bind, "", Address{},
-      "address of the status page and endpoints: 127.0.0.1 = this PC only, 0.0.0.0 = the network");
-  BINPICK_KEY(v, c, stop_timeout_ms, "ms", Range{1, 600000},
-              "on SIGTERM/SIGINT wait this long for the current pick before aborting it");
-  BINPICK_KEY(v, c, log_cycles, "", Any{}, "log one line per cycle to stderr");
 }
 
 }  // namespace binpick

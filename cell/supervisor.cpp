@@ -533,17 +533,20 @@ void Supervisor::retireOpenFrames(Clock::time_point now) {
   }
 }
 
-/// A scan that gave a pick resets the count of unproductive ones; a scan without a cluster
-/// means the bin is empty; cell.stuck_scans unproductive ones in a row shake the bin, or, with
-/// no shake left, mean nothing is pickable. Empty or stuck, the next capture waits
+/// A scan that gave a pick resets the count of unproductive ones and of shakes; a scan without
+/// a cluster means the bin is empty; cell.stuck_scans unproductive ones in a row shake the bin,
+/// or, after cell.max_shakes shakes without a pick between them, mean nothing is pickable. Empty or stuck, the next capture waits
 /// cell.empty_poll_ms.
 void Supervisor::bookScan(std::uint64_t seq, const FrameState& f, Clock::time_point now) {
-  if (f.picked > 0) {
+  if (f.picked > 0) {  // the stuck spell, if any, is over: the shakes are there again
     unproductive_ = 0;
+    shakes_ = 0;
     return;
   }
   if (f.job->rec.clusters == 0 && f.job->error.empty()) {
+    shakes_ = 0;
     transition(Trigger::BinFoundEmpty, "no part in the bin (frame " + std::to_string(seq) + ")");
+    if (hooks_.bin_empty) hooks_.bin_empty();
     pollLater(now);
     return;
   }

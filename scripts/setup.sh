@@ -12,9 +12,11 @@ packages=(
   libopencv-dev libopencv-contrib-dev
   libbenchmark-dev libgtest-dev
   libyaml-cpp-dev libspdlog-dev libcli11-dev nlohmann-json3-dev
-  libcpp-httplib-dev libsystemd-dev libnanoflann-dev libssl-dev
+  libmicrohttpd-dev libcpp-httplib-dev libsystemd-dev libnanoflann-dev libssl-dev
   # the packaging phase (scripts/package_test.sh) and the status page's browser test
   dpkg-dev adduser curl chromium
+  # scripts/soak.sh: the connection reset (ss, from iproute2) and the plot
+  iproute2 gnuplot-nox
   # scripts/make_meshes.py, make_parts.py and the test that the part library is what it writes
   python3
 )

@@ -3,7 +3,8 @@
 # then the packaging phase (scripts/package_test.sh: build the .deb from build/, install it,
 # run the installed demo, purge, check for leftovers), then the pose, config, bad-input, mesh,
 # synthesis, controller-application and robot-link tests again under AddressSanitizer +
-# UndefinedBehaviorSanitizer in build-asan/, then the fuzzers.
+# UndefinedBehaviorSanitizer in build-asan/, then a ten-minute soak of the cell under faults
+# (scripts/soak.sh), then the fuzzers.
 # Sets up dependencies and builds first when needed. The packaging phase installs and purges
 # system packages: it says so before it starts, and refuses to run (scripts/package_test.sh
 # exits 3) on a machine with binpick packages it did not install itself, such as a cell PC.
@@ -13,6 +14,7 @@
 #   BINPICK_NO_PACKAGE=1 scripts/test.sh   skip the packaging phase
 #   BINPICK_NO_ASAN=1 scripts/test.sh   skip the sanitizer pass (quicker while developing)
 #   BINPICK_FUZZ_SECONDS=N              run each libFuzzer target N s (default 60; 0 skips them)
+#   BINPICK_SOAK_MINUTES=N              the cell's soak under faults (default 10; 0 skips it)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)
@@ -88,6 +90,19 @@ if [ "${BINPICK_NO_ASAN:-0}" != "1" ]; then
   passed+=(sanitizers)
 else
   skipped+=(sanitizers)
+fi
+
+# Ten minutes of the whole cell against the controller simulator, one fault a minute (the
+# controller killed, the connection reset, the camera stalled, idle HTTP clients, ...): no pick
+# lost or run twice, a pick every minute, memory, threads and descriptors flat after minute 3.
+# scripts/soak.sh --minutes 60 is the hour's run (bench/RESULTS.md).
+soak_minutes="${BINPICK_SOAK_MINUTES:-10}"
+if [ "$soak_minutes" != "0" ]; then
+  phase=soak
+  scripts/soak.sh --minutes "$soak_minutes" --out build/soak
+  passed+=(soak)
+else
+  skipped+=(soak)
 fi
 
 # libFuzzer targets of the controller's line parser and the HSES decoder (clang, from setup.sh):

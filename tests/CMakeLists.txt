@@ -2,6 +2,9 @@
 # doc/help checks (tools/). Tests may use every layer; support/ holds what several tests share.
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# The tests' HTTP client (the server is libmicrohttpd's; a second implementation checks it).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # test_<name> from the given sources, linked to the given layers.
 #   binpick_test(NAME SOURCES a.cpp LINK binpick_app ... [PREFIX motoplus.] [TIMEOUT s] [LABELS l])
@@ -72,6 +75,8 @@ binpick_test(test_cell SOURCES cell/test_cell.cpp LINK binpick_app binpick_servi
   binpick_controller_sim_core PkgConfig::HTTPLIB TIMEOUT 120)
 binpick_test(test_cell_run SOURCES cell/test_cell_run.cpp LINK binpick_app binpick_controller_sim_core PkgConfig::HTTPLIB
   TIMEOUT 120)
+binpick_test(test_status_server SOURCES service/test_status_server.cpp
+  LINK binpick_service PkgConfig::HTTPLIB)
 binpick_test(test_status_page SOURCES service/test_status_page.cpp LINK binpick_app PkgConfig::HTTPLIB
   TIMEOUT 240 LABELS browser)
 foreach(t test_cell test_cell_run test_status_page)

@@ -149,7 +149,18 @@ int runService(const RunArgs& a) {
   int port = -1;
   if (cfg.service.port >= 0) {
     StatusServer::Handlers h;
-    h.status_json = [&cell] { return cell.statusJson(); };
+    h.status_json = [&cell, syn = rig->synthetic] {
+      if (!syn) return cell.statusJson();
+      // the simulated bin's truth, for soak runs and the curious: what the robot really took
+      auto j = nlohmann::json::parse(cell.statusJson());
+      std::size_t taken = 0;
+      for (int n : syn->takenCounts()) taken += static_cast<std::size_t>(n);
+      j["synthetic_bin"] = {{"parts_left", syn->partsLeft()},
+                            {"refills", syn->refills()},
+                            {"taken", taken},
+                            {"misses", syn->misses()}};
+      return j.dump();
+    };
     h.metrics_text = [&cell] { return cell.metricsText(); };
     h.history_json = [&cell] { return historyJson(cell); };
     h.frame_png = [&cell, last, model = rig->model]() -> std::string {
@@ -165,7 +176,11 @@ int runService(const RunArgs& a) {
       return "";
     };
     http = std::make_unique<StatusServer>(h);
-    port = http->start(cfg.service.bind, cfg.service.port);
+    port = http->start(cfg.service);
+    if (cfg.service.expose)
+      log->warn("status endpoint on {} is open beyond this PC (service.expose): it has no login, "
+                "anyone who reaches it reads the cell's status and pictures",
+                cfg.service.bind);
   }
   cell.start();
   if (http) {

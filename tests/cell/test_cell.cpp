@@ -18,6 +18,11 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <unistd.h>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -118,6 +123,36 @@ TEST(Cell, EmptiesTheBinPickingEveryPartExactlyOnce) {
   EXPECT_GE(st.metrics.empty_bin_events, 1u);
   // several picks per scan: fewer frames than picks + the empty one
   EXPECT_LT(st.metrics.frames, 9u);
+}
+
+TEST(Cell, EveryStuckSpellGetsItsShakes) {
+  // Each part lies unpickable until a shake frees it; one shake per spell is allowed. A budget
+  // spent once for the whole run would pick one part and then stay stuck.
+  CellSettings s = settings(1, 1);
+  s.cell.max_shakes = 1;
+  SynthRig rig(smallBin(3), fastRobot(), s);
+  std::atomic<bool> pickable{false};
+  Localizer loc = truthLocalizer({});
+  loc.search = [inner = loc.search, &pickable](const Frame& f, const PreparedScene& p,
+                                               std::size_t i) {
+    ClusterSearch found = inner(f, p, i);
+    if (!pickable) found.accepted.clear();
+    return found;
+  };
+  CellHooks hooks;
+  hooks.shake_bin = [&] {
+    pickable = true;
+    return true;
+  };
+  hooks.on_picked = [&](const PickRequest&) { pickable = false; };
+  Cell cell(s, rig.camera, rig.robot, loc, hooks);
+  cell.start();
+  ASSERT_TRUE(cell.waitFor(ended, kWait)) << toString(cell.status().state);
+  EXPECT_EQ(cell.status().state, CellState::BinEmpty) << cell.status().reason;
+  EXPECT_TRUE(stopAfterTheEnd(cell));
+  const CellStatus st = cell.status();
+  EXPECT_EQ(st.metrics.picks, 3u);
+  EXPECT_EQ(st.metrics.shakes, 3u);
 }
 
 TEST(Cell, DispatchesPicksInFrameOrderAndNeverTwice) {
@@ -392,7 +427,9 @@ TEST(Cell, StatusEndpointAnswersWhileTheGraphIsBusy) {
   handlers.metrics_text = [&] { return cell.metricsText(); };
   handlers.health = [] { return std::string(); };
   StatusServer server(handlers);
-  const int port = server.start("127.0.0.1", 0);
+  ServiceConfig service;
+  service.port = 0;
+  const int port = server.start(service);
   cell.start();
   ASSERT_TRUE(gate.waitEntered(kWait));  // inside the first search, held there
   httplib::Client http("127.0.0.1", port);
@@ -497,6 +534,49 @@ TEST(CellFrames, PickPoseMapsBackToTheDetection) {
   EXPECT_LT((back.matrix() - d.T_cam_obj.matrix()).cwiseAbs().maxCoeff(), 1e-9);
   // the default synthetic cell: camera 1 m above the floor, floor at robot z = -400
   EXPECT_NEAR((f.T_rob_cam * Eigen::Vector3d(0, 0, 1000)).z(), -400.0, 1e-9);
+}
+
+TEST(SyntheticBin, ARefillTipsInNewPartsWithNewIds) {
+  SyntheticCameraConfig c = smallBin(2);
+  c.downscale = 16;
+  SyntheticCellCamera camera(bracket(), c);
+  for (const TruthPart& p : camera.capture().truth) EXPECT_GE(camera.takePart(p.T_cam_obj), 0);
+  ASSERT_EQ(camera.partsLeft(), 0u);
+  EXPECT_TRUE(camera.capture().truth.empty()) << "an empty bin stays empty until refilled";
+  camera.refill();
+  EXPECT_EQ(camera.refills(), 1u);
+  const Frame after = camera.capture();
+  ASSERT_EQ(after.truth.size(), 2u);
+  for (const TruthPart& p : after.truth) EXPECT_GE(p.part, 2) << "ids continue across refills";
+  for (const TruthPart& p : after.truth) EXPECT_GE(camera.takePart(p.T_cam_obj), 0);
+  const std::vector<int> taken = camera.takenCounts();
+  ASSERT_EQ(taken.size(), 4u);
+  for (int n : taken) EXPECT_EQ(n, 1);
+  // a grasp where a part was: the truth says nothing is there, and counts it
+  EXPECT_LT(camera.takePart(after.truth.front().T_cam_obj), 0);
+  EXPECT_EQ(camera.misses(), 1u);
+  // parts left behind go into the bin again with the new ones
+  camera.refill();
+  ASSERT_EQ(camera.capture().truth.size(), 2u);
+  (void)camera.takePart(camera.capture().truth.front().T_cam_obj);
+  camera.refill();
+  EXPECT_EQ(camera.partsLeft(), 3u);
+}
+
+TEST(SyntheticBin, ACaptureWaitsWhileTheStallFileExists) {
+  SyntheticCameraConfig c = smallBin(1);
+  c.downscale = 16;
+  c.stall_file = (std::filesystem::temp_directory_path() /
+                  ("binpick_stall_" + std::to_string(::getpid())))
+                     .string();
+  std::ofstream(c.stall_file) << "stall\n";
+  SyntheticCellCamera camera(bracket(), c);
+  auto frame = std::async(std::launch::async, [&] { return camera.capture(); });
+  // while the file is there no frame comes (a stalled camera)
+  EXPECT_EQ(frame.wait_for(300ms), std::future_status::timeout);
+  std::filesystem::remove(c.stall_file);
+  ASSERT_EQ(frame.wait_for(kWait), std::future_status::ready);
+  EXPECT_EQ(frame.get().truth.size(), 1u);
 }
 
 }  // namespace

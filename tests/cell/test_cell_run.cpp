@@ -256,6 +256,29 @@ TEST(CellRig, WarnsOnceWithoutATaughtBin) {
   }
 }
 
+TEST(CellRig, ARefillingSyntheticBinKeepsTheCellPicking) {
+  AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
+  cfg.camera.synthetic.parts = 2;
+  cfg.camera.synthetic.downscale = 8;
+  cfg.camera.synthetic.refill = true;
+  cfg.robot.sim.time_scale = 0.02;
+  cfg.robot.sim.fail_rate = 0;
+  cfg.cell.empty_poll_ms = 20;
+  RigOptions opt;
+  opt.log = quietLog();
+  opt.localizer = truthLocalizer({});
+  auto rig = buildCell(cfg, opt);
+  rig->cell->start();
+  // three bins' worth: only refills can give them
+  ASSERT_TRUE(rig->cell->waitFor([](const CellStatus& s) { return s.metrics.picks >= 6; }, kWait))
+      << toString(rig->cell->status().state);
+  rig->cell->stop(kWait, 2 * kWait);
+  EXPECT_GE(rig->synthetic->refills(), 2u);
+  EXPECT_GE(rig->cell->status().metrics.empty_bin_events, 2u);
+  for (int n : rig->synthetic->takenCounts()) EXPECT_LE(n, 1);
+  EXPECT_EQ(rig->synthetic->misses(), 0u);
+}
+
 TEST(CellEndToEnd, RealLocalizerPicksASmallBin) {
   AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
   cfg.camera.synthetic.parts = 3;

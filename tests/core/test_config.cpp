@@ -148,6 +148,8 @@ TEST(Config, LyingValuesAreRefusedNamingTheKey) {
       {"robot:\n  host: 300.0.0.1\n", "'robot.host'"},
       {"service:\n  bind: 999.1.1.1\n", "'service.bind'"},
       {"service:\n  port: 70000\n", "'service.port'"},
+      {"service:\n  bind: 0.0.0.0\n", "'service.bind'"},  // beyond loopback without expose
+      {"service:\n  bind: \"\"\n", "'service.bind'"},
       {"cell:\n  threads: 2\ncell:\n  threads: 3\n", "'cell' (line 4): given twice"},
       {"part:\n  model: no_such_model.stl\n", "'part.model' (line 3)"},
       {"part:\n  model: .\n", "'part.model'"},  // a directory

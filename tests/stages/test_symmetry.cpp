@@ -238,7 +238,9 @@ TEST(Symmetry, EveryLibraryPartHasItsListedGroup) {
       const Eigen::Vector3d axis(s["axis"][0].as<double>(), s["axis"][1].as<double>(),
                                  s["axis"][2].as<double>());
       // Two-fold groups with a flip (D2) may name any of their three axes first.
-      if (!(order == 2 && flip)) EXPECT_LT(axisAngle(found.group.axis, axis), 1e-3) << found.note;
+      if (!(order == 2 && flip)) {
+        EXPECT_LT(axisAngle(found.group.axis, axis), 1e-3) << found.note;
+      }
     }
     ++kinds[p["kind"].as<std::string>()];
   }
