@@ -1,6 +1,7 @@
 #include "app/picture.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <functional>
 #include <numeric>
@@ -9,6 +10,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "core/file_write.hpp"
 #include "core/pose.hpp"
 #include "stages/verify.hpp"
 
@@ -204,7 +206,25 @@ void writeDetectionPicture(const std::string& path, const Cloud& scene,
                            const std::optional<Intrinsics>& intrinsics, const Model& model,
                            const LocalizeResult& result, const PictureOptions& options) {
   const cv::Mat img = renderPicture(scene, intrinsics, model, result, options);
-  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": could not write PNG");
+  writeImage(path, img);
+}
+
+void writeImage(const std::filesystem::path& path, const cv::Mat& img) {
+  std::string ext = path.extension().string();
+  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  const auto fail = [&](const std::string& why) {
+    throw std::runtime_error("cannot write '" + path.string() + "': " + why);
+  };
+  if (ext.empty()) fail("the name has no extension to choose the image format by (e.g. .png)");
+  std::vector<unsigned char> bytes;
+  try {
+    if (!cv::haveImageWriter("x" + ext))
+      fail("no image format has the extension '" + ext + "' (e.g. .png)");
+    if (!cv::imencode(ext, img, bytes)) fail("the image could not be encoded as " + ext);
+  } catch (const cv::Exception& e) {
+    fail("the image could not be encoded as " + ext + " (" + e.what() + ")");
+  }
+  writeFileWhole(path, std::string(bytes.begin(), bytes.end()));
 }
 
 std::vector<unsigned char> encodeDetectionPicture(const Cloud& scene,

@@ -6,6 +6,9 @@
 
 #include "stages/localize.hpp"
 
+#include <opencv2/core/mat.hpp>
+
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -19,7 +22,12 @@ struct PictureOptions {
   int highlight = -1;         ///< index into result.detections drawn as the chosen pick; -1: none
 };
 
-/// Writes a PNG. Throws std::runtime_error when the file cannot be written.
+/// Writes `img` in the format its name's extension says (.png, .jpg, ...), encoded in memory and
+/// written through core/file_write.hpp writeFileWhole. Throws std::runtime_error naming the file
+/// when the name has no extension OpenCV can write, or the file cannot be written.
+void writeImage(const std::filesystem::path& path, const cv::Mat& img);
+
+/// Writes the picture with writeImage. Throws std::runtime_error naming the file.
 void writeDetectionPicture(const std::string& path, const Cloud& scene,
                            const std::optional<Intrinsics>& intrinsics, const Model& model,
                            const LocalizeResult& result, const PictureOptions& options = {});

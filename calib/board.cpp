@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "calib/calibration.hpp"
+#include "cloud/cloud_io.hpp"
 #include "core/config_io.hpp"
 
 namespace binpick {
@@ -325,7 +326,17 @@ Capture loadCapture(const std::filesystem::path& path, double cloud_scale) {
     return c;
   }
   pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPCDFile(name, blob) < 0 || blob.width * blob.height == 0)
+  checkHeaderCounts(path);  // before PCL allocates what the header says; names the file
+  int rc = -1;
+  try {
+    rc = pcl::io::loadPCDFile(name, blob);
+  } catch (const std::bad_alloc&) {
+    throw std::runtime_error(name + ": not enough memory for the points its header gives");
+  } catch (const std::length_error& e) {
+    throw std::runtime_error(name + ": the header's counts are beyond what can be held (" +
+                             e.what() + ")");
+  }
+  if (rc < 0 || blob.width * blob.height == 0)
     throw std::runtime_error(name + ": cannot read the PCD file (missing, truncated or empty)");
   if (blob.height <= 1)
     throw std::runtime_error(

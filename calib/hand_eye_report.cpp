@@ -20,7 +20,9 @@
 #include "calib/calib_util.hpp"
 #include "calib/dataset.hpp"
 #include "calib/hand_eye.hpp"
+#include "app/picture.hpp"
 #include "cloud/types.hpp"
+#include "core/file_write.hpp"
 #include "core/pose.hpp"
 
 namespace binpick {
@@ -54,8 +56,7 @@ std::string quoted(const std::string& s) {
 
 void writeHandEyeYaml(const fs::path& path, const HandEyeResult& r, const HandEyeConfig& cfg,
                       const std::string& source) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot write");
+  std::ostringstream out;
   out << std::setprecision(6) << std::fixed;
   out << "# binpick calibrate: Eye-to-Hand hand-eye calibration (camera fixed, board on the "
          "flange)\n"
@@ -94,7 +95,7 @@ void writeHandEyeYaml(const fs::path& path, const HandEyeResult& r, const HandEy
       << ", poses_used_initial: " << r.diversity.poses_used_initial << "}\n";
   out << "warnings:" << (r.warnings.empty() ? " []" : "") << "\n";
   for (const auto& w : r.warnings) out << "  - " << quoted(w) << "\n";
-  if (!out) throw std::runtime_error(path.string() + ": write failed");
+  writeFileWhole(path, out.str());
 }
 
 std::string formatHandEye(const HandEyeResult& r) {
@@ -176,8 +177,7 @@ void writeCalibrationPicture(const fs::path& path, const Capture& cap, const Obs
     }
   cv::putText(img, text, cv::Point(10, 20 * s), cv::FONT_HERSHEY_SIMPLEX, 0.5 * s,
               cv::Scalar(0, 255, 255), s);
-  if (!cv::imwrite(path.string(), img))
-    throw std::runtime_error(path.string() + ": cannot write PNG");
+  writeImage(path, img);
 }
 
 }  // namespace binpick

@@ -2,7 +2,7 @@
 // (pose files in three formats, rendered PNG and PCD captures, camera.yaml, truth.yaml).
 #include "calib/synthetic_dataset.hpp"
 
-#include <pcl/io/pcd_io.h>
+#include <pcl/conversions.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 #include <iomanip>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -26,7 +26,10 @@
 #include "calib/calib_util.hpp"
 #include "calib/dataset.hpp"
 #include "calib/hand_eye.hpp"
+#include "app/picture.hpp"
+#include "cloud/cloud_io.hpp"
 #include "cloud/types.hpp"
+#include "core/file_write.hpp"
 #include "core/pose.hpp"
 #include "core/pose_file.hpp"
 
@@ -125,12 +128,12 @@ void writeSyntheticDataset(const fs::path& dir, const SyntheticCalibrationConfig
   const Intrinsics K = syntheticIntrinsics(c.downscale);
   const BoardTexture tex = boardTexture(c.board);
   const auto poses = boardPoses(c);
-  std::ofstream cam(dir / "camera.yaml");
+  std::ostringstream cam;
   cam << std::setprecision(10) << "# pinhole intrinsics of the synthetic camera (no distortion)\n"
       << "fx: " << K.fx << "\nfy: " << K.fy << "\ncx: " << K.cx << "\ncy: " << K.cy
       << "\nwidth: " << K.width << "\nheight: " << K.height << "\ndistortion: []\n";
-  std::ofstream ds(dir / "dataset.yaml"), dsp(dir / "dataset_png.yaml"),
-      dsv(dir / "dataset_pvar.yaml");
+  writeFileWhole(dir / "camera.yaml", cam.str());
+  std::ostringstream ds, dsp, dsv;
   const auto boardYaml = [&](std::ostream& o) {
     o << "board: {type: " << c.board.type << ", squares_x: " << c.board.squares_x
       << ", squares_y: " << c.board.squares_y << ", square_mm: " << c.board.square_mm
@@ -149,8 +152,7 @@ void writeSyntheticDataset(const fs::path& dir, const SyntheticCalibrationConfig
     writePoseRos(dir / "ros" / (pos + ".yaml"), T_rob_flange, true);
     writePosePVar(dir / "pvar" / (pos + ".txt"), T_rob_flange);
     const Capture cap = renderBoardCapture(tex, K, poses[i], c.noise_mm, c.seed * 1000 + i, img);
-    if (!cv::imwrite((dir / (img + ".png")).string(), cap.gray))
-      throw std::runtime_error((dir / (img + ".png")).string() + ": cannot write");
+    writeImage(dir / (img + ".png"), cap.gray);
     pcl::PointCloud<pcl::PointXYZRGB> rgb(cap.cloud->width, cap.cloud->height);
     for (std::size_t k = 0; k < rgb.size(); ++k) {
       auto& q = rgb[k];
@@ -159,17 +161,22 @@ void writeSyntheticDataset(const fs::path& dir, const SyntheticCalibrationConfig
                                                static_cast<int>(k % rgb.width));
       q.r = q.g = q.b = g;
     }
-    if (pcl::io::savePCDFileBinaryCompressed((dir / (img + ".pcd")).string(), rgb) < 0)
-      throw std::runtime_error((dir / (img + ".pcd")).string() + ": cannot write");
+    pcl::PCLPointCloud2 blob;
+    pcl::toPCLPointCloud2(rgb, blob);
+    savePcd(blob, dir / (img + ".pcd"));
     ds << "  - {pose: " << pos << ".yaml, capture: " << img << ".pcd}\n";
     dsp << "  - {name: " << pos << ", pose: ros/" << pos << ".yaml, capture: " << img << ".png}\n";
     dsv << "  - {name: " << pos << ", pose: pvar/" << pos << ".txt, capture: " << img << ".pcd}\n";
   }
-  std::ofstream truth(dir / "truth.yaml");
+  writeFileWhole(dir / "dataset.yaml", ds.str());
+  writeFileWhole(dir / "dataset_png.yaml", dsp.str());
+  writeFileWhole(dir / "dataset_pvar.yaml", dsv.str());
+  std::ostringstream truth;
   truth << std::setprecision(12) << "# the truth this dataset was rendered with (mm)\n"
         << "T_rob_cam:" << yamlMatrix(c.T_rob_cam)
         << "\nT_flange_board:" << yamlMatrix(c.T_flange_board) << "\nposes: " << c.poses
         << "\nseed: " << c.seed << "\nnoise_mm: " << c.noise_mm << "\n";
+  writeFileWhole(dir / "truth.yaml", truth.str());
 }
 
 }  // namespace binpick

@@ -6,7 +6,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <iomanip>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -16,6 +15,8 @@
 
 #include "app/app_config.hpp"
 #include "calib/calibration.hpp"
+#include "app/picture.hpp"
+#include "core/file_write.hpp"
 #include "core/pose.hpp"
 
 namespace binpick {
@@ -139,8 +140,7 @@ void writeTeachPicture(const fs::path& path, const Cloud& capture, const Cloud& 
         img.at<cv::Vec3b>(q->y, q->x) = cv::Vec3b(40, 220, 40);
   cv::putText(img, title, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 255, 255),
               1);
-  if (!cv::imwrite(path.string(), img))
-    throw std::runtime_error(path.string() + ": cannot write PNG");
+  writeImage(path, img);
 }
 
 TaughtReference referenceFromCapture(const std::string& model, const Eigen::Isometry3d& T_rob_cam,
@@ -168,8 +168,7 @@ std::string matrixYaml(const Eigen::Isometry3d& T) {
 
 void writeReferenceYaml(const fs::path& path, const TaughtReference& ref,
                         const std::string& source) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot write");
+  std::ostringstream out;
   out << "# binpick teach: the taught reference (" << ref.kind << " model); source: " << source
       << "\n"
       << "# `binpick locate --reference` reads T_rob_ref; T_cam_ref = inverse(T_rob_cam) * "
@@ -184,7 +183,7 @@ void writeReferenceYaml(const fs::path& path, const TaughtReference& ref,
   } catch (const std::exception&) {
   }
   out << "T_cam_ref:" << matrixYaml(ref.T_cam_ref) << "\n";
-  if (!out) throw std::runtime_error(path.string() + ": write failed");
+  writeFileWhole(path, out.str());
 }
 
 namespace {
@@ -230,25 +229,7 @@ void writeBinYaml(const fs::path& path, const BinModel& bin, const std::string& 
   BinModel copy = bin;
   YamlWriter writer(os, 2);
   describe(writer, copy);
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw std::runtime_error(path.string() + ": cannot write (" + tmp.string() + ")");
-    out << os.str();
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error(path.string() + ": error while writing");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error(path.string() + ": cannot write (rename failed)");
-  }
+  writeFileWhole(path, os.str());
 }
 
 std::vector<std::string> updateCellConfig(
@@ -297,11 +278,9 @@ std::vector<std::string> updateCellConfig(
     fs::copy_file(config, config.string() + ".bak", fs::copy_options::overwrite_existing);
     YAML::Emitter em;
     em << root;
-    std::ofstream out(config);
-    out << "# updated by binpick (the previous version is in " << config.filename().string()
-        << ".bak; comments are not kept)\n"
-        << em.c_str() << "\n";
-    if (!out) throw std::runtime_error(config.string() + ": cannot write");
+    writeFileWhole(config, "# updated by binpick (the previous version is in " +
+                               config.filename().string() + ".bak; comments are not kept)\n" +
+                               em.c_str() + "\n");
     // The result must still be a valid cell config.
     loadAppConfig(config.string());
   }

@@ -3,10 +3,18 @@
 #include <pcl/common/common.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <pcl/conversions.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
+#include <functional>
+#include <sstream>
 #include <stdexcept>
+#include <utility>
+
+#include "core/file_write.hpp"
 
 namespace binpick {
 
@@ -48,6 +56,202 @@ std::vector<std::string> checkExtent(const Cloud& cloud, Units declared, CloudRo
   return warnings;
 }
 
+namespace {
+
+using Wide = unsigned __int128;  // products of header counts that cannot overflow
+
+std::string lowerExtension(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return ext;
+}
+
+std::string wideString(Wide v) {
+  std::string s;
+  do {
+    s.insert(s.begin(), static_cast<char>('0' + static_cast<int>(v % 10)));
+    v /= 10;
+  } while (v != 0);
+  return s;
+}
+
+/// A count from a header line; the error names the file and the line.
+Wide headerCount(const std::string& name, const std::string& token, const std::string& line) {
+  // PCL keeps every count in 32 bits; the cap also keeps the products below in 128 bits.
+  if (token.empty() || token.find_first_not_of("0123456789") != std::string::npos ||
+      token.size() > 10 || std::stoull(token) > 0xffffffffULL)
+    throw std::runtime_error(name + ": bad count '" + token + "' in header line '" + line +
+                             "' (a number from 0 to 4294967295)");
+  return static_cast<Wide>(std::stoull(token));
+}
+
+/// Reads the header's lines up to and including the one `last` says ends it (at most 64 KiB):
+/// the lines, and the byte offset of the data after them.
+std::vector<std::string> headerLines(std::ifstream& in, const std::string& name,
+                                     const std::function<bool(const std::string&)>& last,
+                                     std::uintmax_t* data_offset, const char* kind) {
+  std::vector<std::string> lines;
+  std::uintmax_t offset = 0;
+  for (std::string line; std::getline(in, line);) {
+    offset += line.size() + 1;
+    if (offset > 65536) break;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    lines.push_back(line);
+    if (last(line)) {
+      *data_offset = offset;
+      return lines;
+    }
+  }
+  throw std::runtime_error(name + ": not a readable " + kind + " file (no end of the header)");
+}
+
+std::vector<std::string> tokens(const std::string& line) {
+  std::istringstream is(line);
+  std::vector<std::string> t;
+  for (std::string w; is >> w;) t.push_back(w);
+  return t;
+}
+
+[[noreturn]] void headerLies(const std::string& name, const char* kind, std::uintmax_t size,
+                             const std::string& counts, Wide need, bool at_least) {
+  throw std::runtime_error(name + ": truncated " + kind + " or a header that lies (" +
+                           std::to_string(size) + " bytes; the header's " + counts + " need " +
+                           (at_least ? "at least " : "") + wideString(need) + ")");
+}
+
+void checkPcdHeader(const std::string& name, std::ifstream& in, std::uintmax_t size) {
+  std::uintmax_t offset = 0;
+  const auto lines = headerLines(
+      in, name, [](const std::string& l) { return l.rfind("DATA", 0) == 0; }, &offset, "PCD");
+  Wide width = 0, height = 1, points = 0, step = 0;
+  std::size_t fields = 0;
+  std::vector<Wide> sizes, counts;
+  std::string data;
+  for (const auto& line : lines) {
+    const auto t = tokens(line);
+    if (t.empty() || t[0][0] == '#') continue;
+    const std::vector<std::string> rest(t.begin() + 1, t.end());
+    if (t[0] == "FIELDS")
+      fields = rest.size();
+    else if (t[0] == "SIZE")
+      for (const auto& v : rest) sizes.push_back(headerCount(name, v, line));
+    else if (t[0] == "COUNT")
+      for (const auto& v : rest) counts.push_back(headerCount(name, v, line));
+    else if (t[0] == "WIDTH" && rest.size() == 1)
+      width = headerCount(name, rest[0], line);
+    else if (t[0] == "HEIGHT" && rest.size() == 1)
+      height = headerCount(name, rest[0], line);
+    else if (t[0] == "POINTS" && rest.size() == 1)
+      points = headerCount(name, rest[0], line);
+    else if (t[0] == "DATA" && rest.size() == 1)
+      data = rest[0];
+  }
+  for (std::size_t i = 0; i < sizes.size(); ++i)
+    step += sizes[i] * (i < counts.size() ? counts[i] : 1);
+  points = std::max(points, width * height);
+  const std::string what = wideString(points) + " points";
+  const Wide have = size - std::min<std::uintmax_t>(size, offset);
+  if (data == "binary") {  // the data must be all there
+    if (points * step > have) headerLies(name, "PCD", size, what, offset + points * step, false);
+  } else if (data == "ascii") {  // at least one digit and one separator per field
+    if (points * 2 * fields > have)
+      headerLies(name, "PCD", size, what, offset + points * 2 * fields, true);
+  } else if (data == "binary_compressed") {
+    // LZF (Lehmann's liblzf) codes at most 264 bytes in a 3-byte back reference, so the
+    // compressed block (its two 4-byte sizes follow the header) expands at most 88x.
+    if (8 + points * step / 88 > have)
+      headerLies(name, "PCD", size, what, offset + 8 + points * step / 88, true);
+  }
+}
+
+/// PLY scalar types and their sizes in bytes (Turk, "The PLY polygon file format").
+constexpr std::pair<const char*, int> kPlyTypes[] = {
+    {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+    {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+    {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+
+void checkPlyHeader(const std::string& name, std::ifstream& in, std::uintmax_t size) {
+  std::uintmax_t offset = 0;
+  const auto lines = headerLines(
+      in, name, [](const std::string& l) { return l == "end_header"; }, &offset, "PLY");
+  bool ascii = false;
+  struct Element {
+    std::string name;
+    Wide count = 0, bytes = 0;  // bytes: the least one element takes in the file
+  };
+  std::vector<Element> elements;
+  const auto typeBytes = [&](const std::string& type, const std::string& line) -> Wide {
+    for (const auto& [n, bytes] : kPlyTypes)
+      if (type == n) return static_cast<Wide>(bytes);
+    throw std::runtime_error(name + ": unknown PLY type '" + type + "' in '" + line + "'");
+  };
+  for (const auto& line : lines) {
+    const auto t = tokens(line);
+    if (t.empty()) continue;
+    if (t[0] == "format" && t.size() > 1) ascii = t[1] == "ascii";
+    if (t[0] == "element" && t.size() == 3)
+      elements.push_back({t[1], headerCount(name, t[2], line), 0});
+    if (t[0] == "property" && !elements.empty()) {
+      // ascii: one digit and one separator per value; binary: the type's size (a list: its
+      // count alone, since a list may be empty)
+      if (ascii)
+        elements.back().bytes += 2;
+      else if (t.size() >= 3 && t[1] == "list")
+        elements.back().bytes += typeBytes(t[2], line);
+      else if (t.size() >= 3)
+        elements.back().bytes += typeBytes(t[1], line);
+    }
+  }
+  Wide need = 0;
+  std::string what;
+  for (const auto& e : elements) {
+    need += e.count * std::max<Wide>(e.bytes, 1);
+    what += (what.empty() ? "" : ", ") + wideString(e.count) + " " + e.name;
+  }
+  if (need > size - std::min<std::uintmax_t>(size, offset))
+    headerLies(name, "PLY", size, "element counts (" + what + ")", offset + need, true);
+}
+
+void checkStlHeader(const std::string& name, std::ifstream& in, std::uintmax_t size) {
+  // Binary STL: 80-byte header, uint32 little-endian count, 50 bytes per facet. An ASCII STL
+  // starts with "solid" and has no count; some binary exporters start with "solid" too, which
+  // the size then tells apart.
+  char head[84] = {};
+  in.read(head, sizeof head);
+  const bool solid = std::string(head, std::min<std::size_t>(5, size)) == "solid";
+  if (size < 84) {
+    if (solid) return;
+    throw std::runtime_error(name + ": truncated binary STL (" + std::to_string(size) +
+                             " bytes, less than its 84-byte header)");
+  }
+  const auto* c = reinterpret_cast<const unsigned char*>(head + 80);
+  const Wide count = static_cast<Wide>(c[0]) | static_cast<Wide>(c[1]) << 8 |
+                     static_cast<Wide>(c[2]) << 16 | static_cast<Wide>(c[3]) << 24;
+  const Wide need = 84 + 50 * count;
+  if (solid && need != size) return;  // ASCII
+  if (need > size)
+    headerLies(name, "binary STL", size, wideString(count) + " triangles", need, false);
+}
+
+}  // namespace
+
+void checkHeaderCounts(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  const std::string ext = lowerExtension(path);
+  if (ext != ".pcd" && ext != ".ply" && ext != ".stl") return;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) throw std::runtime_error(name + ": cannot read its size (" + ec.message() + ")");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(name + ": cannot open");
+  if (ext == ".pcd")
+    checkPcdHeader(name, in, size);
+  else if (ext == ".ply")
+    checkPlyHeader(name, in, size);
+  else
+    checkStlHeader(name, in, size);
+}
+
 CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole role,
                    std::vector<std::string>* warnings) {
   const std::string name = path.string();
@@ -56,56 +260,39 @@ CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole rol
     throw std::runtime_error(name + ": no such file");
   if (std::filesystem::file_size(path, ec) == 0) throw std::runtime_error(name + ": file is empty");
   auto cloud = std::make_shared<Cloud>();
-  std::string ext = path.extension().string();
-  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  int rc = -1;
-  if (ext == ".pcd") {
-    pcl::PCDReader reader;
-    // Check the header first: PCL trusts POINTS/WIDTH x HEIGHT when it reads the data.
-    pcl::PCLPointCloud2 header;
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
-    int version = 0, type = 0;
-    unsigned int data_idx = 0;
-    if (reader.readHeader(name, header, origin, orientation, version, type, data_idx) < 0)
-      throw std::runtime_error(name + ": not a readable PCD file (bad header)");
-    // Every count the header gives is held against the file's size before PCL allocates for
-    // it, so a header that lies cannot make it reserve gigabytes.
-    const std::uintmax_t size = std::filesystem::file_size(path);
-    const std::uintmax_t points = static_cast<std::uintmax_t>(header.width) * header.height;
-    const auto lies = [&](std::uintmax_t need, const char* what) {
-      return std::runtime_error(name + ": truncated PCD or a header that lies (" +
-                                std::to_string(size) + " bytes, the header's " +
-                                std::to_string(points) + " points need " + what + " " +
-                                std::to_string(need) + ")");
-    };
-    if (type == 1) {  // binary: the data must be all there
-      const auto need = static_cast<std::uintmax_t>(data_idx) + points * header.point_step;
-      if (size < need) throw lies(need, "");
-    } else if (type == 0) {  // ascii: at least one digit and one separator per field
-      const auto need = static_cast<std::uintmax_t>(data_idx) + points * 2 * header.fields.size();
-      if (size < need) throw lies(need, "at least");
-    } else if (type == 2) {
-      // binary_compressed: LZF (Lehmann's liblzf) codes at most 264 bytes in a 3-byte back
-      // reference, so the compressed block (its size follows the header) expands at most 88x.
-      const auto need = static_cast<std::uintmax_t>(data_idx) + 8 + points * header.point_step / 88;
-      if (size < need) throw lies(need, "at least");
-    }
-    bool has_xyz = false;
-    for (const auto& f : header.fields) has_xyz |= f.name == "x";
-    if (!has_xyz) throw std::runtime_error(name + ": PCD has no x y z fields");
-    try {
-      rc = reader.read(name, *cloud);
-    } catch (const std::bad_alloc&) {
-      throw std::runtime_error(name + ": not enough memory for the " + std::to_string(points) +
-                               " points its header gives");
-    }
-    if (rc >= 0 && type == 0 && cloud->size() != static_cast<std::size_t>(header.width) * header.height)
-      throw std::runtime_error(name + ": truncated PCD (fewer points than the header says)");
-  } else if (ext == ".ply") {
-    rc = pcl::io::loadPLYFile(name, *cloud);
-  } else {
+  const std::string ext = lowerExtension(path);
+  if (ext != ".pcd" && ext != ".ply")
     throw std::runtime_error(name + ": unsupported cloud format '" + ext + "' (PCD or PLY)");
+  // Every count the header gives is held against the file's size before PCL allocates for it
+  // (PCL trusts them, and its readHeader already reserves POINTS x point size), so a header that
+  // lies cannot make it reserve gigabytes.
+  checkHeaderCounts(path);
+  int rc = -1;
+  try {
+    if (ext == ".pcd") {
+      pcl::PCDReader reader;
+      pcl::PCLPointCloud2 header;
+      Eigen::Vector4f origin;
+      Eigen::Quaternionf orientation;
+      int version = 0, type = 0;
+      unsigned int data_idx = 0;
+      if (reader.readHeader(name, header, origin, orientation, version, type, data_idx) < 0)
+        throw std::runtime_error(name + ": not a readable PCD file (bad header)");
+      bool has_xyz = false;
+      for (const auto& f : header.fields) has_xyz |= f.name == "x";
+      if (!has_xyz) throw std::runtime_error(name + ": PCD has no x y z fields");
+      rc = reader.read(name, *cloud);
+      if (rc >= 0 && type == 0 &&
+          cloud->size() != static_cast<std::size_t>(header.width) * header.height)
+        throw std::runtime_error(name + ": truncated PCD (fewer points than the header says)");
+    } else {
+      rc = pcl::io::loadPLYFile(name, *cloud);
+    }
+  } catch (const std::bad_alloc&) {
+    throw std::runtime_error(name + ": not enough memory for the points its header gives");
+  } catch (const std::length_error& e) {
+    throw std::runtime_error(name + ": the header's counts are beyond what can be held (" +
+                             e.what() + ")");
   }
   if (rc < 0) throw std::runtime_error(name + ": could not be parsed as " + ext.substr(1));
   if (cloud->empty()) throw std::runtime_error(name + ": cloud has no points");
@@ -119,9 +306,20 @@ CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole rol
   return cloud;
 }
 
+void savePcd(const pcl::PCLPointCloud2& blob, const std::filesystem::path& path,
+             const Eigen::Vector4f& origin, const Eigen::Quaternionf& orientation) {
+  std::ostringstream os;
+  pcl::PCDWriter writer;
+  if (writer.writeBinaryCompressed(os, blob, origin, orientation) < 0 || !os)
+    throw std::runtime_error("cannot write '" + path.string() +
+                             "': the cloud could not be encoded");
+  writeFileWhole(path, os.str());
+}
+
 void saveCloud(const Cloud& cloud, const std::filesystem::path& path) {
-  if (pcl::io::savePCDFileBinaryCompressed(path.string(), cloud) < 0)
-    throw std::runtime_error(path.string() + ": could not be written");
+  pcl::PCLPointCloud2 blob;
+  pcl::toPCLPointCloud2(cloud, blob);
+  savePcd(blob, path, cloud.sensor_origin_, cloud.sensor_orientation_);
 }
 
 }  // namespace binpick

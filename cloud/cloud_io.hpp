@@ -5,6 +5,8 @@
 
 #include "cloud/types.hpp"
 
+#include <pcl/PCLPointCloud2.h>
+
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -33,7 +35,20 @@ CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole rol
 std::vector<std::string> checkExtent(const Cloud& cloud_mm, Units declared, CloudRole role,
                                      const std::string& name);
 
-/// Writes a binary-compressed PCD. Throws std::runtime_error on failure.
+/// Holds the counts a PCD (POINTS, WIDTH x HEIGHT), PLY (each element's count) or binary STL
+/// (the triangle count) header gives against the file's size, before anything is allocated for
+/// them: each item needs at least so many bytes (binary: its size; ASCII: a digit and a separator
+/// per value; LZF-compressed PCD: 1/88 of its size). Throws std::runtime_error naming the file
+/// and the counts when the file is too short for them. Other extensions pass unchecked.
+void checkHeaderCounts(const std::filesystem::path& path);
+
+/// Writes `blob` as a binary-compressed PCD, encoded in memory and written through
+/// core/file_write.hpp writeFileWhole. Throws std::runtime_error naming the file.
+void savePcd(const pcl::PCLPointCloud2& blob, const std::filesystem::path& path,
+             const Eigen::Vector4f& origin = Eigen::Vector4f::Zero(),
+             const Eigen::Quaternionf& orientation = Eigen::Quaternionf::Identity());
+
+/// Writes a binary-compressed PCD with savePcd. Throws std::runtime_error naming the file.
 void saveCloud(const Cloud& cloud, const std::filesystem::path& path);
 
 }  // namespace binpick

@@ -1,8 +1,11 @@
 /// \file mesh.cpp
 /// Mesh loading through PCL's io (VTK readers for STL/OBJ/VTK, PCL's own reader for PLY),
-/// binary STL writing, area and area-weighted surface sampling.
+/// binary STL writing (through core/file_write.hpp), area and area-weighted surface sampling.
 
 #include "cloud/mesh.hpp"
+
+#include "cloud/cloud_io.hpp"
+#include "core/file_write.hpp"
 
 #include <pcl/PolygonMesh.h>
 #include <pcl/conversions.h>
@@ -14,7 +17,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <sstream>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -53,12 +56,20 @@ Mesh loadMesh(const std::filesystem::path& path, double scale) {
   pcl::PolygonMesh pm;
   const std::string ext = lowerExtension(path);
   const std::string name = path.string();
-  if (ext == ".stl") {
-    pcl::io::loadPolygonFileSTL(name, pm);
-  } else if (ext == ".ply") {
-    if (pcl::io::loadPLYFile(name, pm) < 0) fail(path, "unreadable PLY file");
-  } else {
-    pcl::io::loadPolygonFile(name, pm);  // .obj, .vtk; dispatches on the extension
+  // The header's counts against the file's size first: the readers allocate what they say.
+  checkHeaderCounts(path);  // throws naming the file
+  try {
+    if (ext == ".stl") {
+      pcl::io::loadPolygonFileSTL(name, pm);
+    } else if (ext == ".ply") {
+      if (pcl::io::loadPLYFile(name, pm) < 0) fail(path, "unreadable PLY file");
+    } else {
+      pcl::io::loadPolygonFile(name, pm);  // .obj, .vtk; dispatches on the extension
+    }
+  } catch (const std::bad_alloc&) {
+    fail(path, "not enough memory for what its header gives");
+  } catch (const std::length_error& e) {
+    fail(path, std::string("its counts are beyond what can be held (") + e.what() + ")");
   }
 
   Mesh mesh;
@@ -100,8 +111,7 @@ void saveMeshStl(const Mesh& mesh, const std::filesystem::path& path) {
   // Binary STL (80-byte header, uint32 count, per facet 12 little-endian floats + uint16).
   // Written directly: the format is trivial, and unlike VTK's writer this reports I/O errors.
   static_assert(sizeof(float) == 4, "binary STL needs 32-bit floats");
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot open '" + path.string() + "' for writing");
+  std::ostringstream out(std::ios::binary);
   std::array<char, 80> header{};
   // Must not start with "solid", or readers take the file for ASCII STL.
   const char text[] = "binpick binary STL, millimetres";
@@ -134,8 +144,7 @@ void saveMeshStl(const Mesh& mesh, const std::filesystem::path& path) {
     const char attr[2] = {0, 0};
     out.write(attr, 2);
   }
-  out.flush();
-  if (!out) throw std::runtime_error("error writing '" + path.string() + "'");
+  writeFileWhole(path, out.str());
 }
 
 double meshArea(const Mesh& mesh) {

@@ -14,7 +14,7 @@ namespace binpick {
 /// the problem (missing, empty, no triangles, NaN vertex).
 Mesh loadMesh(const std::filesystem::path& path, double scale = 1.0);
 
-/// Writes a binary STL file. Throws std::runtime_error on I/O failure.
+/// Writes a binary STL file (core/file_write.hpp). Throws std::runtime_error naming the file.
 void saveMeshStl(const Mesh& mesh, const std::filesystem::path& path);
 
 /// Surface area in mm^2.

@@ -1,16 +1,20 @@
 #pragma once
 /// \file file_write.hpp
-/// Writing a file so that it is either whole or not there: the text goes to a temporary file
-/// beside it, is flushed and checked, and only then renamed over the target (rename(2) is atomic
-/// within a file system). A full disk, a missing folder or a read-only target is an error that
-/// names the file, and leaves any earlier version as it was.
+/// The one checked writer every file binpick writes goes through. A regular file is written
+/// whole or not at all: the bytes go to a temporary file beside it, are flushed, fsync'ed and
+/// checked, and only then renamed over the target (rename(2) is atomic within a file system), so
+/// a full disk, a missing folder or a read-only target leaves any earlier version as it was. A
+/// target that exists and is not a regular file (a pipe, /dev/stdout, /dev/full) is written in
+/// place, every step checked, and never replaced. Encoders that write to files themselves
+/// (OpenCV's imwrite, PCL's savePCDFile) are used through their in-memory forms and this.
 
 #include <filesystem>
 #include <string>
 
 namespace binpick {
 
-/// Writes `text` to `path` as above. Throws std::runtime_error naming `path`.
-void writeFileWhole(const std::filesystem::path& path, const std::string& text);
+/// Writes `bytes` (text or binary) to `path` as above. Throws std::runtime_error
+/// "cannot write 'PATH': ..." with the reason (errno's text where there is one).
+void writeFileWhole(const std::filesystem::path& path, const std::string& bytes);
 
 }  // namespace binpick

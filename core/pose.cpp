@@ -94,6 +94,45 @@ PVar poseToPVar(const Eigen::Isometry3d& T) {
   return p;
 }
 
+namespace {
+std::string degrees(std::int64_t units) {  // 0.0001 deg as "95 deg", "-12.5 deg"
+  std::ostringstream os;
+  os << std::setprecision(10) << static_cast<double>(units) * 1e-4 << " deg";
+  return os.str();
+}
+}  // namespace
+
+std::vector<std::string> pvarAngleWarnings(const PVar& p) {
+  std::vector<std::string> w;
+  constexpr std::int64_t kHalfTurn = 1800000, kQuarterTurn = 900000;  // 0.0001 deg
+  const char* names[3] = {"Rx", "Ry", "Rz"};
+  std::int64_t a[3] = {p.rx, p.ry, p.rz};
+  for (int i = 0; i < 3; ++i) {
+    if (a[i] >= -kHalfTurn && a[i] <= kHalfTurn) continue;
+    // into (-180, 180]
+    std::int64_t wrapped =
+        ((a[i] + kHalfTurn) % (2 * kHalfTurn) + 2 * kHalfTurn) % (2 * kHalfTurn) - kHalfTurn;
+    if (wrapped == -kHalfTurn) wrapped = kHalfTurn;
+    w.push_back(std::string(names[i]) + " = " + degrees(a[i]) + " is beyond +-180 deg: taken as " +
+                degrees(wrapped) + ", the same angle wrapped into (-180, 180]");
+    a[i] = wrapped;
+  }
+  if (a[1] > kQuarterTurn || a[1] < -kQuarterTurn) {
+    PVar same = p;
+    same.rx = static_cast<std::int32_t>(a[0]);
+    same.ry = static_cast<std::int32_t>(a[1]);
+    same.rz = static_cast<std::int32_t>(a[2]);
+    const PVar q = poseToPVar(pvarToPose(same));
+    w.push_back("Ry = " + degrees(a[1]) +
+                " is beyond +-90 deg, another solution of the same rotation (R = Rz*Ry*Rx): "
+                "with Ry within +-90 deg it is Rx=" +
+                std::to_string(q.rx) + " Ry=" + std::to_string(q.ry) +
+                " Rz=" + std::to_string(q.rz) + " (" + degrees(q.rx) + ", " + degrees(q.ry) + ", " +
+                degrees(q.rz) + "), as binpick writes P-variables");
+  }
+  return w;
+}
+
 double rotationDistance(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
 }

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace binpick {
 
@@ -58,6 +59,12 @@ Eigen::Isometry3d pvarToPose(const PVar& p);
 /// controller does. Throws std::invalid_argument for non-finite input or a translation beyond
 /// the int32 range of 0.001 mm (+-2147 m).
 PVar poseToPVar(const Eigen::Isometry3d& T);
+
+/// What a person should be told about a position variable's angles, one line each (empty when
+/// nothing): an angle beyond +-180 deg is the same angle wrapped into the range (said, with the
+/// wrapped value); an Ry beyond +-90 deg after that is the same rotation as another triple with
+/// Ry within +-90, the form poseToPVar gives (said, with that triple from poseToPVar).
+std::vector<std::string> pvarAngleWarnings(const PVar& p);
 
 /// ZYX Euler angles (rx, ry, rz) in radians with R = Rz*Ry*Rx; gimbal lock handled as above.
 Eigen::Vector3d rotationToZyx(const Eigen::Matrix3d& R);

@@ -1,6 +1,8 @@
 // The one reader and writer of pose files (core/pose_file.hpp).
 #include "core/pose_file.hpp"
 
+#include "core/file_write.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -223,18 +225,16 @@ Eigen::Isometry3d loadPoseFile(const fs::path& path, const std::string& key) {
 }
 
 void writePoseOpenCv(const fs::path& path, const Eigen::Isometry3d& T) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot write");
+  std::ostringstream out;
   out << "%YAML:1.0\n---\nPoseState: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n   data: [ "
       << std::setprecision(17);
   for (int i = 0; i < 16; ++i) out << (i ? ", " : "") << T.matrix()(i / 4, i % 4);
   out << " ]\n";
-  if (!out.flush()) throw std::runtime_error(path.string() + ": write failed");
+  writeFileWhole(path, out.str());
 }
 
 void writePoseRos(const fs::path& path, const Eigen::Isometry3d& T, bool metres) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot write");
+  std::ostringstream out;
   const Eigen::Quaterniond q(T.linear());
   const Eigen::Vector3d t = T.translation() / (metres ? 1000.0 : 1.0);
   out << std::setprecision(10) << "# flange pose in the robot base (geometry_msgs/Pose)\n"
@@ -242,13 +242,14 @@ void writePoseRos(const fs::path& path, const Eigen::Isometry3d& T, bool metres)
       << "position: {x: " << t.x() << ", y: " << t.y() << ", z: " << t.z() << "}\n"
       << "orientation: {x: " << q.x() << ", y: " << q.y() << ", z: " << q.z() << ", w: " << q.w()
       << "}\n";
+  writeFileWhole(path, out.str());
 }
 
 void writePosePVar(const fs::path& path, const Eigen::Isometry3d& T) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot write");
   const PVar p = poseToPVar(T);
+  std::ostringstream out;
   out << p.x << "," << p.y << "," << p.z << "," << p.rx << "," << p.ry << "," << p.rz << "\n";
+  writeFileWhole(path, out.str());
 }
 
 nlohmann::json poseJson(const Eigen::Isometry3d& T) {

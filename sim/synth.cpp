@@ -5,6 +5,8 @@
 
 #include "sim/synth.hpp"
 
+#include "core/file_write.hpp"
+
 #include <pcl/surface/convex_hull.h>
 
 #include <algorithm>
@@ -567,10 +569,7 @@ void writeTruthJson(const SynthScene& scene, const std::filesystem::path& path) 
                               {"visible_pixels", inst.visible_pixels},
                               {"alone_pixels", inst.alone_pixels}});
   }
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot open '" + path.string() + "' for writing");
-  out << j.dump(2) << '\n';
-  if (!out) throw std::runtime_error("error writing '" + path.string() + "'");
+  writeFileWhole(path, j.dump(2) + "\n");
 }
 
 SynthScene readTruthJson(const std::filesystem::path& path) {

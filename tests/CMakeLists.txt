@@ -24,7 +24,8 @@ function(binpick_test name)
 endfunction()
 
 # Localization, synthesis, config, calibration, the CLI.
-binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp LINK binpick_app)
+binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp core/test_file_write.cpp
+  LINK binpick_app)
 binpick_test(test_mesh SOURCES cloud/test_mesh.cpp cloud/test_parts.cpp sim/test_synth.cpp
   LINK binpick_app)
 binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp

@@ -5,6 +5,7 @@
 
 #include "calib/calibration.hpp"
 #include "core/config_io.hpp"
+#include "core/file_write.hpp"
 #include "calib/teach.hpp"
 #include "commands.hpp"
 
@@ -169,10 +170,11 @@ Action addCalibrate(CLI::App& app) {
       std::cout << "pictures: " << a->png_dir << "/<pose>.png\n";
     }
     if (!a->methods_table.empty()) {
-      std::ofstream t(a->methods_table);
-      t << "OpenCV hand-eye methods on " << a->dataset << " (" << obs.size()
-        << " poses), against binpick's refined result:\n\n"
-        << methodsMarkdown(compareMethods(obs, cfg, camera, std::nullopt), false);
+      writeFileWhole(a->methods_table,
+                     "OpenCV hand-eye methods on " + a->dataset + " (" +
+                         std::to_string(obs.size()) +
+                         " poses), against binpick's refined result:\n\n" +
+                         methodsMarkdown(compareMethods(obs, cfg, camera, std::nullopt), false));
       std::cout << "methods table: " << a->methods_table << "\n";
     }
     if (!a->config.empty())

@@ -6,9 +6,9 @@
 #include "app/model_io.hpp"
 #include "app/picture.hpp"
 #include "app/report.hpp"
+#include "core/file_write.hpp"
 
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
 namespace binpick::cli {
@@ -44,14 +44,10 @@ int runLocate(const LocateArgs& a) {
   const LocalizeResult result = localize(scene, model, cfg.localize);
   std::cout << (a.title.empty() ? "" : a.title + "\n") << formatResult(result, model, frames);
   if (!a.json.empty()) {
-    std::ofstream out(a.json);
-    if (!out) throw std::runtime_error(a.json + ": cannot write JSON");
     auto j = resultJson(result, model, frames);
     j["scene"] = a.scene;
     j["warnings"] = warnings;
-    out << j.dump(2) << "\n";
-    out.flush();
-    if (!out) throw std::runtime_error(a.json + ": could not write JSON (disk full?)");
+    writeFileWhole(a.json, j.dump(2) + "\n");
   }
   if (!a.png.empty()) {
     PictureOptions opt;

@@ -32,6 +32,7 @@ Action addPose(CLI::App& app) {
         *f[i] = static_cast<std::int32_t>(v);
       }
       const auto T = pvarToPose(p);
+      for (const auto& w : pvarAngleWarnings(p)) std::cerr << "warning: " << w << "\n";
       if (*json)
         std::cout << nlohmann::json{{"matrix", poseJson(T)}}.dump() << "\n";
       else

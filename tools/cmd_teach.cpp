@@ -127,6 +127,7 @@ Action addTeach(CLI::App& app) {
                static_cast<std::int32_t>(a->pvar[2]), static_cast<std::int32_t>(a->pvar[3]),
                static_cast<std::int32_t>(a->pvar[4]), static_cast<std::int32_t>(a->pvar[5])};
         T_rob_ref = pvarToPose(p);
+        for (const auto& w : pvarAngleWarnings(p)) std::cerr << "warning: --pvar: " << w << "\n";
       } else if (!a->reference_file.empty()) {
         try {
           T_rob_ref = loadPoseFile(a->reference_file, "T_rob_ref");

@@ -7,6 +7,7 @@
 
 #include <iostream>
 #include <map>
+#include <stdexcept>
 
 int main(int argc, char** argv) {
   binpick::keepFreedMemory();  // every frame reuses the last one's memory (binpick/memory.hpp)
@@ -39,7 +40,11 @@ int main(int argc, char** argv) {
   for (auto* sub : app.get_subcommands())
     if (auto it = actions.find(sub); it != actions.end()) {
       try {
-        return it->second();
+        const int rc = it->second();
+        // What was printed is an output too (`binpick config --defaults > cell.yaml`).
+        if (!std::cout.flush())
+          throw std::runtime_error("cannot write the standard output (disk full or closed?)");
+        return rc;
       } catch (const std::exception& e) {
         std::cerr << "binpick " << sub->get_name() << ": error: " << e.what() << "\n";
         return 2;

@@ -6,7 +6,14 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstdio>
+#include <iterator>
+#include <string>
+#include <vector>
 #include <filesystem>
 #include <fstream>
 
@@ -82,6 +89,118 @@ TEST(BadInput, HeaderCountsAreHeldAgainstTheFileSize) {
   // The shipped clouds (binary_compressed) still load.
   EXPECT_GT(loadCloud(data("pcl/milk.pcd"), Units::Metres, CloudRole::Model)->size(), 10000u);
   EXPECT_GT(loadCloud(data("bin_bracket.pcd"), Units::Millimetres, CloudRole::Scene)->size(), 0u);
+}
+
+namespace {
+/// A PLY/STL/PCD header whose counts its file cannot hold, and what the message must say.
+struct LyingFile {
+  std::string name, bytes, says;
+};
+
+std::string stlHeader(std::uint32_t count) {
+  std::string h(80, ' ');
+  h.replace(0, 7, "binpick");
+  for (int i = 0; i < 4; ++i) h += static_cast<char>((count >> (8 * i)) & 0xff);
+  return h;
+}
+
+std::vector<LyingFile> lyingFiles() {
+  const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+  const std::string pcd =
+      "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100000000\n"
+      "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 100000000\n";
+  return {
+      {"lying.pcd", pcd + "DATA ascii\n" + std::string(30000, '1'), "100000000 points"},
+      {"lying_binary.pcd", pcd + "DATA binary\n" + std::string(30000, '\0'), "100000000 points"},
+      // 2^64 - 2^33 + 1 points: the product of the two counts is beyond any allocation
+      {"lying_wide.pcd",
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4294967295\n"
+       "HEIGHT 4294967295\nPOINTS 4294967295\nDATA ascii\n1 2 3\n",
+       "18446744065119617025 points"},
+      {"lying_cloud.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1000000000\n" + xyz + "end_header\n1 2 3\n",
+       "1000000000 vertex"},
+      {"lying_cloud_binary.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n" + xyz + "end_header\n" +
+           std::string(1200, '\0'),
+       "4000000000 vertex"},
+      {"lying_mesh.ply",
+       "ply\nformat ascii 1.0\nelement vertex 3\n" + xyz +
+           "element face 2000000000\nproperty list uchar int vertex_indices\nend_header\n"
+           "0 0 0\n10 0 0\n0 10 0\n3 0 1 2\n",
+       "2000000000 face"},
+      {"lying.stl", stlHeader(100000000) + std::string(500, '\0'), "100000000 triangles"},
+      {"lying_max.stl", stlHeader(4000000000u) + std::string(500, '\0'), "4000000000 triangles"},
+  };
+}
+
+void loadAny(const fs::path& p) {
+  if (p.extension() == ".stl" || p.filename().string().find("mesh") != std::string::npos)
+    loadMesh(p);
+  else
+    loadCloud(p, Units::Millimetres, CloudRole::Scene);
+}
+}  // namespace
+
+// Every count a header gives is held against the file's size (PCD POINTS and WIDTH x HEIGHT,
+// PLY element counts, the binary STL triangle count): the error names the file and the count,
+// where a bare std::bad_alloc or a quiet read of a short file was before.
+TEST(BadInput, EveryHeaderCountIsHeldAgainstTheFileSize) {
+  for (const auto& f : lyingFiles()) {
+    SCOPED_TRACE(f.name);
+    const auto p = tmp(f.name);
+    std::ofstream(p, std::ios::binary) << f.bytes;
+    const auto msg = messageOf([&] { loadAny(p); });
+    EXPECT_NE(msg.find(p.string()), std::string::npos) << msg;
+    EXPECT_NE(msg.find(f.says), std::string::npos) << msg;
+    EXPECT_NE(msg.find("header that lies"), std::string::npos) << msg;
+  }
+  // What the check must not refuse: the shipped binary STL, the same with a header that starts
+  // with "solid" (some exporters write it), an ASCII STL, an ASCII PLY mesh.
+  const Mesh ring = loadMesh(data("parts/ring.stl"));
+  std::ifstream in(data("parts/ring.stl"), std::ios::binary);
+  std::string stl((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  stl.replace(0, 5, "solid");
+  std::ofstream(tmp("solid_binary.stl"), std::ios::binary) << stl;
+  EXPECT_EQ(loadMesh(tmp("solid_binary.stl")).triangles.size(), ring.triangles.size());
+  std::ofstream(tmp("ascii.stl")) << "solid t\n"
+                                     "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 10 0 0\n"
+                                     "vertex 0 10 0\nendloop\nendfacet\nendsolid t\n";
+  EXPECT_EQ(loadMesh(tmp("ascii.stl")).triangles.size(), 1u);
+  std::ofstream(tmp("mesh.ply")) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                    "property float y\nproperty float z\nelement face 1\n"
+                                    "property list uchar int vertex_indices\nend_header\n"
+                                    "0 0 0\n10 0 0\n0 10 0\n3 0 1 2\n";
+  EXPECT_EQ(loadMesh(tmp("mesh.ply")).triangles.size(), 1u);
+}
+
+// ... and before anything is allocated for them: with 512 MB of address space to spare (a
+// 10^8-point header makes PCL's readHeader reserve 1.2 GB, 10^9 PLY vertices 12 GB) each is
+// refused with its message, not std::bad_alloc. Run in a child process, whose limit is its own.
+TEST(BadInput, LyingHeadersAllocateNothing) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves terabytes of address space";
+#else
+  for (const auto& f : lyingFiles()) {
+    SCOPED_TRACE(f.name);
+    const auto p = tmp(f.name);
+    std::ofstream(p, std::ios::binary) << f.bytes;
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      long pages = 0;
+      std::ifstream("/proc/self/statm") >> pages;
+      const rlim_t limit = static_cast<rlim_t>(pages) * ::sysconf(_SC_PAGESIZE) + (512ull << 20);
+      const rlimit rl{limit, limit};
+      ::setrlimit(RLIMIT_AS, &rl);
+      const std::string msg = messageOf([&] { loadAny(p); });
+      ::_exit(msg.find("header that lies") != std::string::npos ? 0 : 1);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "wait status " << status;
+  }
+#endif
 }
 
 TEST(BadInput, GarbageFileIsRefused) {

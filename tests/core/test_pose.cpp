@@ -128,6 +128,31 @@ TEST(PVar, RejectsNonFiniteAndOutOfRange) {
   EXPECT_THROW(poseToPVar(T), std::invalid_argument);
 }
 
+// Angles a person typed beyond the ranges are told, with the equivalent within them: Ry = 95 deg
+// is the rotation of (Rx + 180, 180 - Ry, Rz + 180), an angle beyond +-180 is wrapped.
+TEST(PVar, AnglesBeyondTheirRangesAreToldWithTheEquivalent) {
+  EXPECT_TRUE(pvarAngleWarnings(PVar{1, 2, 3, 1800000, 900000, -1800000}).empty());
+  PVar p{500000, 0, 400000, 0, 950000, 300000};
+  auto w = pvarAngleWarnings(p);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("Ry = 95 deg is beyond +-90 deg"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("Rx=1800000 Ry=850000 Rz=-1500000"), std::string::npos) << w[0];
+  const PVar q{p.x, p.y, p.z, 1800000, 850000, -1500000};
+  EXPECT_LT(rotationDistance(pvarToPose(p), pvarToPose(q)), 1e-9);
+
+  p = PVar{0, 0, 0, 36000000, 100000, -1900000};
+  w = pvarAngleWarnings(p);
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_NE(w[0].find("Rx = 3600 deg is beyond +-180 deg: taken as 0 deg"), std::string::npos)
+      << w[0];
+  EXPECT_NE(w[1].find("Rz = -190 deg is beyond +-180 deg: taken as 170 deg"), std::string::npos)
+      << w[1];
+  // both: wrapped first, then the Ry solution of the wrapped angles
+  w = pvarAngleWarnings(PVar{0, 0, 0, 0, 4550000, 0});  // 455 deg = 95 deg
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_NE(w[1].find("Rx=1800000 Ry=850000 Rz=1800000"), std::string::npos) << w[1];
+}
+
 TEST(Rotation, NearestRotationIsOrthonormal) {
   Eigen::Matrix3d M = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   M(0, 1) += 1e-3;

@@ -2,13 +2,17 @@
 // each test runs the built binary.
 // Kept apart from test_bad_input, whose functions the sanitizer pass checks without the CLI.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <tuple>
 #include <utility>
+#include <vector>
 
 #include "cloud/cloud_io.hpp"
 #include "cloud/mesh.hpp"
@@ -55,6 +59,139 @@ TEST(BadInput, CliJsonThatCannotBeWrittenFails) {
                        " --json /dev/full");
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("/dev/full"), std::string::npos) << out;
+}
+
+namespace {
+/// Places a written file cannot go, each as a path to give for `name`: /dev/full (the write fails
+/// at the flush), a folder that is a regular file (for root as for anyone), and, unless root
+/// (who writes there anyway), a read-only folder.
+std::vector<fs::path> unwritable(const std::string& name) {
+  std::vector<fs::path> out;
+  if (fs::is_character_file("/dev/full")) out.emplace_back("/dev/full");
+  const fs::path plain = tmp("a_plain_file");
+  std::ofstream(plain) << "not a folder\n";
+  out.push_back(plain / name);
+  if (::geteuid() != 0) {
+    const fs::path ro = tmp("read_only");
+    fs::create_directories(ro);
+    fs::permissions(ro, fs::perms(0500));
+    out.push_back(ro / name);
+  }
+  return out;
+}
+
+/// A folder whose file `name` is a link to /dev/full: for the commands that write several files
+/// into a folder they are given.
+fs::path folderWithFullFile(const std::string& folder, const std::string& name) {
+  const fs::path dir = tmp(folder);
+  fs::create_directories(dir);
+  fs::remove(dir / name);
+  fs::create_symlink("/dev/full", dir / name);
+  return dir;
+}
+
+void expectRefusedNaming(const std::string& args, const fs::path& file) {
+  const auto [rc, out] = run(args);
+  EXPECT_EQ(rc, 2) << args << "\n" << out;
+  EXPECT_NE(out.find("cannot write '" + file.string() + "'"), std::string::npos) << args << "\n"
+                                                                                 << out;
+}
+}  // namespace
+
+// Every file a command writes is checked after the write: a full disk or a folder it cannot
+// write into is exit status 2 with the file named, for each kind of writer (JSON, PNG through
+// OpenCV, PCD through PCL, YAML, Markdown).
+TEST(BadInput, EveryWrittenFileIsCheckedNamingIt) {
+  const std::string locate = "locate --model " + data("bracket.stl") + " --scene " +
+                             data("bin_bracket.pcd") + " --config " +
+                             data("../../config/bin_bracket.yaml");
+  for (const auto& p : unwritable("found.json"))
+    expectRefusedNaming(locate + " --json " + p.string(), p);
+  for (const auto& p : unwritable("found.png"))
+    expectRefusedNaming(locate + " --png " + p.string(), p);
+  const std::string synth = "synth --model " + data("bracket.stl") + " --seed 3 --downscale 4";
+  for (const auto& p : unwritable("scene.pcd"))
+    expectRefusedNaming(synth + " --out " + p.string(), p);
+  for (const auto& p : unwritable("truth.json"))
+    expectRefusedNaming(synth + " --out " + tmp("scene.pcd").string() + " --truth " + p.string(),
+                        p);
+  for (const auto& p : unwritable("ring.yaml"))
+    expectRefusedNaming("part --mesh " + data("parts/ring.stl") + " --out " + p.string(), p);
+
+  // teach: the bin YAML, the model cloud, its picture, the reference
+  auto [rc, out] = run("synth --count 0 --downscale 4 --out " + tmp("empty_bin.pcd").string());
+  ASSERT_EQ(rc, 0) << out;
+  for (const auto& p : unwritable("bin.yaml"))
+    expectRefusedNaming(
+        "teach --empty-bin " + tmp("empty_bin.pcd").string() + " --out " + p.string(), p);
+  std::tie(rc, out) = run(synth + " --count 1 --out " + tmp("one_part.pcd").string());
+  ASSERT_EQ(rc, 0) << out;
+  std::ofstream(tmp("hand_eye.yaml")) << "T_rob_cam:\n  - [1, 0, 0, 500]\n  - [0, -1, 0, 0]\n"
+                                         "  - [0, 0, -1, 1500]\n  - [0, 0, 0, 1]\n";
+  const std::string teach = "teach --capture " + tmp("one_part.pcd").string() + " --hand-eye " +
+                            tmp("hand_eye.yaml").string() +
+                            " --pvar 513422 -147647 -445163 -1799952 21 -999981 --out-dir ";
+  for (const char* f : {"part_model.pcd", "part_model.png", "reference.yaml"}) {
+    const fs::path dir = folderWithFullFile(std::string("taught_") + f, f);
+    expectRefusedNaming(teach + dir.string(), dir / f);
+  }
+
+  // calibrate: the synthetic dataset, the result, the methods table, the pictures
+  std::tie(rc, out) = run("calibrate --synthetic 4 --downscale 4 --out " + tmp("calib").string());
+  ASSERT_EQ(rc, 0) << out;
+  const std::string calibrate = "calibrate --dataset " + (tmp("calib") / "dataset.yaml").string();
+  for (const auto& p : unwritable("hand_eye.yaml"))
+    expectRefusedNaming(calibrate + " --out " + p.string(), p);
+  const std::string to = calibrate + " --out " + tmp("hand_eye_result.yaml").string();
+  for (const auto& p : unwritable("methods.md"))
+    expectRefusedNaming(to + " --methods-table " + p.string(), p);
+  const fs::path png = folderWithFullFile("calib_png", "pos01.png");
+  expectRefusedNaming(to + " --png-dir " + png.string(), png / "pos01.png");
+  const fs::path set = folderWithFullFile("calib_set", "truth.yaml");
+  expectRefusedNaming("calibrate --synthetic 3 --downscale 4 --out " + set.string(),
+                      set / "truth.yaml");
+}
+
+// What a command prints is an output too: a full disk behind the standard output is exit 2.
+TEST(BadInput, StandardOutputThatCannotBeWrittenFails) {
+  if (!fs::is_character_file("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  const fs::path log = tmp("stdout_full.txt");
+  const int rc = std::system(
+      (std::string(BINPICK_BINARY) + " config --defaults > /dev/full 2> " + log.string()).c_str());
+  std::ifstream in(log);
+  const std::string err((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(WEXITSTATUS(rc), 2) << err;
+  EXPECT_NE(err.find("cannot write the standard output"), std::string::npos) << err;
+}
+
+// A picture name whose extension OpenCV has no writer for is an error naming the file (it was
+// OpenCV's "could not find a writer for the specified extension", no file named).
+TEST(BadInput, PictureNameWithoutAnImageExtensionIsNamed) {
+  for (const char* name : {"found.xyz", "found"}) {
+    const fs::path p = tmp(name);
+    expectRefusedNaming("locate --model " + data("bracket.stl") + " --scene " +
+                            data("bin_bracket.pcd") + " --png " + p.string(),
+                        p);
+    EXPECT_FALSE(fs::exists(p));
+  }
+}
+
+// `binpick pose` takes what a person typed and says when an angle is beyond its range: Ry beyond
+// +-90 deg is another solution of the same rotation (given within the range), an angle beyond
+// +-180 deg is wrapped.
+TEST(PoseCli, AnglesBeyondTheirRangesWarnWithTheEquivalent) {
+  auto [rc, out] = run("pose --pvar 500000 0 400000 0 950000 300000");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("warning: Ry = 95 deg is beyond +-90 deg"), std::string::npos) << out;
+  EXPECT_NE(out.find("Rx=1800000 Ry=850000 Rz=-1500000"), std::string::npos) << out;
+  std::tie(rc, out) = run("pose --pvar 500000 0 400000 36000000 0 0");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("warning: Rx = 3600 deg is beyond +-180 deg: taken as 0 deg"),
+            std::string::npos)
+      << out;
+  std::tie(rc, out) = run("pose --pvar 513422 -147647 -445163 -1799952 21 -999981");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(out.find("warning"), std::string::npos) << out;
 }
 
 TEST(BadInput, CliNoDetectionsIsStatusZeroWithAClearLine) {
