@@ -97,6 +97,14 @@ AppConfig loadAppConfig(const std::string& file, const std::string& part_profile
       throw ConfigError(where + ": config key 'localize.bin.file': " + e.what());
     }
   }
+  // Grasps and grippers may come from different layers (the part profile, the cell): checked
+  // on the whole.
+  try {
+    checkGrasps(c.part.grasps, c.grasp, c.localize.bin.model);
+  } catch (const KeyError& e) {
+    const std::string key = e.key().rfind("grasps", 0) == 0 ? "part." + e.key() : "grasp." + e.key();
+    throw ConfigError(file + ": config key '" + key + "': " + e.what());
+  }
   return c;
 }
 

@@ -7,6 +7,7 @@
 #include "cell/cell_config.hpp"
 #include "core/config_io.hpp"
 #include "service/service.hpp"
+#include "stages/grasp.hpp"
 #include "stages/localize.hpp"
 
 #include <string>
@@ -20,6 +21,7 @@ struct PartConfig {
   std::string units = "mm";
   std::string cache;
   bool cache_enabled = true;
+  std::vector<GraspConfig> grasps;
 };
 template <class V>
 void describe(V& v, PartConfig& c) {
@@ -38,6 +40,9 @@ void describe(V& v, PartConfig& c) {
               "profile's folder, or no cache without a profile");
   BINPICK_KEY(v, c, cache_enabled, "", Any{},
               "false: never read or write the model preparation cache");
+  BINPICK_LIST(v, c, grasps,
+               "grasps on the part (stages/grasp.hpp), each for a gripper of grasp.grippers; "
+               "empty: the pick is the taught reference (eqs. 17-19), with no collision check");
 }
 
 /// The scene source's unit (a camera or file replay).
@@ -60,6 +65,7 @@ struct AppConfig {
   CameraConfig camera;
   RobotConfig robot;
   CellConfig cell;
+  GraspPlanConfig grasp;
   ServiceConfig service;
 };
 template <class V>
@@ -72,6 +78,9 @@ void describe(V& v, AppConfig& c) {
   BINPICK_SECTION(v, c, camera, "camera source of `binpick run`");
   BINPICK_SECTION(v, c, robot, "robot backend of `binpick run`: sim | motoplus | hses");
   BINPICK_SECTION(v, c, cell, "flow graph and pick logic of `binpick run`");
+  BINPICK_SECTION(v, c, grasp,
+                  "the grippers and how part.grasps are checked: reachability, collisions with "
+                  "the bin and the scene, the choice");
   BINPICK_SECTION(v, c, service, "status endpoint, logging and shutdown of `binpick run`");
 }
 /// Rules between sections: the cell's approach within the robot's longest one (else the PC check
@@ -79,7 +88,8 @@ void describe(V& v, AppConfig& c) {
 void check(const AppConfig& config);
 
 /// Loads and checks a cell config: every key against its range and its struct's check() while
-/// loading, then every path key against the file system. Paths inside it are resolved relative
+/// loading, then every path key against the file system, then the grasps against the grippers
+/// and the taught bin (checkGrasps: part.grasps[i].gripper names one of grasp.grippers). Paths inside it are resolved relative
 /// to its folder; with `base:` the named profile is loaded (and checked) first and this file's
 /// keys override it; with `part.profile:` that profile is loaded after the base and before this
 /// file. `part_profile`, when not empty, is loaded last, over everything (binpick locate --part).

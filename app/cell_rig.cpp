@@ -1,6 +1,8 @@
 /// \file cell_rig.cpp
 #include "app/cell_rig.hpp"
 
+#include "stages/pixel_grid.hpp"
+
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -49,8 +51,16 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   // robot
   SyntheticCellCamera* syn = rig->synthetic;
   const PickFrames frames = rig->frames;
-  auto take = [syn, frames](const PickRequest& r) {
-    return syn->takePart(detectionFromPick(frames, r.T_rob_pick)) >= 0;
+  // A pick of a part grasp is checked against the truth with its tool: a collision fails it.
+  auto take = [syn, frames, grasps = config.part.grasps, plan = config.grasp](const PickRequest& r) {
+    if (r.grasp < 0 || static_cast<std::size_t>(r.grasp) >= grasps.size())
+      return syn->takePart(detectionFromPick(frames, r.T_rob_pick)) >= 0;
+    const GraspConfig& g = grasps[static_cast<std::size_t>(r.grasp)];
+    for (const GripperConfig& tool : plan.grippers)
+      if (tool.name == g.gripper)
+        return syn->takeWithTool(frames.T_rob_cam.inverse() * r.T_rob_pick, tool, g,
+                                 r.approach_mm) >= 0;
+    return false;
   };
   CellHooks hooks;
   if (config.robot.link.kind == "sim") {
@@ -71,9 +81,10 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
 
   // localizer
   Localizer loc;
-  if (options.localizer) {
-    loc = std::move(*options.localizer);
-  } else {
+  if (options.localizer) loc = std::move(*options.localizer);
+  // the model: for the localizer, and for the grasp planner (its own-point test) even when the
+  // localizer is given
+  if (!options.localizer || !config.part.grasps.empty()) {
     if (config.part.model.empty()) throw ConfigError("config key 'part.model' is empty");
     // A restart reads the prepared model from the cache beside the part profile.
     std::vector<std::string> warnings;
@@ -84,7 +95,31 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
       options.log = std::make_shared<spdlog::logger>(
           "cell", std::make_shared<spdlog::sinks::stderr_sink_mt>());
     for (const auto& w : warnings) options.log->warn(w);
-    loc = pclLocalizer(rig->model, config.localize);
+    if (!options.localizer) loc = pclLocalizer(rig->model, config.localize);
+  }
+  if (!config.part.grasps.empty()) {
+    if (!rig->model)
+      throw ConfigError("config key 'part.grasps': grasp planning needs the part's model");
+    try {  // within 2 verification distances of the surface, as the grasp must touch it
+      checkGraspsOnPart(config.part.grasps, *rig->model, 2 * config.localize.verify.inlier_mm);
+    } catch (const KeyError& e) {
+      throw ConfigError("config key 'part." + e.key() + "': " + e.what());
+    }
+    loc.plan_grasps = [model = rig->model, grasps = config.part.grasps, plan = config.grasp,
+                       bin = config.localize.bin.model,
+                       inlier = config.localize.verify.inlier_mm](
+                          const Frame& f, const std::vector<Detection>& dets, GraspWorld w) {
+      w.cloud = f.cloud;
+      w.bin = bin;
+      if (f.intrinsics) {
+        w.intrinsics = *f.intrinsics;
+      } else if (const auto k = f.cloud ? estimateIntrinsics(*f.cloud) : std::nullopt) {
+        w.intrinsics = *k;
+      } else {
+        return GraspPlan{};  // no camera grid: no grasp can be checked, none is picked
+      }
+      return planGrasps(dets, *model, grasps, plan, w, inlier);
+    };
   }
 
   // the user's hooks after the rig's

@@ -49,6 +49,14 @@ class SettingsText {
     SettingsText inner(out_, prefix_ + "." + key);
     describe(inner, sub);
   }
+  template <class S>
+  void list(const char* key, std::vector<S>& items, const char*) {
+    out_ += prefix_ + "." + key + ".size=" + std::to_string(items.size()) + "\n";
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      SettingsText inner(out_, prefix_ + "." + key + "[" + std::to_string(i) + "]");
+      describe(inner, items[i]);
+    }
+  }
 
   static std::string number(double v) {
     char buf[40];

@@ -76,6 +76,13 @@ std::string partProfileYaml(const PartProfile& p) {
   o << "part:\n"
     << line("  model: " + p.model, "the mesh, relative to this file")
     << line("  units: " + p.units, "unit of the mesh file");
+  if (!p.grasps.empty()) {
+    o << "  # " << p.grasp_rule << "\n  grasps:\n";
+    for (const GraspConfig& g : p.grasps)
+      o << "    - {gripper: " << g.gripper << ", position_mm: " << vec(g.position_mm)
+        << ", approach: " << vec(g.approach) << ", free_turn: " << (g.free_turn ? "true" : "false")
+        << ", priority: " << num(g.priority) << "}\n";
+  }
   // The derived keys, grouped by section, in the order they were derived.
   std::vector<std::string> order;
   std::map<std::string, std::vector<const DerivedSetting*>> by_section;

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "stages/grasp.hpp"
 #include "stages/part_profile.hpp"
 
 namespace binpick {
@@ -19,6 +20,9 @@ struct PartProfile {
   SymmetryFound symmetry;
   std::vector<DerivedSetting> settings;
   std::string camera_profile;  ///< the profile the camera's settings came from (a comment)
+  /// Grasps generated from the mesh (cupGrasps) and the rule they came from (a comment).
+  std::vector<GraspConfig> grasps;
+  std::string grasp_rule;
 };
 
 /// Measures `mesh`, judges it (a MeshVerdict error throws std::invalid_argument), finds its

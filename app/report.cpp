@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdio>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
@@ -115,6 +116,52 @@ std::string formatResult(const LocalizeResult& r, const Model& model,
   os << "; sum of stages " << fmt("%.1f", r.total_ms()) << ", wall " << fmt("%.1f", r.wall_ms)
      << "\n";
   return os.str();
+}
+
+nlohmann::json graspPlanJson(const GraspPlan& plan) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t i = 0; i < plan.candidates.size(); ++i) {
+    const GraspCandidate& c = plan.candidates[i];
+    const Eigen::Vector3d t = c.T_rob_tcp.translation();
+    const PVar p = poseToPVar(c.T_rob_tcp);
+    out.push_back({{"detection", c.detection},
+                   {"grasp", c.grasp},
+                   {"status", c.feasible() ? (static_cast<int>(i) == plan.chosen() ? "chosen" : "feasible")
+                                           : c.refusal},
+                   {"tcp_rob_mm", {t.x(), t.y(), t.z()}},
+                   {"pvar", {p.x, p.y, p.z, p.rx, p.ry, p.rz}},
+                   {"tilt_deg", c.tilt_deg},
+                   {"wrist_turn_deg", c.wrist_turn_deg},
+                   {"score", c.score}});
+  }
+  return out;
+}
+
+std::string formatGraspPlan(const GraspPlan& plan) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(1);
+  if (plan.chosen() < 0) {
+    o << "grasp: none feasible (nothing pickable)\n";
+  } else {
+    const GraspCandidate& c = plan.candidates.front();
+    const Eigen::Vector3d t = c.T_rob_tcp.translation();
+    o << "grasp: #" << c.detection << " with grasp " << c.grasp << ", TCP (" << t.x() << ", "
+      << t.y() << ", " << t.z() << ") mm in the robot base, tilt " << c.tilt_deg << " deg, wrist "
+      << c.wrist_turn_deg << " deg\n";
+  }
+  std::vector<bool> shown;
+  for (const GraspCandidate& c : plan.candidates) {
+    const auto d = static_cast<std::size_t>(c.detection);
+    if (shown.size() <= d) shown.resize(d + 1, false);
+    if (c.feasible()) shown[d] = true;
+  }
+  for (const GraspCandidate& c : plan.candidates) {
+    const auto d = static_cast<std::size_t>(c.detection);
+    if (c.feasible() || shown[d]) continue;
+    shown[d] = true;
+    o << "  #" << c.detection << ": no grasp (grasp " << c.grasp << ": " << c.refusal << ")\n";
+  }
+  return o.str();
 }
 
 }  // namespace binpick

@@ -25,3 +25,8 @@ target_link_libraries(binpick_bench_service PRIVATE binpick_service PkgConfig::B
   benchmark::benchmark)
 target_include_directories(binpick_bench_service PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
 binpick_warnings(binpick_bench_service)
+
+# Grasp planning for one frame: 12 parts x 8 grasps (stages/grasp.hpp).
+add_executable(binpick_bench_grasp bench_grasp.cpp)
+target_link_libraries(binpick_bench_grasp PRIVATE binpick_sim binpick_stages benchmark::benchmark)
+binpick_warnings(binpick_bench_grasp)

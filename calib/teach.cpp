@@ -201,6 +201,10 @@ struct KeyCollector {
     KeyCollector inner{path(k), keys};
     describe(inner, sub);
   }
+  template <class S>
+  void list(const char* k, std::vector<S>&, const char*) {
+    keys->insert(path(k));
+  }
 };
 }  // namespace
 

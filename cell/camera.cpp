@@ -3,6 +3,7 @@
 
 #include "cell/camera.hpp"
 
+#include "cloud/mesh.hpp"
 #include "sim/synth.hpp"
 
 #include <algorithm>
@@ -101,6 +102,22 @@ SyntheticCellCamera::SyntheticCellCamera(Mesh part, const SyntheticCameraConfig&
   SynthConfig probe = synthConfig(config_, 0, 0);
   probe.downscale = 16;
   T_cam_world_ = renderScene(part_, {}, probe).T_cam_world;
+  // The truth a grasp's tool is checked against: the part's surface and the bin's planes.
+  const SurfaceSample sample = sampleSurface(part_, 4000, 7);
+  for (const Point& p : sample.points->points) surface_.emplace_back(p.x, p.y, p.z);
+  const BinGeometry& g = probe.bin;
+  const auto plane = [this](const Eigen::Vector3d& n, double d) {
+    BinPlane p;
+    p.normal = T_cam_world_.linear() * n;
+    p.d = d - p.normal.dot(T_cam_world_.translation());
+    return p;
+  };
+  bin_.floor = plane({0, 0, 1}, 0);
+  bin_.wall_1 = plane({-1, 0, 0}, g.inner_length_mm / 2);
+  bin_.wall_2 = plane({1, 0, 0}, g.inner_length_mm / 2);
+  bin_.wall_3 = plane({0, -1, 0}, g.inner_width_mm / 2);
+  bin_.wall_4 = plane({0, 1, 0}, g.inner_width_mm / 2);
+  bin_.wall_height_mm = g.wall_height_mm;
 }
 
 Frame SyntheticCellCamera::capture() {
@@ -188,6 +205,48 @@ void SyntheticCellCamera::refill() {
     ids_.push_back(static_cast<int>(taken_.size()));
     taken_.push_back(0);
   }
+}
+int SyntheticCellCamera::takeWithTool(const Eigen::Isometry3d& T_cam_tcp,
+                                      const GripperConfig& gripper, const GraspConfig& grasp,
+                                      double approach_mm) {
+  std::lock_guard<std::mutex> lk(mu_);
+  const Eigen::Vector3d tcp_world = T_cam_world_.inverse() * T_cam_tcp.translation();
+  const double reach = config_.grasp_tolerance_mm + grasp.width_mm / 2;
+  std::size_t best = T_world_obj_.size();
+  double best_d2 = reach * reach;
+  for (std::size_t i = 0; i < T_world_obj_.size(); ++i) {
+    const Eigen::Vector3d q = T_world_obj_[i].inverse() * tcp_world;
+    for (const Eigen::Vector3d& s : surface_) {
+      const double d2 = (s - q).squaredNorm();
+      if (d2 < best_d2) {
+        best_d2 = d2;
+        best = i;
+      }
+    }
+  }
+  if (best == T_world_obj_.size()) {
+    ++misses_;
+    return -1;
+  }
+  std::vector<Eigen::Vector3d> others;
+  for (std::size_t i = 0; i < T_world_obj_.size(); ++i) {
+    if (i == best) continue;
+    const Eigen::Isometry3d T_cam_obj = T_cam_world_ * T_world_obj_[i];
+    for (const Eigen::Vector3d& s : surface_) others.push_back(T_cam_obj * s);
+  }
+  if (!toolCollision(gripper, grasp, T_cam_tcp, approach_mm, others, bin_).empty()) {
+    ++collisions_;
+    return -2;
+  }
+  const int id = ids_[best];
+  T_world_obj_.erase(T_world_obj_.begin() + static_cast<long>(best));
+  ids_.erase(ids_.begin() + static_cast<long>(best));
+  ++taken_[static_cast<std::size_t>(id)];
+  return id;
+}
+std::size_t SyntheticCellCamera::collisions() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return collisions_;
 }
 bool SyntheticCellCamera::shake() {
   std::lock_guard<std::mutex> lk(mu_);

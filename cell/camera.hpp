@@ -5,6 +5,7 @@
 /// Zivid camera. Clouds are organized and in millimetres, camera frame, NaN where no return.
 
 #include "cell/cell_config.hpp"
+#include "stages/grasp.hpp"
 #include "cloud/cloud_io.hpp"
 #include "cloud/types.hpp"
 
@@ -83,6 +84,15 @@ class SyntheticCellCamera : public Camera {
   /// A grasp at the part origin `T_cam_obj` (camera frame): removes the nearest part within
   /// grasp_tolerance_mm and returns its id, or -1 when the grasp reaches no part.
   int takePart(const Eigen::Isometry3d& T_cam_obj);
+  /// A grasp by `gripper` at `grasp` with its TCP at T_cam_tcp (camera frame), come down
+  /// `approach_mm` along its approach: takes the part whose surface the TCP touches (within
+  /// grasp_tolerance_mm, and half the grasp's width for a jaw) and returns its id; -1 when it
+  /// touches none; -2 when the tool would collide, in the truth, with another part or the bin
+  /// (counted in collisions(); the part stays).
+  int takeWithTool(const Eigen::Isometry3d& T_cam_tcp, const GripperConfig& gripper,
+                   const GraspConfig& grasp, double approach_mm);
+  /// takeWithTool calls refused because the tool would have collided.
+  std::size_t collisions() const;
   /// Shakes the bin: the parts left are dropped again with a new seed. Returns false when the
   /// bin is empty.
   bool shake();
@@ -111,6 +121,9 @@ class SyntheticCellCamera : public Camera {
   std::uint64_t draws_ = 0;  ///< settle and shake draws, advance the seed
   std::size_t refills_ = 0;
   std::size_t misses_ = 0;
+  std::size_t collisions_ = 0;
+  std::vector<Eigen::Vector3d> surface_;  ///< a sample of the part's surface, model frame
+  BinModel bin_;                           ///< the synthetic bin's planes, camera frame
 };
 
 #if BINPICK_HAVE_ZIVID

@@ -22,6 +22,7 @@
 #include "cell/pick_frames.hpp"
 #include "core/pose.hpp"
 #include "robot_link/robot.hpp"
+#include "stages/grasp.hpp"
 #include "stages/localize.hpp"
 
 #include <chrono>
@@ -46,6 +47,10 @@ struct Localizer {
   std::function<LocalizeResult(const Frame&, PreparedScene, std::vector<ClusterSearch>)> gather;
   double diameter_mm = 100.0;  ///< the part's diameter (neighbourhoods of picks)
   SymmetryGroup symmetry;      ///< the part's (the pick that turns the wrist least)
+  /// With grasps (part.grasps): plans them for a frame's detections (stages/grasp.hpp). The
+  /// graph fills the world's robot side (T_rob_cam, R_rob_ref, approach_mm), this the scene's.
+  /// Empty: the pick is the taught reference (eqs. 17-19) that turns the wrist least.
+  std::function<GraspPlan(const Frame&, const std::vector<Detection>&, GraspWorld)> plan_grasps;
 };
 
 /// The PCL pipeline of stages/localize.hpp. PCL's OpenMP classes get one thread: the graph
@@ -74,6 +79,8 @@ struct FrameRecord {
   double vision_ms = 0;        ///< capture start to candidates ready
   double hidden_ms = 0;        ///< part of vision_ms during which the robot was moving
   std::string error;           ///< localization error, if any
+  /// With grasps: the detections refused, each "#rank: reason" of its best grasp ("" none).
+  std::vector<std::string> grasp_refusals;
 };
 
 enum class PickOutcome { Pending, Placed, Failed, Rejected };

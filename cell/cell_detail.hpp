@@ -26,6 +26,7 @@ struct Candidate {
   int rank = 0;  ///< of the detection in its frame
   Detection det;
   Eigen::Isometry3d T_rob_pick = Eigen::Isometry3d::Identity();
+  int grasp = -1;  ///< the part grasp (part.grasps) the pick executes; -1: the taught reference
   bool used = false;  ///< a request was sent for it (one per candidate, ever)
 };
 

@@ -184,7 +184,9 @@ struct CellGraph::Nodes {
 
   /// The detections a pick may be sent for, by rank: at least cell.min_score, and a pick pose
   /// the robot link would not refuse (RobotLink::refusal, the check its submit() makes).
-  std::vector<Candidate> candidatesOf(const std::vector<Detection>& detections) const {
+  std::vector<Candidate> candidatesOf(const Frame& frame, const std::vector<Detection>& detections,
+                                      FrameRecord& rec) const {
+    if (localizer.plan_grasps) return graspCandidatesOf(frame, detections, rec);
     std::vector<Candidate> candidates;
     int rank = 0;
     for (const auto& d : detections) {
@@ -199,9 +201,50 @@ struct CellGraph::Nodes {
     return candidates;
   }
 
+  /// With grasps: per detection its best feasible grasp (the plan's order: by score), the pick
+  /// pose that grasp's TCP; a detection with none is noted with the reason of its first grasp.
+  std::vector<Candidate> graspCandidatesOf(const Frame& frame,
+                                           const std::vector<Detection>& detections,
+                                           FrameRecord& rec) const {
+    GraspWorld world;
+    world.T_rob_cam = frames.T_rob_cam;
+    world.R_rob_ref = frames.T_rob_ref.linear();
+    world.approach_mm = cell.approach_mm;
+    std::vector<Detection> pickable;
+    std::vector<int> ranks;
+    for (std::size_t i = 0; i < detections.size(); ++i)
+      if (detections[i].score >= cell.min_score) {
+        pickable.push_back(detections[i]);
+        ranks.push_back(static_cast<int>(i));
+      }
+    const GraspPlan plan = localizer.plan_grasps(frame, pickable, world);
+    std::vector<Candidate> candidates;
+    std::vector<bool> taken(pickable.size(), false), noted(pickable.size(), false);
+    for (const GraspCandidate& g : plan.candidates) {
+      const auto d = static_cast<std::size_t>(g.detection);
+      if (taken[d]) continue;
+      if (!g.feasible()) {
+        if (!noted[d]) rec.grasp_refusals.push_back("#" + std::to_string(ranks[d]) + ": " + g.refusal);
+        noted[d] = true;
+        continue;
+      }
+      Candidate c;
+      c.rank = ranks[d];
+      c.det = pickable[d];
+      c.T_rob_pick = g.T_rob_tcp;
+      c.grasp = g.grasp;
+      const std::string why = robot.refusal({0, 0, c.rank, c.T_rob_pick, cell.approach_mm});
+      if (!why.empty()) continue;
+      taken[d] = true;
+      candidates.push_back(c);
+    }
+    return candidates;
+  }
+
   void runChoose(JobPtr j) {
     const auto t = Clock::now();
-    if (j->error.empty() && !cancel) j->candidates = candidatesOf(j->result.detections);
+    if (j->error.empty() && !cancel)
+      guarded(*j, "grasps", [&] { j->candidates = candidatesOf(*j->frame, j->result.detections, j->rec); });
     j->t_ready = Clock::now();
     FrameRecord& rec = j->rec;
     rec.choose_ms = msBetween(t, j->t_ready);

@@ -4,6 +4,7 @@
 
 #include "cell/supervisor.hpp"
 
+#include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -325,6 +326,8 @@ void Supervisor::logFrame(const Job& j, Clock::time_point now) const {
       rec.vision_ms > 0 ? 100.0 * rec.hidden_ms / rec.vision_ms : 0.0,
       last_plan_ ? fmt::format("{:.0f} ms after the previous frame", msBetween(*last_plan_, now))
                  : std::string("first frame"));
+  if (!rec.grasp_refusals.empty())
+    log_->info("frame {}: no grasp for {}", rec.seq, fmt::join(rec.grasp_refusals, "; "));
 }
 
 void Supervisor::openFrame(JobPtr j) {
@@ -511,6 +514,7 @@ Supervisor::PickState Supervisor::newPick(const FrameState& f, const Candidate& 
   p.request.frame_id = f.job->frame->id;
   p.request.detection = c.rank;
   p.request.T_rob_pick = c.T_rob_pick;
+  p.request.grasp = c.grasp;
   p.request.approach_mm = settings_.cell.approach_mm;
   p.rec.request = p.request.id;
   p.rec.frame_seq = f.job->seq;

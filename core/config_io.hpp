@@ -36,6 +36,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 #include <utility>
 
 namespace binpick {
@@ -290,6 +291,26 @@ class YamlLoader {
     inner.load(sub);
   }
 
+  template <class S>
+  void list(const char* key, std::vector<S>& items, const char* /*help*/) {
+    seen_.insert(key);
+    if (!node_ || !node_.IsMap()) return;
+    const YAML::Node n = node_[key];
+    if (!n) return;
+    if (!n.IsNull() && !n.IsSequence())
+      throw ConfigError("config key '" + path(key) + "'" + config_detail::where(n) +
+                        ": expected a list (a sequence of maps)");
+    std::vector<S> out;
+    if (n.IsSequence())
+      for (std::size_t i = 0; i < n.size(); ++i) {
+        S item;
+        YamlLoader inner(n[i], path(key) + "[" + std::to_string(i) + "]", context_);
+        inner.load(item);
+        out.push_back(std::move(item));
+      }
+    items = std::move(out);
+  }
+
   /// Throws ConfigError naming the first key that no field describes.
   void finish() const {
     if (!node_ || !node_.IsMap()) return;
@@ -363,6 +384,14 @@ class RangeChecker {
     inner.run(sub);
   }
 
+  template <class S>
+  void list(const char* key, std::vector<S>& items, const char*) {
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      RangeChecker inner(path(key) + "[" + std::to_string(i) + "]");
+      inner.run(items[i]);
+    }
+  }
+
  private:
   std::string path(const char* key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
   std::string prefix_;
@@ -404,6 +433,14 @@ class PathChecker {
     describe(inner, sub);
   }
 
+  template <class S>
+  void list(const char* key, std::vector<S>& items, const char*) {
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      PathChecker inner(path(key) + "[" + std::to_string(i) + "]", origins_, file_);
+      describe(inner, items[i]);
+    }
+  }
+
  private:
   std::string path(const char* key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
   std::string prefix_;
@@ -442,6 +479,21 @@ class YamlWriter {
     describe(inner, sub);
   }
 
+  /// Each element as a map under a `-` (an empty list as `[]`).
+  template <class S>
+  void list(const char* key, std::vector<S>& items, const char* help) {
+    pad();
+    os_ << "# " << help << "\n";
+    pad();
+    os_ << key << ":" << (items.empty() ? " []" : "") << "\n";
+    for (S& item : items) {
+      pad();
+      os_ << "  -\n";
+      YamlWriter inner(os_, indent_ + 4);
+      describe(inner, item);
+    }
+  }
+
  private:
   void pad() { os_ << std::string(static_cast<std::size_t>(indent_), ' '); }
   std::ostream& os_;
@@ -472,6 +524,16 @@ class MarkdownWriter {
     os_ << "| **`" << path(key) << "`** | section | | | | " << cell(help) << " |\n";
     MarkdownWriter inner(os_, path(key));
     describe(inner, sub);
+  }
+
+  /// The list's row, then an element's keys (with the element's defaults) as `key[].name`.
+  template <class S>
+  void list(const char* key, std::vector<S>& items, const char* help) {
+    os_ << "| **`" << path(key) << "`** | list | `" << (items.empty() ? "[]" : "...")
+        << "` | | | " << cell(help) << " |\n";
+    S element;
+    MarkdownWriter inner(os_, path(key) + "[]");
+    describe(inner, element);
   }
 
  private:

@@ -126,3 +126,7 @@ inline void checkNotAbove(double a, double b, const char* a_key, const char* b_k
 #define BINPICK_KEY(v, c, m, unit, ...) (v)(#m, (c).m, unit, __VA_ARGS__)
 /// Describes the nested config struct `c.m` as the section "m".
 #define BINPICK_SECTION(v, c, m, help) (v).section(#m, (c).m, help)
+/// Describes the std::vector `c.m` of described structs as the list "m": in YAML a sequence of
+/// maps, each element's keys with the element struct's defaults and ranges; named `m[i].key` in
+/// errors. A list given in a later config layer replaces the earlier one.
+#define BINPICK_LIST(v, c, m, help) (v).list(#m, (c).m, help)

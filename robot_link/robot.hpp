@@ -28,6 +28,7 @@ struct PickRequest {
   int detection = 0;           ///< rank of the detection within its frame (0 = best)
   Eigen::Isometry3d T_rob_pick = Eigen::Isometry3d::Identity();  ///< eq. 19: T_rob_new
   double approach_mm = 100.0;  ///< approach distance along the tool axis
+  int grasp = -1;              ///< the part grasp it executes (part.grasps); -1: the taught one
 };
 
 /// What the robot reports about a pick request. Per request the order is either

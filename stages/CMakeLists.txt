@@ -6,6 +6,6 @@ binpick_layer(stages
   SOURCES subsample.cpp crop_box.cpp voxel.cpp outlier_removal.cpp plane_removal.cpp
     clustering.cpp normals.cpp keypoints.cpp shot.cpp matching.cpp hough.cpp icp.cpp verify.cpp
     model.cpp symmetry.cpp part_profile.cpp localize.cpp region_search.cpp polish.cpp rank.cpp
-    ppf.cpp point_index.cpp pixel_grid.cpp bin.cpp
+    ppf.cpp point_index.cpp pixel_grid.cpp bin.cpp grasp.cpp
   PUBLIC binpick_cloud TBB::tbb)
 binpick_use_pch(binpick_stages)

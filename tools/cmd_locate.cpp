@@ -7,6 +7,8 @@
 #include "app/picture.hpp"
 #include "app/report.hpp"
 #include "core/file_write.hpp"
+#include "core/pose.hpp"
+#include "stages/pixel_grid.hpp"
 
 #include <filesystem>
 #include <iostream>
@@ -43,8 +45,32 @@ int runLocate(const LocateArgs& a) {
 
   const LocalizeResult result = localize(scene, model, cfg.localize);
   std::cout << (a.title.empty() ? "" : a.title + "\n") << formatResult(result, model, frames);
+  // With part.grasps: which grasp of which part, or why none (stages/grasp.hpp). Without a
+  // hand-eye the camera stands for the robot base, looking straight down.
+  std::optional<GraspPlan> plan;
+  if (!cfg.part.grasps.empty()) {
+    try {
+      checkGraspsOnPart(cfg.part.grasps, model, 2 * cfg.localize.verify.inlier_mm);
+    } catch (const KeyError& e) {
+      throw ConfigError("config key 'part." + e.key() + "': " + e.what());
+    }
+    GraspWorld w;
+    w.cloud = scene;
+    w.bin = cfg.localize.bin.model;
+    const auto K = estimateIntrinsics(*scene);
+    if (!K) throw std::runtime_error(a.scene + ": not an organized cloud: grasps cannot be checked");
+    w.intrinsics = *K;
+    w.T_rob_cam = frames ? frames->T_rob_cam
+                         : Eigen::Isometry3d(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()));
+    w.R_rob_ref = frames ? frames->T_rob_ref.linear() : w.T_rob_cam.linear();
+    w.approach_mm = cfg.cell.approach_mm;
+    plan = planGrasps(result.detections, model, cfg.part.grasps, cfg.grasp, w,
+                      cfg.localize.verify.inlier_mm);
+    std::cout << formatGraspPlan(*plan);
+  }
   if (!a.json.empty()) {
     auto j = resultJson(result, model, frames);
+    if (plan) j["grasps"] = graspPlanJson(*plan);
     j["scene"] = a.scene;
     j["warnings"] = warnings;
     writeFileWhole(a.json, j.dump(2) + "\n");

@@ -1,6 +1,7 @@
 // binpick part: a part profile from the part's mesh (its measures, symmetry and settings).
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "app/app_config.hpp"
 #include "app/part_profile_io.hpp"
@@ -28,6 +29,8 @@ Action addPart(CLI::App& app) {
       "Exit status: 0 written, 2 bad input (nothing written).");
   struct Args {
     std::string mesh, out, camera, units = "mm";
+    double cup_diameter_mm = 0, cup_height_mm = 30;
+    std::size_t grasps = 8;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("--mesh", a->mesh, "the part's mesh (STL, PLY with faces)")->required();
@@ -36,6 +39,15 @@ Action addPart(CLI::App& app) {
       ->check(CLI::IsMember({"mm", "m"}));
   cmd->add_option("--camera", a->camera,
                   "the camera profile whose settings the rules scale (default: config/bin_mm.yaml)");
+  cmd->add_option("--cup-diameter", a->cup_diameter_mm,
+                  "also write cup grasps on the flat faces this cup fits on (mm; 0: none), for "
+                  "the gripper named cup (grasp.grippers)")
+      ->check(CLI::Range(0.0, 500.0));
+  cmd->add_option("--cup-height", a->cup_height_mm,
+                  "the cup's height: its column above a face must be free of the part (mm)")
+      ->check(CLI::Range(1.0, 1000.0));
+  cmd->add_option("--grasps", a->grasps, "at most this many grasps, the largest faces first")
+      ->check(CLI::Range(1, 64));
   return [a]() -> int {
     const std::string camera = a->camera.empty() ? configPath("bin_mm.yaml") : a->camera;
     const AppConfig base = loadAppConfig(camera);
@@ -50,6 +62,20 @@ Action addPart(CLI::App& app) {
     }
     for (const auto& w : warnings) std::cerr << "binpick part: warning: " << a->mesh << ": " << w << "\n";
     p.camera_profile = fs::path(camera).filename().string();
+    if (a->cup_diameter_mm > 0) {
+      GripperConfig cup;
+      cup.name = "cup";
+      cup.cup_diameter_mm = a->cup_diameter_mm;
+      cup.cup_height_mm = a->cup_height_mm;
+      p.grasps = cupGrasps(mesh, cup, a->grasps);
+      std::ostringstream rule;
+      rule << "cup grasps (binpick part --cup-diameter " << a->cup_diameter_mm
+           << "): the flat faces a cup of that diameter fits on, the largest first";
+      p.grasp_rule = rule.str();
+      if (p.grasps.empty())
+        std::cerr << "binpick part: warning: " << a->mesh << ": no flat face fits a "
+                  << a->cup_diameter_mm << " mm cup: no grasp written\n";
+    }
     const fs::path out = fs::absolute(a->out);
     p.model = fs::relative(fs::absolute(a->mesh), out.parent_path()).string();
     writeFileWhole(out, partProfileYaml(p));
@@ -63,7 +89,7 @@ Action addPart(CLI::App& app) {
     }
     std::cout << "wrote " << a->out << ": " << p.symmetry.group.name() << ", diameter "
               << p.measures.diameter_mm << " mm, wall " << p.measures.wall_mm << " mm, "
-              << p.settings.size() << " settings derived\n";
+              << p.settings.size() << " settings derived, " << p.grasps.size() << " grasps\n";
     return 0;
   };
 }

@@ -279,6 +279,53 @@ TEST(CellRig, ARefillingSyntheticBinKeepsTheCellPicking) {
   EXPECT_EQ(rig->synthetic->misses(), 0u);
 }
 
+/// The demo's slim vacuum tool: a 20 mm cup on a 60 mm extension, a 25 mm radius body above.
+GripperConfig slimCup() {
+  GripperConfig g;
+  g.name = "cup";
+  g.cup_diameter_mm = 20;
+  g.cup_height_mm = 60;
+  g.body = {ToolSolid{}};
+  g.body[0].radius_mm = 25;
+  g.body[0].z_min_mm = -300;
+  g.body[0].z_max_mm = -60;
+  return g;
+}
+
+TEST(CellRig, GraspsChosenByThePlannerNeverCollideInTheTruth) {
+  AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
+  cfg.camera.synthetic.parts = 10;
+  cfg.camera.synthetic.downscale = 4;
+  cfg.camera.synthetic.seed = 5;
+  cfg.robot.sim.time_scale = 0.02;
+  cfg.robot.sim.fail_rate = 0;
+  cfg.cell.empty_poll_ms = 20;
+  cfg.cell.max_shakes = 0;
+  cfg.grasp.grippers = {slimCup()};
+  cfg.part.grasps = cupGrasps(loadMesh(cfg.part.model), slimCup(), 8);
+  ASSERT_GE(cfg.part.grasps.size(), 2u);
+  RigOptions opt;
+  opt.log = quietLog();
+  opt.localizer = truthLocalizer({});
+  auto rig = buildCell(cfg, opt);
+  ASSERT_TRUE(static_cast<bool>(rig->cell));
+  // the truth localizer knows no model: the planner's own-point test needs the real one
+  rig->cell->start();
+  ASSERT_TRUE(rig->cell->waitFor(
+      [](const CellStatus& s) {
+        return s.state == CellState::BinEmpty || s.state == CellState::NothingPickable;
+      },
+      60s));
+  rig->cell->stop(kWait, 2 * kWait);
+  const CellStatus st = rig->cell->status();
+  EXPECT_EQ(rig->synthetic->collisions(), 0u) << "a chosen grasp collided in the truth";
+  EXPECT_EQ(rig->synthetic->misses(), 0u);
+  EXPECT_GE(st.metrics.picks, 3u);
+  for (int n : rig->synthetic->takenCounts()) EXPECT_LE(n, 1);
+  RecordProperty("picks", std::to_string(st.metrics.picks));
+  RecordProperty("left", std::to_string(rig->synthetic->partsLeft()));
+}
+
 TEST(CellEndToEnd, RealLocalizerPicksASmallBin) {
   AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
   cfg.camera.synthetic.parts = 3;

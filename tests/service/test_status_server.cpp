@@ -2,15 +2,17 @@
 // finish (slowloris), floods from one address, and the bind rules of the config. The server must
 // go on answering /status and /healthz to everyone else.
 #include <gtest/gtest.h>
+
+#include "core/config_io.hpp"
+#include "service/service.hpp"
+#include "support/slow_clients.hpp"
+
+// after Eigen: httplib brings <resolv.h>, whose `_res` macro breaks Eigen's headers
 #include <httplib.h>
 
 #include <atomic>
 #include <chrono>
 #include <thread>
-
-#include "core/config_io.hpp"
-#include "service/service.hpp"
-#include "support/slow_clients.hpp"
 
 namespace {
 

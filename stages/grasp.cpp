@@ -1,0 +1,577 @@
+/// \file grasp.cpp
+/// Grasp planning (grasp.hpp): reachability, the tool's sweep against the taught bin and the
+/// scene's points, the choice among feasible grasps.
+
+#include "stages/grasp.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "cloud/mesh.hpp"
+#include "core/pose.hpp"
+#include "stages/model.hpp"
+
+namespace binpick {
+
+namespace {
+
+double deg(double r) { return rad2deg(r); }
+
+std::string fmt(const char* f, double x) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, f, x);
+  return buf;
+}
+
+/// A solid of the tool as the planner sweeps it; `role`: 0 the cup (points in it cover the grasp
+/// face), 1 a finger or the body.
+struct Solid {
+  bool box = false;
+  double r = 0, sx = 0, sy = 0, x = 0, y = 0, z0 = 0, z1 = 0;
+  int role = 1;
+  bool touches = false;     ///< its z1 end sits on the part: the floor may come to 0 mm of it
+  bool own_counts = false;  ///< a finger: even at its tip, the target's points are a collision
+};
+
+std::vector<Solid> toolSolids(const GripperConfig& g, const GraspConfig& grasp, double clearance,
+                              double approach_mm) {
+  std::vector<Solid> out;
+  if (g.kind == "vacuum") {
+    Solid cup;
+    cup.r = g.cup_diameter_mm / 2;
+    cup.z0 = -g.cup_height_mm;
+    cup.z1 = 0;
+    cup.role = 0;
+    cup.touches = true;
+    out.push_back(cup);
+  } else {
+    const double at = grasp.width_mm / 2 + clearance + g.finger_thickness_mm / 2;
+    for (const double side : {-1.0, 1.0}) {
+      Solid f;
+      f.box = true;
+      f.sx = g.finger_thickness_mm;
+      f.sy = g.finger_width_mm;
+      f.x = side * at;
+      f.z0 = -g.finger_length_mm;
+      f.z1 = 0;
+      f.touches = true;
+      f.own_counts = true;
+      out.push_back(f);
+    }
+  }
+  for (const ToolSolid& b : g.body) {
+    Solid s;
+    s.box = b.shape == "box";
+    s.r = b.radius_mm;
+    s.sx = b.size_x_mm;
+    s.sy = b.size_y_mm;
+    s.x = b.x_mm;
+    s.y = b.y_mm;
+    s.z0 = b.z_min_mm;
+    s.z1 = b.z_max_mm;
+    out.push_back(s);
+  }
+  for (Solid& s : out) s.z0 -= approach_mm;  // the sweep along the approach
+  return out;
+}
+
+/// The eight corners of the solid's bounding box, TCP frame.
+std::array<Eigen::Vector3d, 8> corners(const Solid& s) {
+  const double hx = s.box ? s.sx / 2 : s.r, hy = s.box ? s.sy / 2 : s.r;
+  std::array<Eigen::Vector3d, 8> c;
+  int k = 0;
+  for (const double z : {s.z0, s.z1})
+    for (const double dx : {-hx, hx})
+      for (const double dy : {-hy, hy}) c[static_cast<std::size_t>(k++)] = {s.x + dx, s.y + dy, z};
+  return c;
+}
+
+/// Points of the solid's surface, TCP frame, dense enough (every `step_mm` along z, its rim or
+/// corners at each level) that the least distance to a plane is found within a few tenths of a
+/// millimetre for a tool a few hundred millimetres long.
+std::vector<Eigen::Vector3d> outline(const Solid& s, double step_mm) {
+  std::vector<Eigen::Vector3d> out;
+  const int levels = std::max(2, static_cast<int>(std::ceil((s.z1 - s.z0) / step_mm)) + 1);
+  const int rim = s.box ? 4 : 24;
+  for (int l = 0; l < levels; ++l) {
+    const double z = s.z0 + (s.z1 - s.z0) * l / (levels - 1);
+    for (int k = 0; k < rim; ++k) {
+      if (s.box) {
+        const double dx = (k & 1) ? s.sx / 2 : -s.sx / 2, dy = (k & 2) ? s.sy / 2 : -s.sy / 2;
+        out.emplace_back(s.x + dx, s.y + dy, z);
+      } else {
+        const double a = 2 * kPi * k / rim;
+        out.emplace_back(s.x + s.r * std::cos(a), s.y + s.r * std::sin(a), z);
+      }
+    }
+  }
+  return out;
+}
+
+/// The least signed distance to `plane` of the solid's points (posed by T_cam_tcp) that lie
+/// below `top` above the floor (a wall ends at its height; top <= 0: no limit).
+double leastDistance(const std::vector<Eigen::Vector3d>& outline_cam, const BinPlane& plane,
+                     const BinPlane& floor, double top) {
+  double best = 1e18;
+  for (const Eigen::Vector3d& p : outline_cam)
+    if (top <= 0 || floor.distance(p) <= top) best = std::min(best, plane.distance(p));
+  return best;
+}
+
+bool inside(const Solid& s, const Eigen::Vector3d& q, double c) {
+  const double z_hi = s.touches ? s.z1 : s.z1 + c;  // beyond a lip is the part itself
+  if (q.z() < s.z0 - c || q.z() > z_hi) return false;
+  const double dx = q.x() - s.x, dy = q.y() - s.y;
+  if (s.box) return std::abs(dx) <= s.sx / 2 + c && std::abs(dy) <= s.sy / 2 + c;
+  return dx * dx + dy * dy <= (s.r + c) * (s.r + c);
+}
+
+/// What the planner knows of every detection for the attribution of scene points.
+struct Posed {
+  Eigen::Isometry3d T_obj_cam;
+  double z;  ///< its origin's depth (the higher part has the smaller)
+};
+
+class Checker {
+ public:
+  Checker(const std::vector<Detection>& dets, const Model& model, const GraspPlanConfig& c,
+          const GraspWorld& w, double own_tol)
+      : model_(model), c_(c), w_(w), own_(own_tol), own2_(own_tol * own_tol) {
+    for (const Detection& d : dets)
+      posed_.push_back({d.T_cam_obj.inverse(), d.T_cam_obj.translation().z()});
+  }
+
+  /// "" or why the tool posed at T_cam_tcp cannot take detection `target`.
+  std::string refusal(const GripperConfig& g, const GraspConfig& grasp, int target,
+                      const Eigen::Isometry3d& T_cam_tcp, const Eigen::Isometry3d& T_rob_tcp,
+                      double tilt) const {
+    if (tilt > c_.max_tilt_deg) return fmt("unreachable: tilt %.0f deg", tilt);
+    const Eigen::Vector3d p = T_rob_tcp.translation();
+    const Eigen::Vector3d start = p - w_.approach_mm * T_rob_tcp.linear().col(2);
+    for (const Eigen::Vector3d& q : {p, start})
+      if ((q.array() < w_.workspace_min.array()).any() ||
+          (q.array() > w_.workspace_max.array()).any())
+        return "unreachable: workspace";
+    if (g.kind == "jaw") {
+      const double need = grasp.width_mm + 2 * c_.clearance_mm;
+      if (need > g.opening_max_mm || grasp.width_mm < g.opening_min_mm)
+        return fmt("unreachable: opening %.0f mm", need);
+    }
+    const std::vector<Solid> solids = toolSolids(g, grasp, c_.clearance_mm, w_.approach_mm);
+    if (w_.bin.taught()) {
+      const BinPlane& floor = w_.bin.floor;
+      const double top = w_.bin.wall_height_mm > 0 ? w_.bin.wall_height_mm + c_.clearance_mm : 0;
+      for (const Solid& s : solids) {
+        std::vector<Eigen::Vector3d> pts = outline(s, 5.0);
+        for (Eigen::Vector3d& p : pts) p = T_cam_tcp * p;
+        if (leastDistance(pts, floor, floor, 0) < (s.touches ? 0.0 : c_.clearance_mm))
+          return "collision: floor";
+        int k = 1;
+        for (const BinPlane* wall : w_.bin.walls()) {
+          if (leastDistance(pts, *wall, floor, top) < c_.clearance_mm)
+            return "collision: wall " + std::to_string(k);
+          ++k;
+        }
+      }
+    }
+    for (const Solid& s : solids) {
+      const std::string why = pointsIn(s, target, T_cam_tcp);
+      if (!why.empty()) return (s.role == 0 ? "covered: " : "collision: ") + why;
+    }
+    return "";
+  }
+
+ private:
+  /// "" when fewer than collision_points foreign points lie in the solid, else whose they are.
+  std::string pointsIn(const Solid& s, int target, const Eigen::Isometry3d& T_cam_tcp) const {
+    const Cloud& cloud = *w_.cloud;
+    if (!cloud.isOrganized() || cloud.empty()) return "";
+    const Intrinsics& K = w_.intrinsics;
+    const int W = static_cast<int>(cloud.width), H = static_cast<int>(cloud.height);
+    int u0 = W, u1 = -1, v0 = H, v1 = -1;
+    double zmin = 1e18;
+    const double c = c_.clearance_mm;
+    Solid grown = s;
+    grown.r += c;
+    grown.sx += 2 * c;
+    grown.sy += 2 * c;
+    grown.z0 -= c;
+    for (const auto& corner : corners(grown)) {
+      const Eigen::Vector3d q = T_cam_tcp * corner;
+      if (q.z() <= 1e-6) {  // behind the camera: every pixel may see into it
+        u0 = 0, u1 = W - 1, v0 = 0, v1 = H - 1;
+        zmin = std::min(zmin, 1.0);
+        continue;
+      }
+      zmin = std::min(zmin, q.z());
+      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
+      u0 = std::min(u0, static_cast<int>(std::floor(u)));
+      u1 = std::max(u1, static_cast<int>(std::ceil(u)));
+      v0 = std::min(v0, static_cast<int>(std::floor(v)));
+      v1 = std::max(v1, static_cast<int>(std::ceil(v)));
+    }
+    u0 = std::max(u0, 0), v0 = std::max(v0, 0), u1 = std::min(u1, W - 1), v1 = std::min(v1, H - 1);
+    if (u0 > u1 || v0 > v1) return "";
+    // A pixel step that still puts a point in every clearance-wide gap at the nearest depth.
+    const double pixel_mm = std::max(zmin, 1.0) / std::max(K.fx, 1.0);
+    const int step = std::max(1, static_cast<int>(std::floor(std::max(c, 0.5) / pixel_mm)));
+    const Eigen::Isometry3d T_tcp_cam = T_cam_tcp.inverse();
+    int count = 0;
+    std::map<std::string, int> whose;
+    for (int v = v0; v <= v1; v += step)
+      for (int u = u0; u <= u1; u += step) {
+        const Point& pt =
+            cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
+        if (!std::isfinite(pt.z)) continue;
+        const Eigen::Vector3d p(pt.x, pt.y, pt.z);
+        const Eigen::Vector3d q = T_tcp_cam * p;
+        if (!inside(s, q, c)) continue;
+        if (explains(target, p)) {
+          // the tool may touch its part (the cup's lip, a finger's face), not enter it
+          if (!inside(s, q, 0) || (s.touches && !s.own_counts && q.z() > -own_)) continue;
+          ++whose["own part"];
+        } else {
+          ++whose[owner(target, p)];
+        }
+        if (++count >= c_.collision_points) {
+          const auto most =
+              std::max_element(whose.begin(), whose.end(),
+                               [](const auto& a, const auto& b) { return a.second < b.second; });
+          return most->first;
+        }
+      }
+    return "";
+  }
+
+  bool explains(int det, const Eigen::Vector3d& p) const {
+    std::size_t i;
+    double d2;
+    return model_.nearest.nearestWithin(posed_[static_cast<std::size_t>(det)].T_obj_cam * p, own2_,
+                                        i, d2);
+  }
+
+  /// Whose a foreign point is: another detection's, a taught wall's or the floor's, or the scene's.
+  std::string owner(int target, const Eigen::Vector3d& p) const {
+    for (std::size_t j = 0; j < posed_.size(); ++j)
+      if (static_cast<int>(j) != target && explains(static_cast<int>(j), p))
+        return "part #" + std::to_string(j);
+    if (w_.bin.taught()) {
+      const double tol = std::sqrt(own2_);
+      if (std::abs(w_.bin.floor.distance(p)) <= tol) return "floor";
+      int k = 1;
+      for (const BinPlane* wall : w_.bin.walls()) {
+        if (std::abs(wall->distance(p)) <= tol) return "wall " + std::to_string(k);
+        ++k;
+      }
+    }
+    return "scene";
+  }
+
+  const Model& model_;
+  const GraspPlanConfig& c_;
+  const GraspWorld& w_;
+  double own_, own2_;
+  std::vector<Posed> posed_;
+};
+
+const GripperConfig* findGripper(const GraspPlanConfig& c, const std::string& name) {
+  for (const GripperConfig& g : c.grippers)
+    if (g.name == name) return &g;
+  return nullptr;
+}
+
+}  // namespace
+
+std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp,
+                          const Eigen::Isometry3d& T_cam_tcp, double approach_mm,
+                          const std::vector<Eigen::Vector3d>& obstacles, const BinModel& bin) {
+  const std::vector<Solid> solids = toolSolids(gripper, grasp, 0.0, approach_mm);
+  if (bin.taught()) {
+    const double top = bin.wall_height_mm > 0 ? bin.wall_height_mm : 0;
+    for (const Solid& s : solids) {
+      std::vector<Eigen::Vector3d> pts = outline(s, 5.0);
+      for (Eigen::Vector3d& p : pts) p = T_cam_tcp * p;
+      if (leastDistance(pts, bin.floor, bin.floor, 0) < 0) return "collision: floor";
+      int k = 1;
+      for (const BinPlane* wall : bin.walls()) {
+        if (leastDistance(pts, *wall, bin.floor, top) < 0)
+          return "collision: wall " + std::to_string(k);
+        ++k;
+      }
+    }
+  }
+  const Eigen::Isometry3d T_tcp_cam = T_cam_tcp.inverse();
+  for (const Eigen::Vector3d& p : obstacles) {
+    const Eigen::Vector3d q = T_tcp_cam * p;
+    for (const Solid& s : solids)
+      if (inside(s, q, 0.0)) return "collision: part";
+  }
+  return "";
+}
+
+std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
+                                   std::size_t max_grasps) {
+  struct Face {
+    Eigen::Vector3d n;
+    double d = 0, area = 0;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    std::vector<std::array<Eigen::Vector3d, 3>> tris;
+  };
+  std::vector<Face> faces;
+  const double cos_tol = std::cos(0.5 * kPi / 180.0);
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices[static_cast<std::size_t>(t[0])].cast<double>();
+    const Eigen::Vector3d b = mesh.vertices[static_cast<std::size_t>(t[1])].cast<double>();
+    const Eigen::Vector3d c = mesh.vertices[static_cast<std::size_t>(t[2])].cast<double>();
+    const Eigen::Vector3d cr = (b - a).cross(c - a);
+    const double area = cr.norm() / 2;
+    if (area < 1e-9) continue;
+    const Eigen::Vector3d n = cr.normalized();
+    const double d = n.dot(a);
+    Face* f = nullptr;
+    for (Face& g : faces)
+      if (g.n.dot(n) > cos_tol && std::abs(g.d - d) < 0.05) {
+        f = &g;
+        break;
+      }
+    if (!f) {
+      faces.push_back(Face{n, d, 0, Eigen::Vector3d::Zero(), {}});
+      f = &faces.back();
+    }
+    f->centroid = (f->centroid * f->area + (a + b + c) / 3 * area) / (f->area + area);
+    f->area += area;
+    f->tris.push_back({a, b, c});
+  }
+  const double r = cup.cup_diameter_mm / 2;
+  std::sort(faces.begin(), faces.end(),
+            [](const Face& a, const Face& b) { return a.area > b.area; });
+  // the part's own surface, for the cup's column
+  std::vector<Eigen::Vector3d> surface;
+  for (const Point& p : sampleSurface(mesh, 20000, 3).points->points)
+    surface.emplace_back(p.x, p.y, p.z);
+  const auto onFace = [](const Face& f, const Eigen::Vector3d& p) {
+    for (const auto& t : f.tris) {
+      const Eigen::Vector3d v0 = t[1] - t[0], v1 = t[2] - t[0], v2 = p - t[0];
+      const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0),
+                   d21 = v2.dot(v1), den = d00 * d11 - d01 * d01;
+      const double v = (d11 * d20 - d01 * d21) / den, w = (d00 * d21 - d01 * d20) / den;
+      if (v >= -1e-9 && w >= -1e-9 && v + w <= 1 + 1e-9) return true;
+    }
+    return false;
+  };
+  std::vector<GraspConfig> out;
+  const double largest = faces.empty() ? 1.0 : faces.front().area;
+  for (const Face& f : faces) {
+    if (out.size() >= max_grasps) break;
+    if (f.area < kPi * r * r) break;  // sorted: no later face is large enough
+    GraspConfig g;
+    g.gripper = cup.name;
+    g.approach = -f.n;
+    g.free_turn = true;
+    g.priority = f.area / largest;
+    const Eigen::Isometry3d probe = graspFrame(g);
+    const Eigen::Vector3d ex = probe.linear().col(0), ey = probe.linear().col(1);
+    // the centroid (moved onto the plane) first, then the triangles' centroids by distance
+    std::vector<Eigen::Vector3d> centres{f.centroid - (f.n.dot(f.centroid) - f.d) * f.n};
+    for (const auto& t : f.tris) centres.push_back((t[0] + t[1] + t[2]) / 3);
+    std::stable_sort(centres.begin() + 1, centres.end(), [&](const auto& a, const auto& b) {
+      return (a - f.centroid).squaredNorm() < (b - f.centroid).squaredNorm();
+    });
+    if (centres.size() > 400) centres.resize(400);
+    for (const Eigen::Vector3d& c : centres) {
+      bool fits = onFace(f, c);
+      for (int ring = 1; fits && ring <= 3; ++ring)
+        for (int k = 0; fits && k < 16; ++k) {
+          const double a = 2 * kPi * k / 16, rr = r * ring / 3;
+          fits = onFace(f, c + rr * (std::cos(a) * ex + std::sin(a) * ey));
+        }
+      if (!fits) continue;
+      // no surface of the part in the cup's column above the face
+      bool free = true;
+      for (const Eigen::Vector3d& p : surface) {
+        const Eigen::Vector3d q = p - c;
+        const double up = q.dot(f.n);
+        if (up > 0.5 && up < cup.cup_height_mm && (q - up * f.n).norm() < r) {
+          free = false;
+          break;
+        }
+      }
+      if (!free) continue;
+      g.position_mm = c;
+      out.push_back(g);
+      break;
+    }
+  }
+  return out;
+}
+
+void check(const ToolSolid& c) {
+  if (!(c.z_min_mm < c.z_max_mm))
+    throw KeyError("z_min_mm", "must be below z_max_mm (" + configNumber(c.z_max_mm) + "), got " +
+                                   configNumber(c.z_min_mm));
+}
+
+void check(const GripperConfig& c) {
+  checkNotAbove(c.opening_min_mm, c.opening_max_mm, "opening_min_mm", "opening_max_mm");
+}
+
+void check(const GraspConfig& c) {
+  if (std::abs(c.approach.norm() - 1.0) > 1e-3)
+    throw KeyError("approach",
+                   "must be a unit vector, got length " + configNumber(c.approach.norm()));
+  if (std::abs(c.closing.norm() - 1.0) > 1e-3)
+    throw KeyError("closing",
+                   "must be a unit vector, got length " + configNumber(c.closing.norm()));
+}
+
+Eigen::Isometry3d graspFrame(const GraspConfig& g) {
+  const Eigen::Vector3d z = g.approach.normalized();
+  Eigen::Vector3d x = g.closing - g.closing.dot(z) * z;
+  x = x.norm() < 1e-6 ? Eigen::Vector3d(z.unitOrthogonal()) : Eigen::Vector3d(x.normalized());
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = z.cross(x);
+  T.linear().col(2) = z;
+  T.translation() = g.position_mm;
+  return T;
+}
+
+GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& model,
+                     const std::vector<GraspConfig>& grasps, const GraspPlanConfig& config,
+                     const GraspWorld& world, double verify_inlier_mm) {
+  GraspPlan plan;
+  if (detections.empty() || grasps.empty() || !world.cloud) return plan;
+  const double own = config.own_tolerance_mm > 0 ? config.own_tolerance_mm : 3 * verify_inlier_mm;
+  const Checker checker(detections, model, config, world, own);
+  const std::vector<Eigen::Isometry3d> equivalents =
+      model.symmetry.trivial() ? std::vector<Eigen::Isometry3d>{Eigen::Isometry3d::Identity()}
+                               : model.symmetry.elements(config.turn_steps);
+  const std::size_t n = detections.size() * grasps.size();
+  std::vector<GraspCandidate> out(n);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t k) {
+    const int di = static_cast<int>(k / grasps.size()), gi = static_cast<int>(k % grasps.size());
+    const Detection& d = detections[static_cast<std::size_t>(di)];
+    const GraspConfig& g = grasps[static_cast<std::size_t>(gi)];
+    GraspCandidate& cand = out[k];
+    cand.detection = di;
+    cand.grasp = gi;
+    const GripperConfig* gripper = findGripper(config, g.gripper);
+    if (!gripper) {
+      cand.refusal = "unreachable: no gripper '" + g.gripper + "'";
+      return;
+    }
+    // the variants: symmetric equivalents x turns about the approach (a jaw: its two sides)
+    const int turns = gripper->kind == "jaw" ? 2 : g.free_turn ? config.turn_steps : 1;
+    struct Variant {
+      Eigen::Isometry3d T_cam_tcp, T_rob_tcp;
+      double tilt, wrist;
+    };
+    std::vector<Variant> variants;
+    const Eigen::Isometry3d T_obj_grasp = graspFrame(g);
+    for (const Eigen::Isometry3d& E : equivalents)
+      for (int t = 0; t < turns; ++t) {
+        const double a = 2 * kPi * t / turns;
+        Variant v;
+        v.T_cam_tcp =
+            d.T_cam_obj * E * T_obj_grasp * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ());
+        v.T_rob_tcp = world.T_rob_cam * v.T_cam_tcp;
+        const double down = -v.T_rob_tcp.linear()(2, 2);  // approach . (0, 0, -1)
+        v.tilt = deg(std::acos(std::clamp(down, -1.0, 1.0)));
+        v.wrist =
+            deg(Eigen::AngleAxisd(world.R_rob_ref.transpose() * v.T_rob_tcp.linear()).angle());
+        variants.push_back(v);
+      }
+    std::stable_sort(variants.begin(), variants.end(),
+                     [](const Variant& a, const Variant& b) { return a.wrist < b.wrist; });
+    bool set = false;
+    for (const Variant& v : variants) {
+      const std::string why = checker.refusal(*gripper, g, di, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
+      if (!set || why.empty()) {
+        cand.T_cam_tcp = v.T_cam_tcp;
+        cand.T_rob_tcp = v.T_rob_tcp;
+        cand.tilt_deg = v.tilt;
+        cand.wrist_turn_deg = v.wrist;
+        cand.refusal = why;
+        set = true;
+      }
+      if (why.empty()) break;
+    }
+    if (cand.feasible())
+      cand.score =
+          g.priority * d.score * (1.0 - 0.5 * cand.tilt_deg / std::max(config.max_tilt_deg, 1e-9));
+  });
+  std::stable_sort(out.begin(), out.end(), [&](const GraspCandidate& a, const GraspCandidate& b) {
+    if (a.feasible() != b.feasible()) return a.feasible();
+    if (!a.feasible()) return false;  // refused: in detection, grasp order
+    if (std::abs(a.score - b.score) > 1e-9) return a.score > b.score;
+    return a.T_cam_tcp.translation().z() < b.T_cam_tcp.translation().z();
+  });
+  plan.candidates = std::move(out);
+  return plan;
+}
+
+void checkGrasps(const std::vector<GraspConfig>& grasps, const GraspPlanConfig& config,
+                 const BinModel& bin) {
+  for (std::size_t i = 0; i < config.grippers.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (config.grippers[i].name == config.grippers[j].name)
+        throw KeyError(
+            "grippers[" + std::to_string(i) + "].name",
+            "'" + config.grippers[i].name + "' names grippers[" + std::to_string(j) + "] already");
+  if (bin.taught()) {
+    const Eigen::Vector3d size = bin.inside_max - bin.inside_min;
+    const double narrowest = std::min(size.x(), size.y());
+    for (std::size_t i = 0; i < config.grippers.size(); ++i) {
+      const GripperConfig& g = config.grippers[i];
+      const double wide =
+          g.kind == "vacuum" ? g.cup_diameter_mm : g.opening_max_mm + 2 * g.finger_thickness_mm;
+      if (wide > narrowest)
+        throw KeyError("grippers[" + std::to_string(i) + "]." +
+                           (g.kind == "vacuum" ? "cup_diameter_mm" : "opening_max_mm"),
+                       "the gripper (" + configNumber(wide) +
+                           " mm) is wider than the taught bin's inside (" +
+                           configNumber(narrowest) + " mm)");
+    }
+  }
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    const GraspConfig& g = grasps[i];
+    const GripperConfig* gripper = findGripper(config, g.gripper);
+    const std::string key = "grasps[" + std::to_string(i) + "]";
+    if (!gripper) {
+      std::string names;
+      for (const GripperConfig& c : config.grippers) names += (names.empty() ? "" : ", ") + c.name;
+      throw KeyError(key + ".gripper", "no gripper named '" + g.gripper + "' in grasp.grippers (" +
+                                           (names.empty() ? "none" : names) + ")");
+    }
+    if (gripper->kind == "jaw" &&
+        (g.width_mm < gripper->opening_min_mm || g.width_mm > gripper->opening_max_mm))
+      throw KeyError(key + ".width_mm", "outside gripper '" + gripper->name + "''s opening (" +
+                                            configNumber(gripper->opening_min_mm) + " to " +
+                                            configNumber(gripper->opening_max_mm) + " mm), got " +
+                                            configNumber(g.width_mm));
+    if (gripper->kind == "jaw" &&
+        std::abs(g.approach.normalized().dot(g.closing.normalized())) > 1e-3)
+      throw KeyError(key + ".closing", "must be perpendicular to approach");
+  }
+}
+
+void checkGraspsOnPart(const std::vector<GraspConfig>& grasps, const Model& model,
+                       double tolerance_mm) {
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    std::size_t idx;
+    double d2;
+    if (!model.nearest.nearest(grasps[i].position_mm, idx, d2)) return;
+    const double allowed = tolerance_mm + grasps[i].width_mm / 2;
+    if (std::sqrt(d2) > allowed)
+      throw KeyError("grasps[" + std::to_string(i) + "].position_mm",
+                     "the TCP lies " + configNumber(std::sqrt(d2)) +
+                         " mm from the part's surface (at most " + configNumber(allowed) +
+                         "): a grasp outside the part");
+  }
+}
+
+}  // namespace binpick

@@ -1,0 +1,233 @@
+#pragma once
+/// \file grasp.hpp
+/// Grasp planning: for every accepted detection and every grasp of the part, is the grasp
+/// reachable (workspace, approach tilt), does the tool collide along its whole approach with the
+/// taught bin or with scene points that are not the target's own, is the grasp face covered; and
+/// which of the feasible grasps is the pick. The tool is a set of solids (cylinders and boxes) in
+/// the TCP frame, whose z axis is the approach direction, into the part (a Yaskawa tool frame:
+/// z out of the flange); the tool lies at z <= 0. Its sweep along the approach is the same solid
+/// lengthened by the approach distance towards the flange.
+///
+/// Conventions: millimetres and radians inside, degrees in the config; T_a_b maps points of
+/// frame b into frame a.
+
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "cloud/types.hpp"
+#include "core/describe.hpp"
+#include "stages/bin.hpp"
+#include "stages/detection.hpp"
+#include "stages/symmetry.hpp"
+
+namespace binpick {
+
+struct Model;
+
+/// One solid of a tool body in the TCP frame: a cylinder about the TCP's z axis shifted by
+/// (x_mm, y_mm), or a box with its edges along the TCP axes centred there, from z_min_mm to
+/// z_max_mm along z (negative: towards the flange).
+struct ToolSolid {
+  std::string shape = "cylinder";
+  double radius_mm = 40;
+  double size_x_mm = 80;
+  double size_y_mm = 80;
+  double x_mm = 0;
+  double y_mm = 0;
+  double z_min_mm = -250;
+  double z_max_mm = -30;
+};
+template <class V>
+void describe(V& v, ToolSolid& c) {
+  BINPICK_KEY(v, c, shape, "", OneOf{"cylinder", "box"}, "cylinder about z, or a box");
+  BINPICK_KEY(v, c, radius_mm, "mm", Range{0.1, 1000}, "cylinder radius");
+  BINPICK_KEY(v, c, size_x_mm, "mm", Range{0.1, 2000}, "box size along the TCP's x");
+  BINPICK_KEY(v, c, size_y_mm, "mm", Range{0.1, 2000}, "box size along the TCP's y");
+  BINPICK_KEY(v, c, x_mm, "mm", Range{-1000, 1000}, "centre's offset from the TCP's axis, x");
+  BINPICK_KEY(v, c, y_mm, "mm", Range{-1000, 1000}, "centre's offset from the TCP's axis, y");
+  BINPICK_KEY(v, c, z_min_mm, "mm", Range{-3000, 0},
+              "end towards the flange (negative: behind the TCP)");
+  BINPICK_KEY(v, c, z_max_mm, "mm", Range{-3000, 0}, "end towards the part (0: at the TCP)");
+}
+/// z_min_mm below z_max_mm.
+void check(const ToolSolid& c);
+
+/// A gripper: a vacuum cup (its lip at the TCP, the cup and bellows up to cup_height_mm behind
+/// it) or a parallel jaw (two fingers closing along the TCP's x, their tips at the TCP's z = 0,
+/// their palm finger_length_mm behind), and the rest of the tool as solids. The flange is
+/// T_flange_tcp away (tcp_xyz_mm, tcp_rxyz_deg, R = Rz*Ry*Rx as the robot writes a tool).
+struct GripperConfig {
+  std::string name = "cup";
+  std::string kind = "vacuum";
+  double cup_diameter_mm = 30;
+  double cup_height_mm = 30;
+  double max_seal_tilt_deg = 20;
+  double opening_min_mm = 0;
+  double opening_max_mm = 80;
+  double finger_width_mm = 20;
+  double finger_thickness_mm = 10;
+  double finger_length_mm = 50;
+  Eigen::Vector3d tcp_xyz_mm{0, 0, 150};
+  Eigen::Vector3d tcp_rxyz_deg{0, 0, 0};
+  std::vector<ToolSolid> body{ToolSolid{}};
+};
+template <class V>
+void describe(V& v, GripperConfig& c) {
+  BINPICK_KEY(v, c, name, "", Any{} /* any name; grasps refer to it */,
+              "the name grasps give in part.grasps[].gripper");
+  BINPICK_KEY(v, c, kind, "", OneOf{"vacuum", "jaw"}, "vacuum cup or parallel jaw");
+  BINPICK_KEY(v, c, cup_diameter_mm, "mm", Range{1, 500}, "vacuum: the cup's outer diameter");
+  BINPICK_KEY(v, c, cup_height_mm, "mm", Range{1, 1000},
+              "vacuum: lip to the cup's mount (bellows and stroke)");
+  BINPICK_KEY(v, c, max_seal_tilt_deg, "deg", Range{0, 60},
+              "vacuum: the largest angle between the cup's axis and the face it seals on");
+  BINPICK_KEY(v, c, opening_min_mm, "mm", Range{0, 1000}, "jaw: the narrowest opening");
+  BINPICK_KEY(v, c, opening_max_mm, "mm", Range{0.1, 1000}, "jaw: the widest opening");
+  BINPICK_KEY(v, c, finger_width_mm, "mm", Range{0.1, 500}, "jaw: a finger's size along y");
+  BINPICK_KEY(v, c, finger_thickness_mm, "mm", Range{0.1, 500},
+              "jaw: a finger's size along the closing axis x");
+  BINPICK_KEY(v, c, finger_length_mm, "mm", Range{0.1, 1000}, "jaw: tips to the palm");
+  BINPICK_KEY(v, c, tcp_xyz_mm, "mm", Range{-2000, 2000}, "the TCP in the flange frame");
+  BINPICK_KEY(v, c, tcp_rxyz_deg, "deg", Range{-360, 360},
+              "the TCP's orientation in the flange frame (R = Rz*Ry*Rx)");
+  BINPICK_LIST(v, c, body, "the tool body behind the cup or the fingers' palm, as solids");
+}
+/// opening_min_mm not above opening_max_mm.
+void check(const GripperConfig& c);
+
+/// One grasp on the part, in the part's (model) frame: the TCP's position, the approach
+/// direction (into the part; for a cup, against the face's outward normal), for a jaw the axis
+/// the fingers close along and the part's width there; the gripper it is for; whether any turn
+/// about the approach works (a cup on a face larger than its footprint); its priority.
+struct GraspConfig {
+  std::string gripper = "cup";
+  Eigen::Vector3d position_mm{0, 0, 0};
+  Eigen::Vector3d approach{0, 0, -1};
+  Eigen::Vector3d closing{1, 0, 0};
+  double width_mm = 0;
+  bool free_turn = true;
+  double priority = 1;
+};
+template <class V>
+void describe(V& v, GraspConfig& c) {
+  BINPICK_KEY(v, c, gripper, "", Any{} /* a name of grasp.grippers[] */,
+              "the gripper (grasp.grippers[].name) this grasp is for");
+  BINPICK_KEY(v, c, position_mm, "mm", Range{-5000, 5000}, "the TCP, part frame");
+  BINPICK_KEY(v, c, approach, "", Range{-1, 1},
+              "approach direction, part frame (unit, into the part)");
+  BINPICK_KEY(v, c, closing, "", Range{-1, 1},
+              "jaw: the closing axis, part frame (perpendicular to approach)");
+  BINPICK_KEY(v, c, width_mm, "mm", Range{0, 2000}, "jaw: the part's width between the fingers");
+  BINPICK_KEY(v, c, free_turn, "", Any{}, "any turn about the approach works (cups)");
+  BINPICK_KEY(v, c, priority, "", Range{0, 1}, "preference among grasps that are all feasible");
+}
+/// approach is a unit vector; for a jaw, closing is a unit vector perpendicular to it.
+void check(const GraspConfig& c);
+
+/// How grasps are checked and chosen.
+struct GraspPlanConfig {
+  double max_tilt_deg = 45;
+  double clearance_mm = 3;
+  int collision_points = 3;
+  int turn_steps = 12;
+  double own_tolerance_mm = 0;
+  std::vector<GripperConfig> grippers{GripperConfig{}};
+};
+template <class V>
+void describe(V& v, GraspPlanConfig& c) {
+  BINPICK_KEY(v, c, max_tilt_deg, "deg", Range{0, 180},
+              "the largest angle between the approach and straight down (robot -z)");
+  BINPICK_KEY(v, c, clearance_mm, "mm", Range{0, 100},
+              "the tool keeps this far from the bin and from every point not the target's");
+  BINPICK_KEY(v, c, collision_points, "", Range{1, 100000},
+              "scene points inside the tool that make a collision (fewer: noise)");
+  BINPICK_KEY(v, c, turn_steps, "", Range{1, 360},
+              "turns tried about the approach of a free-turn grasp or a continuous symmetry");
+  BINPICK_KEY(v, c, own_tolerance_mm, "mm", Range{0, 100},
+              "a scene point this close to the target's posed model is its own (0: 3 x "
+              "verify.inlier_mm)");
+  BINPICK_LIST(v, c, grippers, "the grippers the cell has (a tool changer may hold several)");
+}
+
+/// The world of one frame, as the planner needs it: the organized scene in the camera frame, its
+/// intrinsics, the bin, the camera in the robot base and the robot's workspace box there, the
+/// taught tool orientation (the least wrist turn is counted from it) and the approach distance.
+struct GraspWorld {
+  CloudConstPtr cloud;
+  Intrinsics intrinsics;
+  BinModel bin;
+  Eigen::Isometry3d T_rob_cam = Eigen::Isometry3d::Identity();
+  Eigen::Matrix3d R_rob_ref = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d workspace_min{-1e9, -1e9, -1e9};
+  Eigen::Vector3d workspace_max{1e9, 1e9, 1e9};
+  double approach_mm = 100;
+};
+
+/// One grasp of one detection, checked.
+struct GraspCandidate {
+  int detection = -1;  ///< index into the detections given
+  int grasp = -1;      ///< index into the grasps given
+  Eigen::Isometry3d T_cam_tcp = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_rob_tcp = Eigen::Isometry3d::Identity();
+  double tilt_deg = 0;        ///< approach vs straight down
+  double wrist_turn_deg = 0;  ///< from the taught tool orientation
+  double score = 0;
+  /// "" when feasible, else why not: "unreachable: tilt 52 deg", "unreachable: workspace",
+  /// "unreachable: opening 95 mm", "collision: wall 2", "collision: floor",
+  /// "collision: part 3", "collision: scene", "covered: part 3", "covered: scene",
+  /// "collision: own part" (a jaw that would close on the part's own surface).
+  std::string refusal;
+  bool feasible() const { return refusal.empty(); }
+};
+
+/// Every (detection, grasp) pair, the feasible ones first by score, the refused ones after.
+struct GraspPlan {
+  std::vector<GraspCandidate> candidates;
+  /// The pick: the first candidate when it is feasible, else -1 (nothing pickable).
+  int chosen() const { return !candidates.empty() && candidates.front().feasible() ? 0 : -1; }
+};
+
+/// The truth's check of a pick (the simulated robot's): "" when the tool of `gripper` at
+/// `grasp`, posed at T_cam_tcp and swept `approach_mm` along its approach, holds none of
+/// `obstacles` (camera frame: the other parts' surfaces) and stays inside the bin's planes; else
+/// "collision: part", "collision: floor" or "collision: wall k". No clearance: the truth.
+std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp,
+                          const Eigen::Isometry3d& T_cam_tcp, double approach_mm,
+                          const std::vector<Eigen::Vector3d>& obstacles, const BinModel& bin);
+
+/// Cup grasps generated from the part's mesh: its flat faces (coplanar triangles, normals within
+/// 0.5 deg, offsets within 0.05 mm) on which the cup's whole footprint (its diameter) lies, the
+/// TCP at the point of the face nearest its centroid where it does, the approach against the
+/// face's normal, and no surface of the part itself in the cup's column (cup_height_mm above the
+/// face). At most `max_grasps`, the largest faces first; priority = face area / largest area.
+std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
+                                   std::size_t max_grasps);
+
+/// T_obj_tcp of a grasp: origin at position_mm, z along approach, x along closing (made
+/// perpendicular; for a cup whose closing is parallel to the approach, any perpendicular).
+Eigen::Isometry3d graspFrame(const GraspConfig& g);
+
+/// Plans the grasps of `detections` (accepted, the best first) of `model` in `world`. For each
+/// detection and grasp it tries the part's symmetric equivalents and, for a free turn, turns about
+/// the approach, in order of the least wrist turn, and keeps the first that is reachable and free
+/// of collisions (or, when none is, the least turned one with its reason). The score of a
+/// feasible grasp: priority x detection score x (1 - 0.5 tilt / max_tilt) (a steep approach is
+/// the less certain one); ties go to the higher part. `grippers` must name every grasp's gripper
+/// (check before: checkGrasps).
+GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& model,
+                     const std::vector<GraspConfig>& grasps, const GraspPlanConfig& config,
+                     const GraspWorld& world, double verify_inlier_mm);
+
+/// Config errors between the grasps, the grippers and the bin: a grasp for a gripper that is not
+/// configured, a gripper wider than the taught bin, two grippers of one name. Throws KeyError
+/// naming the key relative to its section ("grasps[2].gripper", "grippers[0].cup_diameter_mm").
+void checkGrasps(const std::vector<GraspConfig>& grasps, const GraspPlanConfig& config,
+                 const BinModel& bin);
+
+/// A grasp outside the part: its TCP farther than `tolerance_mm` from the model's surface.
+/// Throws KeyError naming "grasps[i].position_mm".
+void checkGraspsOnPart(const std::vector<GraspConfig>& grasps, const Model& model,
+                       double tolerance_mm);
+
+}  // namespace binpick

@@ -1,0 +1,279 @@
+// Grasp planning on rendered bins of boxes (sim/synth.hpp: the Zivid-like camera 1 m above the
+// floor, the bin's floor and walls in the cloud): a part against a wall, a part under another, a
+// grasp face down, a jaw without room for a finger, a symmetric part's least wrist turn, and the
+// config errors between grasps, grippers and the bin.
+#include <gtest/gtest.h>
+
+#include "cloud/mesh.hpp"
+#include "core/config_io.hpp"
+#include "core/pose.hpp"
+#include "sim/synth.hpp"
+#include "stages/grasp.hpp"
+#include "stages/model.hpp"
+
+namespace {
+
+using namespace binpick;
+
+/// A closed box of size (x, y, z) centred on the origin, triangles counter-clockwise outside.
+Mesh box(float x, float y, float z) {
+  Mesh m;
+  for (int i = 0; i < 8; ++i)
+    m.vertices.emplace_back((i & 1 ? 0.5f : -0.5f) * x, (i & 2 ? 0.5f : -0.5f) * y,
+                            (i & 4 ? 0.5f : -0.5f) * z);
+  const int q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : q) {
+    m.triangles.emplace_back(f[0], f[1], f[2]);
+    m.triangles.emplace_back(f[0], f[2], f[3]);
+  }
+  return m;
+}
+
+const Mesh kPart = box(60, 40, 20);
+
+/// The part's model as the planner needs it: its surface and the nearest-point index.
+Model model(const SymmetryGroup& symmetry = {}) {
+  Model m;
+  m.points = sampleSurface(kPart, 30000).points;
+  m.nearest = PointIndex(m.points, 2.0);
+  m.symmetry = symmetry;
+  return m;
+}
+
+/// Lying flat at (x, y) on `below` mm of other parts, turned `yaw` about the vertical.
+Eigen::Isometry3d flat(double x, double y, double below = 0, double yaw = 0) {
+  return Eigen::Translation3d(x, y, below + 10) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
+}
+
+/// A world plane n . x + d = 0 in the camera frame.
+BinPlane inCamera(const Eigen::Isometry3d& T_cam_world, const Eigen::Vector3d& n, double d) {
+  BinPlane p;
+  p.normal = T_cam_world.linear() * n;
+  p.d = d - p.normal.dot(T_cam_world.translation());
+  return p;
+}
+
+struct Bin {
+  SynthScene scene;
+  std::vector<Detection> detections;
+  GraspWorld world;
+};
+
+/// The bin with the parts at `poses`, every part detected exactly, the taught bin, the camera
+/// over robot x = 800 mm (the shipped cell's hand-eye).
+Bin render(const std::vector<Eigen::Isometry3d>& poses) {
+  SynthConfig cfg;
+  cfg.downscale = 2;
+  cfg.noise_mm = 0.1;
+  Bin b;
+  b.scene = renderScene(kPart, poses, cfg);
+  for (const SynthInstance& in : b.scene.instances) {
+    Detection d;
+    d.T_cam_obj = in.T_cam_obj;
+    d.score = 0.9;
+    d.accepted = true;
+    b.detections.push_back(d);
+  }
+  GraspWorld& w = b.world;
+  w.cloud = b.scene.cloud;
+  w.intrinsics = b.scene.intrinsics;
+  const Eigen::Isometry3d& T = b.scene.T_cam_world;
+  const double hx = cfg.bin.inner_length_mm / 2, hy = cfg.bin.inner_width_mm / 2;
+  w.bin.floor = inCamera(T, {0, 0, 1}, 0);
+  w.bin.wall_1 = inCamera(T, {-1, 0, 0}, hx);
+  w.bin.wall_2 = inCamera(T, {1, 0, 0}, hx);
+  w.bin.wall_3 = inCamera(T, {0, -1, 0}, hy);
+  w.bin.wall_4 = inCamera(T, {0, 1, 0}, hy);
+  w.bin.wall_height_mm = cfg.bin.wall_height_mm;
+  w.bin.inside_min = Eigen::Vector3d(-hx, -hy, 700);
+  w.bin.inside_max = Eigen::Vector3d(hx, hy, 1005);
+  w.T_rob_cam =
+      Eigen::Translation3d(800, 0, 600) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  w.R_rob_ref = w.T_rob_cam.linear();
+  w.approach_mm = 100;
+  return b;
+}
+
+GraspConfig cup(double x, double y, double priority = 1) {
+  GraspConfig g;
+  g.position_mm = {x, y, 10};  // on the top face
+  g.approach = {0, 0, -1};
+  g.priority = priority;
+  return g;
+}
+
+/// The plan's candidate for (detection, grasp).
+const GraspCandidate& find(const GraspPlan& p, int det, int grasp) {
+  for (const GraspCandidate& c : p.candidates)
+    if (c.detection == det && c.grasp == grasp) return c;
+  throw std::runtime_error("no such candidate");
+}
+
+TEST(Grasp, APartAgainstAWallTakesTheGraspAwayFromIt) {
+  // 2 mm from wall_1 (world x = +280): a cup over the centre puts the tool body (r 40 mm) into
+  // the wall; a cup 20 mm further in keeps it clear.
+  const Bin b = render({flat(280 - 30 - 2, 0)});
+  const Model m = model();
+  const std::vector<GraspConfig> grasps{cup(0, 0, 1.0), cup(-20, 0, 0.8)};
+  const GraspPlan plan = planGrasps(b.detections, m, grasps, GraspPlanConfig{}, b.world, 1.0);
+  EXPECT_EQ(find(plan, 0, 0).refusal, "collision: wall 1");
+  ASSERT_EQ(plan.chosen(), 0) << find(plan, 0, 1).refusal;
+  EXPECT_EQ(plan.candidates.front().grasp, 1);
+  // the same part in the middle of the bin: the preferred grasp
+  const Bin free = render({flat(0, 0)});
+  const GraspPlan p2 = planGrasps(free.detections, m, grasps, GraspPlanConfig{}, free.world, 1.0);
+  ASSERT_EQ(p2.chosen(), 0);
+  EXPECT_EQ(p2.candidates.front().grasp, 0);
+  EXPECT_NEAR(p2.candidates.front().tilt_deg, 0.0, 0.5);
+}
+
+TEST(Grasp, APartUnderAnotherWaitsUntilTheTopOneIsGone) {
+  // the top part lies across the bottom one's centre
+  const Bin b = render({flat(0, 0), flat(0, 0, 20, M_PI / 2)});
+  const Model m = model();
+  const std::vector<GraspConfig> grasps{cup(0, 0)};
+  const GraspPlan plan = planGrasps(b.detections, m, grasps, GraspPlanConfig{}, b.world, 1.0);
+  EXPECT_EQ(find(plan, 0, 0).refusal, "covered: part #1");
+  ASSERT_EQ(plan.chosen(), 0);
+  EXPECT_EQ(plan.candidates.front().detection, 1);
+  // once the top one is picked, the bottom one is free
+  const Bin after = render({flat(0, 0)});
+  EXPECT_EQ(planGrasps(after.detections, m, grasps, GraspPlanConfig{}, after.world, 1.0).chosen(),
+            0);
+}
+
+TEST(Grasp, AnOnlyGraspFaceDownIsNotPicked) {
+  const Bin b = render({flat(0, 0)});
+  GraspConfig under = cup(0, 0);
+  under.position_mm = {0, 0, -10};  // the bottom face, on the floor
+  under.approach = {0, 0, 1};
+  const GraspPlan plan =
+      planGrasps(b.detections, model(), {under}, GraspPlanConfig{}, b.world, 1.0);
+  EXPECT_EQ(plan.chosen(), -1);
+  EXPECT_EQ(find(plan, 0, 0).refusal, "unreachable: tilt 180 deg");
+}
+
+TEST(Grasp, AJawWithoutRoomForAFingerIsRefused) {
+  // two parts side by side along y, 10 mm apart: a finger (10 mm + 3 mm clearance each side)
+  // does not fit between them; across the length (x) there is room
+  const Bin b = render({flat(0, 0), flat(0, 50)});
+  GraspPlanConfig c;
+  GripperConfig jaw;
+  jaw.name = "jaw";
+  jaw.kind = "jaw";
+  jaw.opening_max_mm = 80;
+  jaw.finger_thickness_mm = 10;
+  jaw.finger_length_mm = 40;
+  jaw.body = {};
+  c.grippers = {jaw};
+  GraspConfig across_y;
+  across_y.gripper = "jaw";
+  across_y.position_mm = {0, 0, 0};
+  across_y.approach = {0, 0, -1};
+  across_y.closing = {0, 1, 0};
+  across_y.width_mm = 40;
+  across_y.priority = 1.0;
+  GraspConfig across_x = across_y;
+  across_x.closing = {1, 0, 0};
+  across_x.width_mm = 60;
+  across_x.priority = 0.5;
+  const GraspPlan plan = planGrasps(b.detections, model(), {across_y, across_x}, c, b.world, 1.0);
+  EXPECT_EQ(find(plan, 0, 0).refusal, "collision: part #1");
+  EXPECT_TRUE(find(plan, 0, 1).feasible()) << find(plan, 0, 1).refusal;
+  // a grasp whose width is the part's length closes on the part itself
+  GraspConfig too_narrow = across_x;
+  too_narrow.width_mm = 40;
+  const GraspPlan p2 = planGrasps(b.detections, model(), {too_narrow}, c, b.world, 1.0);
+  EXPECT_EQ(find(p2, 0, 0).refusal, "collision: own part");
+}
+
+TEST(Grasp, ASymmetricPartIsGraspedWithTheLeastWristTurn) {
+  // turned 170 deg: without its symmetry the wrist turns 170 deg; the box's D2 gives the
+  // equivalent pose turned -10 deg
+  const Bin b = render({flat(0, 0, 0, 170.0 * M_PI / 180.0)});
+  GraspConfig g = cup(0, 0);
+  g.free_turn = false;
+  const GraspPlan none = planGrasps(b.detections, model(), {g}, GraspPlanConfig{}, b.world, 1.0);
+  ASSERT_EQ(none.chosen(), 0);
+  EXPECT_NEAR(none.candidates.front().wrist_turn_deg, 170.0, 1.0);
+  SymmetryGroup d2;
+  d2.order = 2;
+  d2.flip = true;
+  const GraspPlan sym = planGrasps(b.detections, model(d2), {g}, GraspPlanConfig{}, b.world, 1.0);
+  ASSERT_EQ(sym.chosen(), 0);
+  EXPECT_NEAR(sym.candidates.front().wrist_turn_deg, 10.0, 1.0);
+}
+
+TEST(Grasp, TheWorkspaceAndTheTiltLimitRefuse) {
+  const Bin b = render({flat(0, 0)});
+  GraspWorld w = b.world;
+  w.workspace_max = {700, 1000, 1000};  // the part lies at robot x = 800
+  const GraspPlan out = planGrasps(b.detections, model(), {cup(0, 0)}, GraspPlanConfig{}, w, 1.0);
+  EXPECT_EQ(find(out, 0, 0).refusal, "unreachable: workspace");
+  // a side grasp (approach along the part's x): 90 deg from straight down
+  GraspConfig side = cup(0, 0);
+  side.position_mm = {-30, 0, 0};
+  side.approach = {1, 0, 0};
+  const GraspPlan tilt = planGrasps(b.detections, model(), {side}, GraspPlanConfig{}, b.world, 1.0);
+  EXPECT_EQ(find(tilt, 0, 0).refusal, "unreachable: tilt 90 deg");
+}
+
+TEST(GraspConfigErrors, NameTheKey) {
+  GraspPlanConfig c;
+  BinModel bin;
+  const auto message = [&](const std::vector<GraspConfig>& grasps) {
+    try {
+      checkGrasps(grasps, c, bin);
+    } catch (const KeyError& e) {
+      return e.key() + ": " + e.what();
+    }
+    return std::string();
+  };
+  GraspConfig g;
+  g.gripper = "jaw";
+  EXPECT_EQ(message({g}).rfind("grasps[0].gripper: no gripper named 'jaw'", 0), 0u) << message({g});
+  c.grippers.push_back(c.grippers.front());
+  EXPECT_EQ(message({}).rfind("grippers[1].name", 0), 0u) << message({});
+  c.grippers.pop_back();
+  bin.floor.normal = {0, 0, -1};
+  bin.floor.d = 1000;
+  bin.inside_min = {-10, -10, 700};
+  bin.inside_max = {10, 10, 1000};  // a 20 mm bin for a 30 mm cup
+  EXPECT_EQ(message({}).rfind("grippers[0].cup_diameter_mm", 0), 0u) << message({});
+  // a grasp away from the part
+  GraspConfig far = cup(0, 0);
+  far.position_mm = {0, 0, 60};
+  try {
+    checkGraspsOnPart({cup(0, 0), far}, model(), 2.0);
+    ADD_FAILURE() << "a grasp 50 mm above the part was taken";
+  } catch (const KeyError& e) {
+    EXPECT_EQ(e.key(), "grasps[1].position_mm");
+  }
+  EXPECT_NO_THROW(checkGraspsOnPart({cup(0, 0)}, model(), 2.0));
+}
+
+TEST(GraspConfigErrors, ListsInYamlNameTheElement) {
+  GraspPlanConfig c;
+  try {
+    applyConfig(YAML::Load("grippers:\n  - {name: a, cup_diameter_mm: -5}\n"), c, "cell.yaml");
+    ADD_FAILURE() << "a negative cup was taken";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'grippers[0].cup_diameter_mm'"), std::string::npos)
+        << e.what();
+  }
+  try {
+    applyConfig(YAML::Load("grippers:\n  - {name: a, body: [{z_min_mm: -10, z_max_mm: -20}]}\n"), c,
+                "cell.yaml");
+    ADD_FAILURE() << "a solid upside down was taken";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'grippers[0].body[0].z_min_mm'"), std::string::npos)
+        << e.what();
+  }
+  applyConfig(YAML::Load("grippers:\n  - {name: a}\n  - {name: b, kind: jaw}\n"), c, "cell.yaml");
+  ASSERT_EQ(c.grippers.size(), 2u);
+  EXPECT_EQ(c.grippers[1].kind, "jaw");
+  EXPECT_EQ(c.grippers[1].body.size(), 1u);  // the element's default
+}
+
+}  // namespace
