@@ -98,6 +98,58 @@ class LabelLayout {
   std::vector<cv::Rect> placed_;
 };
 
+/// The chosen grasp (the cup's rim, or the two fingers' feet) and, at each detection with no
+/// feasible grasp, a cross and its reason.
+void drawGrasps(cv::Mat& img, LabelLayout& labels, const Projector& project, const Model& model,
+                const LocalizeResult& result, const PictureOptions& o) {
+  const cv::Scalar yellow(0, 255, 255), red(80, 80, 255);
+  const GraspPlan& plan = *o.plan;
+  if (plan.chosen() >= 0) {
+    const GraspCandidate& c = plan.candidates.front();
+    const GraspConfig& g = (*o.grasps)[static_cast<std::size_t>(c.grasp)];
+    const GripperConfig* tool = nullptr;
+    for (const GripperConfig& t : o.grippers->grippers)
+      if (t.name == g.gripper) tool = &t;
+    std::vector<std::vector<Eigen::Vector3d>> outlines;
+    if (tool && tool->kind == "vacuum") {
+      std::vector<Eigen::Vector3d> rim;
+      for (int k = 0; k <= 32; ++k) {
+        const double a = 2 * kPi * k / 32, r = tool->cup_diameter_mm / 2;
+        rim.emplace_back(r * std::cos(a), r * std::sin(a), 0);
+      }
+      outlines.push_back(rim);
+    } else if (tool) {
+      const double at = g.width_mm / 2 + tool->finger_thickness_mm / 2, hx = tool->finger_thickness_mm / 2,
+                   hy = tool->finger_width_mm / 2;
+      for (const double side : {-1.0, 1.0})
+        outlines.push_back({{side * at - hx, -hy, 0}, {side * at + hx, -hy, 0}, {side * at + hx, hy, 0},
+                            {side * at - hx, hy, 0}, {side * at - hx, -hy, 0}});
+    }
+    for (const auto& outline : outlines) {
+      std::vector<cv::Point> px;
+      for (const Eigen::Vector3d& q : outline) {
+        cv::Point2d p;
+        if (project(c.T_cam_tcp * q, p)) px.emplace_back(cvRound(p.x), cvRound(p.y));
+      }
+      if (px.size() >= 2) cv::polylines(img, px, false, yellow, 2, cv::LINE_AA);
+    }
+  }
+  std::vector<bool> has(result.detections.size(), false), shown(result.detections.size(), false);
+  for (const GraspCandidate& c : plan.candidates)
+    if (c.feasible() && static_cast<std::size_t>(c.detection) < has.size()) has[static_cast<std::size_t>(c.detection)] = true;
+  for (const GraspCandidate& c : plan.candidates) {
+    const auto d = static_cast<std::size_t>(c.detection);
+    if (d >= has.size() || has[d] || shown[d]) continue;
+    shown[d] = true;
+    cv::Point2d p;
+    if (!project(result.detections[d].T_cam_obj * model.centroid, p)) continue;
+    const int s = std::max(6, img.cols / 80);
+    cv::line(img, p + cv::Point2d(-s, -s), p + cv::Point2d(s, s), red, 2, cv::LINE_AA);
+    cv::line(img, p + cv::Point2d(-s, s), p + cv::Point2d(s, -s), red, 2, cv::LINE_AA);
+    labels.place(img, "#" + std::to_string(d + 1) + " " + c.refusal, p + cv::Point2d(0, 2.0 * s), red);
+  }
+}
+
 cv::Mat renderPicture(const Cloud& scene, const std::optional<Intrinsics>& given,
                       const Model& model, const LocalizeResult& result,
                       const PictureOptions& options) {
@@ -194,6 +246,7 @@ cv::Mat renderPicture(const Cloud& scene, const std::optional<Intrinsics>& given
       cv::circle(img, c, std::max(12, img.cols / 25), cv::Scalar(0, 255, 255), 3, cv::LINE_AA);
     labels.place(img, text, c, chosen ? cv::Scalar(0, 255, 255) : colourFor(i));
   }
+  if (options.plan && options.grasps && options.grippers) drawGrasps(img, labels, project, model, result, options);
   if (result.detections.empty())
     labels.place(img, "no detections: " + result.reason,
                  cv::Point2d(img.cols / 2.0, img.rows / 2.0), cv::Scalar(80, 80, 255));

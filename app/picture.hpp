@@ -4,6 +4,7 @@
 /// organized clouds, a top-down projection otherwise), every accepted detection's model drawn
 /// in its own colour and labelled with rank and score, rejected hypotheses faint.
 
+#include "stages/grasp.hpp"
 #include "stages/localize.hpp"
 
 #include <opencv2/core/mat.hpp>
@@ -20,6 +21,11 @@ struct PictureOptions {
   bool draw_rejected = true;
   std::string title;          ///< drawn in the top-left corner
   int highlight = -1;         ///< index into result.detections drawn as the chosen pick; -1: none
+  /// With a grasp plan of result.detections (not owned; null: none): the chosen grasp's cup
+  /// footprint or jaws in yellow, and each detection without a grasp marked with the reason.
+  const GraspPlan* plan = nullptr;
+  const std::vector<GraspConfig>* grasps = nullptr;  ///< the plan's grasps
+  const GraspPlanConfig* grippers = nullptr;         ///< the plan's grippers
 };
 
 /// Writes `img` in the format its name's extension says (.png, .jpg, ...), encoded in memory and

@@ -124,7 +124,7 @@ nlohmann::json graspPlanJson(const GraspPlan& plan) {
     const GraspCandidate& c = plan.candidates[i];
     const Eigen::Vector3d t = c.T_rob_tcp.translation();
     const PVar p = poseToPVar(c.T_rob_tcp);
-    out.push_back({{"detection", c.detection},
+    out.push_back({{"rank", c.detection + 1},
                    {"grasp", c.grasp},
                    {"status", c.feasible() ? (static_cast<int>(i) == plan.chosen() ? "chosen" : "feasible")
                                            : c.refusal},
@@ -145,7 +145,7 @@ std::string formatGraspPlan(const GraspPlan& plan) {
   } else {
     const GraspCandidate& c = plan.candidates.front();
     const Eigen::Vector3d t = c.T_rob_tcp.translation();
-    o << "grasp: #" << c.detection << " with grasp " << c.grasp << ", TCP (" << t.x() << ", "
+    o << "grasp: #" << c.detection + 1 << " with part.grasps[" << c.grasp << "], TCP (" << t.x() << ", "
       << t.y() << ", " << t.z() << ") mm in the robot base, tilt " << c.tilt_deg << " deg, wrist "
       << c.wrist_turn_deg << " deg\n";
   }
@@ -159,7 +159,8 @@ std::string formatGraspPlan(const GraspPlan& plan) {
     const auto d = static_cast<std::size_t>(c.detection);
     if (c.feasible() || shown[d]) continue;
     shown[d] = true;
-    o << "  #" << c.detection << ": no grasp (grasp " << c.grasp << ": " << c.refusal << ")\n";
+    o << "  #" << c.detection + 1 << ": no grasp (part.grasps[" << c.grasp << "]: " << c.refusal
+      << ")\n";
   }
   return o.str();
 }

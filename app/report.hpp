@@ -19,7 +19,8 @@ namespace binpick {
 nlohmann::json resultJson(const LocalizeResult& r, const Model& model,
                           const std::optional<PickFrames>& frames);
 
-/// A grasp plan (stages/grasp.hpp) as JSON: per candidate its detection, grasp, "status"
+/// A grasp plan (stages/grasp.hpp) as JSON: per candidate its detection's rank (from 1, as in
+/// "detections"), the index of its grasp in part.grasps, "status"
 /// ("chosen", "feasible" or the refusal: "collision: wall 2", "covered: part #3", "unreachable:
 /// tilt 52 deg", ...), the TCP in the robot base (mm, and the Yaskawa position variable), the
 /// approach tilt, the wrist turn and the score.

@@ -79,7 +79,8 @@ struct FrameRecord {
   double vision_ms = 0;        ///< capture start to candidates ready
   double hidden_ms = 0;        ///< part of vision_ms during which the robot was moving
   std::string error;           ///< localization error, if any
-  /// With grasps: the detections refused, each "#rank: reason" of its best grasp ("" none).
+  /// With grasps: the detections without a feasible grasp, each "rank N: reason" (N from 1, the
+  /// reason of its least turned first grasp).
   std::vector<std::string> grasp_refusals;
 };
 

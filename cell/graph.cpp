@@ -224,7 +224,8 @@ struct CellGraph::Nodes {
       const auto d = static_cast<std::size_t>(g.detection);
       if (taken[d]) continue;
       if (!g.feasible()) {
-        if (!noted[d]) rec.grasp_refusals.push_back("#" + std::to_string(ranks[d]) + ": " + g.refusal);
+        if (!noted[d])
+          rec.grasp_refusals.push_back("rank " + std::to_string(ranks[d] + 1) + ": " + g.refusal);
         noted[d] = true;
         continue;
       }

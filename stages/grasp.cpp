@@ -258,7 +258,7 @@ class Checker {
   std::string owner(int target, const Eigen::Vector3d& p) const {
     for (std::size_t j = 0; j < posed_.size(); ++j)
       if (static_cast<int>(j) != target && explains(static_cast<int>(j), p))
-        return "part #" + std::to_string(j);
+        return "part #" + std::to_string(j + 1);  // its rank, as the tools number them
     if (w_.bin.taught()) {
       const double tol = std::sqrt(own2_);
       if (std::abs(w_.bin.floor.distance(p)) <= tol) return "floor";

@@ -174,8 +174,9 @@ struct GraspCandidate {
   double wrist_turn_deg = 0;  ///< from the taught tool orientation
   double score = 0;
   /// "" when feasible, else why not: "unreachable: tilt 52 deg", "unreachable: workspace",
-  /// "unreachable: opening 95 mm", "collision: wall 2", "collision: floor",
-  /// "collision: part 3", "collision: scene", "covered: part 3", "covered: scene",
+  /// "unreachable: opening 95 mm", "collision: wall 2", "collision: floor", "collision: part #3"
+  /// (the detection of rank 3, counted from 1 as the tools' tables and pictures do),
+  /// "collision: scene", "covered: part #3", "covered: scene",
   /// "collision: own part" (a jaw that would close on the part's own surface).
   std::string refusal;
   bool feasible() const { return refusal.empty(); }

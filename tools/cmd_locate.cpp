@@ -78,6 +78,12 @@ int runLocate(const LocateArgs& a) {
   if (!a.png.empty()) {
     PictureOptions opt;
     opt.title = model.name + " in " + std::filesystem::path(a.scene).filename().string();
+    if (plan) {
+      opt.plan = &*plan;
+      opt.grasps = &cfg.part.grasps;
+      opt.grippers = &cfg.grasp;
+      if (plan->chosen() >= 0) opt.highlight = plan->candidates.front().detection;
+    }
     writeDetectionPicture(a.png, *scene, std::nullopt, model, result, opt);
     std::cout << "picture: " << a.png << "\n";
   }

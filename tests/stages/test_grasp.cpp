@@ -134,7 +134,7 @@ TEST(Grasp, APartUnderAnotherWaitsUntilTheTopOneIsGone) {
   const Model m = model();
   const std::vector<GraspConfig> grasps{cup(0, 0)};
   const GraspPlan plan = planGrasps(b.detections, m, grasps, GraspPlanConfig{}, b.world, 1.0);
-  EXPECT_EQ(find(plan, 0, 0).refusal, "covered: part #1");
+  EXPECT_EQ(find(plan, 0, 0).refusal, "covered: part #2");  // the top one, rank 2
   ASSERT_EQ(plan.chosen(), 0);
   EXPECT_EQ(plan.candidates.front().detection, 1);
   // once the top one is picked, the bottom one is free
@@ -179,7 +179,7 @@ TEST(Grasp, AJawWithoutRoomForAFingerIsRefused) {
   across_x.width_mm = 60;
   across_x.priority = 0.5;
   const GraspPlan plan = planGrasps(b.detections, model(), {across_y, across_x}, c, b.world, 1.0);
-  EXPECT_EQ(find(plan, 0, 0).refusal, "collision: part #1");
+  EXPECT_EQ(find(plan, 0, 0).refusal, "collision: part #2");
   EXPECT_TRUE(find(plan, 0, 1).feasible()) << find(plan, 0, 1).refusal;
   // a grasp whose width is the part's length closes on the part itself
   GraspConfig too_narrow = across_x;

@@ -2,6 +2,8 @@
 // each test runs the built binary.
 // Kept apart from test_bad_input, whose functions the sanitizer pass checks without the CLI.
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "app/app_config.hpp"
 #include "cloud/cloud_io.hpp"
 #include "cloud/mesh.hpp"
 #include "support/run_process.hpp"
@@ -292,6 +295,53 @@ TEST(PartCli, WritesAProfileThatLocateReads) {
   const std::string json((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
   EXPECT_NE(json.find("\"symmetry\": \"Dinf about [0 0 1]\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"rank\": 1"), std::string::npos) << text;
+}
+
+TEST(PartCli, CupGraspsReachLocateWithTheirReasons) {
+  const fs::path profile = tmp("bracket_grasps.yaml");
+  auto [rc, text] = run("part --mesh " + data("bracket.stl") + " --out " + profile.string() +
+                        " --cup-diameter 20 --cup-height 60");
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream in(profile);
+  const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(yaml.find("  grasps:\n    - {gripper: cup"), std::string::npos) << yaml;
+  // the cell's cup: 20 mm on a 60 mm extension, a slim body above
+  const fs::path cell = tmp("grasp_cell.yaml");
+  std::ofstream(cell) << "base: " << configPath("bin_mm.yaml") << "\npart:\n  profile: "
+                      << profile.string()
+                      << "\ngrasp:\n  grippers:\n    - {name: cup, cup_diameter_mm: 20, "
+                         "cup_height_mm: 60, body: [{radius_mm: 25, z_min_mm: -300, z_max_mm: "
+                         "-60}]}\n";
+  const fs::path scene = tmp("brackets10.pcd");
+  std::tie(rc, text) = run("synth --model " + data("bracket.stl") +
+                           " --count 10 --seed 7 --downscale 2 --out " + scene.string());
+  ASSERT_EQ(rc, 0) << text;
+  const fs::path json = tmp("brackets10.json"), png = tmp("brackets10.png");
+  std::tie(rc, text) = run("locate --config " + cell.string() + " --scene " + scene.string() +
+                           " --json " + json.string() + " --png " + png.string());
+  ASSERT_EQ(rc, 0) << text;
+  EXPECT_NE(text.find("grasp: #"), std::string::npos) << text;
+  EXPECT_TRUE(fs::file_size(png) > 0);
+  std::ifstream j(json);
+  const auto doc = nlohmann::json::parse(j);
+  ASSERT_TRUE(doc.contains("grasps")) << doc.dump();
+  int chosen = 0;
+  for (const auto& g : doc["grasps"]) {
+    const std::string status = g["status"];
+    chosen += status == "chosen";
+    const bool known = status == "chosen" || status == "feasible" ||
+                       status.rfind("unreachable: ", 0) == 0 ||
+                       status.rfind("collision: ", 0) == 0 || status.rfind("covered: ", 0) == 0;
+    EXPECT_TRUE(known) << status;
+    EXPECT_GE(g["rank"].get<int>(), 1);
+  }
+  EXPECT_EQ(chosen, 1);
+  // a grasp for a gripper the cell does not have is refused naming the key
+  std::ofstream(cell) << "base: " << configPath("bin_mm.yaml") << "\npart:\n  profile: "
+                      << profile.string() << "\ngrasp:\n  grippers:\n    - {name: jaw, kind: jaw}\n";
+  std::tie(rc, text) = run("locate --config " + cell.string() + " --scene " + scene.string());
+  EXPECT_EQ(rc, 2) << text;
+  EXPECT_NE(text.find("'part.grasps[0].gripper'"), std::string::npos) << text;
 }
 
 TEST(PartCli, RefusesBrokenMeshesNamingTheFileAndWritesNothing) {
