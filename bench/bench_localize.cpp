@@ -117,7 +117,8 @@ constexpr int kSuiteScenes = 20;
 /// over the parts at least half visible (an accepted detection within 1 mm and 1 deg),
 /// accepted detections more than 1 mm or 1 deg from every part, those more than 5 mm or 5 deg
 /// from every part (wrong picks), the median error of the correct ones, and time per scene.
-void suiteCase(benchmark::State& state, bool reference, int first_seed, int downscale) {
+void suiteCase(benchmark::State& state, bool reference, int first_seed, int downscale,
+               const SensorModel& sensor) {
   const Case proto = binModel(reference);
   const Mesh mesh = loadMesh(data("bracket.stl"));
   int visible = 0, found = 0, wrong = 0, accepted = 0, far_off = 0;
@@ -134,6 +135,7 @@ void suiteCase(benchmark::State& state, bool reference, int first_seed, int down
       sc.count = 5 + i % 8;
       sc.seed = static_cast<std::uint32_t>(first_seed + i);
       sc.downscale = downscale;
+      sc.sensor = sensor;
       const SynthScene scene = synthesizeScene(mesh, sc);
       const auto t0 = std::chrono::steady_clock::now();
       const LocalizeResult r = localize(scene.cloud, *proto.model, proto.config);
@@ -193,7 +195,7 @@ void suiteCase(benchmark::State& state, bool reference, int first_seed, int down
 /// suiteCase, with every error modulo the part's symmetry, plus the profile's and the model's
 /// preparation times.
 void partSuiteCase(benchmark::State& state, const std::string& part, int first_seed,
-                   int downscale, int scenes) {
+                   int downscale, int scenes, const SensorModel& sensor) {
   const Mesh mesh = loadMesh(data("parts/" + part + ".stl"));
   LocalizeConfig config = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
   const auto p0 = std::chrono::steady_clock::now();
@@ -209,6 +211,7 @@ void partSuiteCase(benchmark::State& state, const std::string& part, int first_s
       sc.count = 5 + i % 8;
       sc.seed = static_cast<std::uint32_t>(first_seed + i);
       sc.downscale = downscale;
+      sc.sensor = sensor;
       const SynthScene scene = synthesizeScene(mesh, sc);
       const auto t0 = std::chrono::steady_clock::now();
       const LocalizeResult r = localize(scene.cloud, model, config);
@@ -245,6 +248,40 @@ void partSuiteCase(benchmark::State& state, const std::string& part, int first_s
   state.counters["profile_ms"] = std::chrono::duration<double, std::milli>(p1 - p0).count();
   state.counters["prepare_ms"] = std::chrono::duration<double, std::milli>(p2 - p1).count();
 }
+/// The structured-light sensor model at its defaults (sim/sensor_model.hpp).
+SensorModel structuredLight() {
+  SensorModel s;
+  s.kind = "structured_light";
+  return s;
+}
+
+/// The structured-light model with one effect at its default and every other one neutral
+/// (the grazing dropout by the camera's and the projector's incidence stays in all of them).
+SensorModel structuredLightOnly(const std::string& effect) {
+  SensorModel s = structuredLight();
+  const SensorModel d = s;
+  s.shadows = false;
+  s.mixed_pixel_fraction = 0;
+  s.noise_at_1m_mm = 0;
+  s.specular_lobe_matte_deg = s.specular_lobe_machined_deg = s.specular_lobe_polished_deg = 0;
+  s.multipath_bias_mm = s.multipath_spurious_fraction = 0;
+  s.quantization_mm = 0;
+  if (effect == "shadows") s.shadows = d.shadows;
+  if (effect == "mixed") s.mixed_pixel_fraction = d.mixed_pixel_fraction;
+  if (effect == "noise") s.noise_at_1m_mm = d.noise_at_1m_mm;
+  if (effect == "specular") {
+    s.specular_lobe_matte_deg = d.specular_lobe_matte_deg;
+    s.specular_lobe_machined_deg = d.specular_lobe_machined_deg;
+    s.specular_lobe_polished_deg = d.specular_lobe_polished_deg;
+  }
+  if (effect == "multipath") {
+    s.multipath_bias_mm = d.multipath_bias_mm;
+    s.multipath_spurious_fraction = d.multipath_spurious_fraction;
+  }
+  if (effect == "quantization") s.quantization_mm = d.quantization_mm;
+  return s;
+}
+
 /// The model preparation of `binpick locate` and the cell for a mesh (camera profile
 /// config/bin_mm.yaml under the profile binpick part derives): cold, without a cache file
 /// (sampling, symmetry, PPF table, and writing the cache), or read from the cache. The cache
@@ -369,38 +406,51 @@ int main(int argc, char** argv) {
       ->Unit(benchmark::kMillisecond)
       ->Iterations(3);
   struct Suite {
-    const char* name;
+    std::string name;
     bool reference;
     int first_seed;
     int downscale;
+    SensorModel sensor{};
   };
   // 101-120: the suite the profile is tuned on; 201-220 and 301-320 (the third, also at full
   // resolution): further seeds that tuning has looked at, so not held out; 401-420 (the fourth):
   // held out from every tuning, the check that the profile holds beyond the scenes it was
   // tuned on.
-  for (const Suite& suite : {Suite{"suite/bin_960x600_20_scenes", false, 101, 2},
+  std::vector<Suite> suites = {Suite{"suite/bin_960x600_20_scenes", false, 101, 2},
                              Suite{"suite/bin_960x600_20_scenes_reference", true, 101, 2},
                              Suite{"suite/bin_960x600_20_heldout_scenes", false, 201, 2},
                              Suite{"suite/bin_960x600_20_third_scenes", false, 301, 2},
                              Suite{"suite/bin_1920x1200_20_third_scenes", false, 301, 1},
                              Suite{"suite/bin_960x600_20_fourth_scenes", false, 401, 2},
-                             Suite{"suite/bin_1920x1200_20_fourth_scenes", false, 401, 1}})
-    benchmark::RegisterBenchmark(suite.name,
+                             Suite{"suite/bin_1920x1200_20_fourth_scenes", false, 401, 1}};
+  // The tuned suite seen by the structured-light sensor model (sim/sensor_model.hpp), at its
+  // defaults and with each effect alone.
+  suites.push_back({"suite/bin_960x600_20_scenes_structured_light", false, 101, 2, structuredLight()});
+  for (const char* effect :
+       {"shadows", "mixed", "noise", "specular", "multipath", "quantization"})
+    suites.push_back({std::string("suite/bin_960x600_20_scenes_structured_light_only_") + effect,
+                      false, 101, 2, structuredLightOnly(effect)});
+  for (const Suite& suite : suites)
+    benchmark::RegisterBenchmark(suite.name.c_str(),
                                  [suite](benchmark::State& s) {
-                                   suiteCase(s, suite.reference, suite.first_seed, suite.downscale);
+                                   suiteCase(s, suite.reference, suite.first_seed, suite.downscale,
+                                             suite.sensor);
                                  })
         ->Unit(benchmark::kMillisecond)
         ->Iterations(1);
   // parts/: the library (tests/data/parts/parts.yaml), 20 bins at 960x600 and 10 at full
-  // resolution per part, seeds 501 on (no tuning has looked at them).
+  // resolution per part, seeds 501 on (no tuning has looked at them); and the 960x600 bins seen
+  // by the structured-light sensor model at its defaults.
   for (const auto& p : YAML::LoadFile(data("parts/parts.yaml"))["parts"]) {
     const std::string part = p["name"].as<std::string>();
-    for (const auto& [size, downscale, scenes] :
-         {std::tuple<const char*, int, int>{"960x600", 2, 20}, {"1920x1200", 1, 10}})
+    for (const auto& [size, downscale, scenes, sensor] :
+         {std::tuple<const char*, int, int, SensorModel>{"960x600", 2, 20, SensorModel{}},
+          {"1920x1200", 1, 10, SensorModel{}},
+          {"960x600_structured_light", 2, 20, structuredLight()}})
       benchmark::RegisterBenchmark(
           ("parts/" + part + "/" + size).c_str(),
-          [part, downscale = downscale, scenes = scenes](benchmark::State& s) {
-            partSuiteCase(s, part, 501, downscale, scenes);
+          [part, downscale = downscale, scenes = scenes, sensor = sensor](benchmark::State& s) {
+            partSuiteCase(s, part, 501, downscale, scenes, sensor);
           })
           ->Unit(benchmark::kMillisecond)
           ->Iterations(1);

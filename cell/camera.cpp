@@ -85,6 +85,7 @@ SynthConfig synthConfig(const SyntheticCameraConfig& c, std::uint64_t seed_offse
   s.seed = static_cast<std::uint64_t>(c.seed) + seed_offset;
   s.downscale = c.downscale;
   s.noise_mm = c.noise_mm;
+  s.sensor = c.sensor;
   return s;
 }
 

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "core/describe.hpp"
+#include "sim/sensor_model.hpp"
 
 namespace binpick {
 
@@ -26,6 +27,7 @@ struct SyntheticCameraConfig {
   double grasp_tolerance_mm = 15.0;
   double settle_radius_mm = 60.0;
   double settle_mm = 0.5;
+  SensorModel sensor;
 };
 /// Ranges: a bin holds up to a few hundred parts; 1920x1200 / 16 = 120x75 pixels is the coarsest
 /// image that still shows a part; a depth noise beyond 10 mm is no camera's.
@@ -36,7 +38,8 @@ void describe(V& v, SyntheticCameraConfig& c) {
   BINPICK_KEY(v, c, seed, "", Any{}, "random seed of the drop and the depth noise");
   BINPICK_KEY(v, c, downscale, "", Range{1, 16},
               "image is 1920x1200 / downscale (1 = Zivid One+ resolution)");
-  BINPICK_KEY(v, c, noise_mm, "mm", Range{0, 10}, "Gaussian depth noise, 1 sigma");
+  BINPICK_KEY(v, c, noise_mm, "mm", Range{0, 10},
+              "Gaussian depth noise, 1 sigma (sensor.kind ideal; structured_light has its own)");
   BINPICK_KEY(v, c, capture_ms, "ms", Range{0, 60000},
               "simulated exposure and transfer time added to rendering");
   BINPICK_KEY(
@@ -46,6 +49,8 @@ void describe(V& v, SyntheticCameraConfig& c) {
               "neighbours this close to a picked part settle");
   BINPICK_KEY(v, c, settle_mm, "mm", Range{0, 100},
               "largest settling displacement of a neighbour (0: none)");
+  BINPICK_SECTION(v, c, sensor,
+                  "sensor model: ideal (noise_mm only) or structured_light (docs/sensor.md)");
 }
 
 /// File replay: PCD/PLY clouds in order.

@@ -18,32 +18,15 @@
 
 #include "cloud/mesh.hpp"
 #include "cloud/raster.hpp"
+#include "sim/random.hpp"
+#include "sim/structured_light.hpp"
 
 namespace binpick {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-/// Deterministic random numbers for a seed. The distributions are written out because the
-/// algorithms of std::uniform_real_distribution / std::normal_distribution are
-/// implementation-defined, and a scene must be a pure function of (mesh, config) everywhere.
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : engine_(seed) {}
-  /// Uniform in [0, 1) from the top 53 bits of one draw.
-  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
-  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  /// Standard normal by the Box-Muller transform (Box & Muller 1958, Ann. Math. Stat. 29(2)),
-  /// one value per pair of uniforms so every call consumes the same amount of the stream.
-  double normal() {
-    const double u1 = 1.0 - uniform();  // (0, 1]: log() stays finite
-    const double u2 = uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
-  }
-
- private:
-  std::mt19937_64 engine_;
-};
+using Random = SynthRandom;
 
 // ------------------------------------------------------------------------------------------
 // Resting poses
@@ -517,6 +500,26 @@ SynthScene renderScene(const Mesh& part, const std::vector<Eigen::Isometry3d>& T
   // Sensor model per pixel: ownership count, grazing-angle dropout, range noise.
   const double start = config.grazing_start_deg * kPi / 180.0;
   const double full = config.grazing_max_deg * kPi / 180.0;
+  if (config.sensor.kind == "structured_light") {
+    for (std::size_t px = 0; px < npix; ++px) {
+      if (winner[px] < 0) continue;
+      const int owner = tris[static_cast<std::size_t>(winner[px])].owner;
+      if (owner >= 0) ++scene.instances[static_cast<std::size_t>(owner)].visible_pixels;
+    }
+    scene.cloud.reset(new Cloud);
+    structuredLightReturns(ZBuffer{tris, depth, winner, K}, config.sensor,
+                           GrazingDropout{start, full}, config.seed ^ 0x9E3779B97F4A7C15ull,
+                           *scene.cloud);
+    for (auto& inst : scene.instances) {
+      inst.visible_fraction = inst.alone_pixels > 0
+                                  ? static_cast<double>(inst.visible_pixels) / inst.alone_pixels
+                                  : 0.0;
+    }
+    return scene;
+  }
+  if (config.sensor.kind != "ideal")
+    throw std::invalid_argument("synth: sensor.kind must be ideal or structured_light, got '" +
+                                config.sensor.kind + "'");
   Random rng(config.seed ^ 0x9E3779B97F4A7C15ull);  // own stream: independent of dropParts
   const float nan = std::numeric_limits<float>::quiet_NaN();
   scene.cloud.reset(new Cloud(static_cast<std::uint32_t>(K.width),

@@ -5,6 +5,7 @@
 /// poses, stacked without interpenetration; a z-buffer makes occlusion real.
 
 #include "cloud/types.hpp"
+#include "sim/sensor_model.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -29,6 +30,10 @@ struct SynthConfig {
   Intrinsics camera{};           ///< full-resolution intrinsics (scaled by downscale)
   BinGeometry bin{};
   double drop_margin_mm = 10.0;  ///< keep part centres at least this far from the walls
+  /// The sensor: `ideal` (noise_mm along the ray and the grazing dropout above) or
+  /// `structured_light` (sim/structured_light.hpp: its own noise, the grazing dropout above by
+  /// the larger of the camera's and the projector's incidence, and the other effects).
+  SensorModel sensor{};
 };
 
 /// One part in the bin.
@@ -52,7 +57,7 @@ struct SynthScene {
 /// bin (height-map contact), so no two parts interpenetrate. Returns T_world_obj per part.
 std::vector<Eigen::Isometry3d> dropParts(const Mesh& part, const SynthConfig& config);
 
-/// Renders the bin with the parts at `T_world_obj` (z-buffer, noise, grazing-angle dropouts).
+/// Renders the bin with the parts at `T_world_obj` (z-buffer, then config.sensor's model).
 SynthScene renderScene(const Mesh& part, const std::vector<Eigen::Isometry3d>& T_world_obj,
                        const SynthConfig& config);
 

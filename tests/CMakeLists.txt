@@ -26,6 +26,7 @@ endfunction()
 # Localization, synthesis, config, calibration, the CLI.
 binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp LINK binpick_app)
 binpick_test(test_mesh SOURCES cloud/test_mesh.cpp cloud/test_parts.cpp sim/test_synth.cpp
+  sim/test_sensor.cpp
   LINK binpick_app)
 binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp
   stages/test_symmetry.cpp LINK binpick_app)

@@ -14,6 +14,8 @@ Action addSynth(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "render a synthetic Eye-to-Hand bin scene with known truth");
   cmd->footer("Examples:\n  binpick synth --model tests/data/bracket.stl --count 5 --seed 7 "
               "--out scene.pcd --truth truth.json --downscale 2\n"
+              "  binpick synth --model tests/data/bracket.stl --count 8 --sensor structured_light "
+              "--out scene_sl.pcd   # shadows, mixed pixels, highlights, multipath\n"
               "  binpick synth --count 0 --out empty_bin.pcd   # the empty bin, for "
               "`binpick teach --empty-bin`");
   // Every option below shows the value it has when not given (CLI11 prints it as =VALUE).
@@ -30,6 +32,12 @@ Action addSynth(CLI::App& app) {
   cmd->add_option("--truth", a->truth, "truth JSON to write (default: none)");
   cmd->add_option("--downscale", a->cfg.downscale, "image is 1920x1200 / K")->check(CLI::Range(1, 16));
   cmd->add_option("--noise", a->cfg.noise_mm, "Gaussian depth noise, mm (1 sigma)")->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--sensor", a->cfg.sensor.kind,
+                  "sensor model: ideal (--noise only) or structured_light (docs/sensor.md)")
+      ->check(CLI::IsMember({"ideal", "structured_light"}));
+  cmd->add_option("--material", a->cfg.sensor.part_material,
+                  "structured_light: the parts' surface, for specular highlights")
+      ->check(CLI::IsMember({"matte", "machined", "polished"}));
   cmd->add_option("--model-units", a->units, "unit of the mesh file")->check(CLI::IsMember({"m", "mm"}));
   return [a] {
     if (a->model.empty() && a->cfg.count > 0)

@@ -18,6 +18,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -450,6 +451,38 @@ TEST(CellConfig, UnknownKeyIsRefusedNamingIt) {
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("'robot.kind'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CellConfig, TheSyntheticCameraTakesTheStructuredLightSensorModel) {
+  const AppConfig c = loadConfigString<AppConfig>(
+      "camera:\n  synthetic:\n    downscale: 4\n    sensor:\n      kind: structured_light\n"
+      "      part_material: polished\n      projector_baseline_mm: 120\n");
+  const SensorModel& s = c.camera.synthetic.sensor;
+  EXPECT_EQ(s.kind, "structured_light");
+  EXPECT_EQ(s.part_material, "polished");
+  EXPECT_EQ(s.projector_baseline_mm, 120);
+  EXPECT_EQ(AppConfig{}.camera.synthetic.sensor.kind, "ideal");  // the default is unchanged
+  // The camera renders with it: fewer returns than the ideal sensor's of the same bin.
+  SyntheticCameraConfig slCam = c.camera.synthetic;
+  slCam.parts = 6;
+  SyntheticCameraConfig ideal = slCam;
+  ideal.sensor = SensorModel{};
+  const auto returns = [](const Frame& f) {
+    return std::count_if(f.cloud->begin(), f.cloud->end(),
+                         [](const Point& p) { return std::isfinite(p.z); });
+  };
+  SyntheticCellCamera sl(bracket(), slCam), clean(bracket(), ideal);
+  EXPECT_LT(returns(sl.capture()), returns(clean.capture()));
+  for (const char* bad : {"      part_material: chrome\n", "      kind: lidar\n",
+                          "      mixed_pixel_fraction: 2\n"}) {
+    try {
+      loadConfigString<AppConfig>(std::string("camera:\n  synthetic:\n    sensor:\n") + bad);
+      FAIL() << "no error for " << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("'camera.synthetic.sensor."), std::string::npos)
+          << e.what();
+    }
   }
 }
 

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -155,6 +157,25 @@ TEST(PartCli, WritesAProfileThatLocateReads) {
   const std::string json((std::istreambuf_iterator<char>(j)), std::istreambuf_iterator<char>());
   EXPECT_NE(json.find("\"symmetry\": \"Dinf about [0 0 1]\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"rank\": 1"), std::string::npos) << text;
+}
+
+TEST(SynthCli, StructuredLightSensorAndBadSensorNames) {
+  const fs::path ideal = tmp("sl_ideal.pcd"), sl = tmp("sl.pcd");
+  auto [rc, text] = run("synth --model " + data("bracket.stl") +
+                        " --count 4 --seed 2 --downscale 4 --out " + ideal.string());
+  ASSERT_EQ(rc, 0) << text;
+  std::tie(rc, text) = run("synth --model " + data("bracket.stl") +
+                           " --count 4 --seed 2 --downscale 4 --sensor structured_light "
+                           "--material polished --out " + sl.string());
+  ASSERT_EQ(rc, 0) << text;
+  const auto returns = [](const fs::path& f) {
+    const CloudPtr c = loadCloud(f.string(), Units::Millimetres, CloudRole::Scene);
+    return std::count_if(c->begin(), c->end(), [](const Point& p) { return std::isfinite(p.z); });
+  };
+  EXPECT_LT(returns(sl), returns(ideal));
+  std::tie(rc, text) = run("synth --count 0 --sensor lidar --out " + tmp("x.pcd").string());
+  EXPECT_NE(rc, 0) << text;  // refused by the option's check, as every option's bad value
+  EXPECT_NE(text.find("--sensor"), std::string::npos) << text;
 }
 
 TEST(PartCli, RefusesBrokenMeshesNamingTheFileAndWritesNothing) {
