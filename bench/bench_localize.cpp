@@ -255,20 +255,20 @@ SensorModel structuredLight() {
   return s;
 }
 
-/// The structured-light model with one effect at its default and every other one neutral
-/// (the grazing dropout by the camera's and the projector's incidence stays in all of them).
-SensorModel structuredLightOnly(const std::string& effect) {
+/// The structured-light model's base, the counterpart of the ideal sensor: the grazing dropout
+/// by the larger of the camera's and the projector's incidence and the depth noise, every other
+/// effect neutral; with `effect` ("shadows", "mixed", "specular", "multipath", "quantization")
+/// also at its default.
+SensorModel structuredLightBasePlus(const std::string& effect) {
   SensorModel s = structuredLight();
   const SensorModel d = s;
   s.shadows = false;
   s.mixed_pixel_fraction = 0;
-  s.noise_at_1m_mm = 0;
   s.specular_lobe_matte_deg = s.specular_lobe_machined_deg = s.specular_lobe_polished_deg = 0;
   s.multipath_bias_mm = s.multipath_spurious_fraction = 0;
   s.quantization_mm = 0;
   if (effect == "shadows") s.shadows = d.shadows;
   if (effect == "mixed") s.mixed_pixel_fraction = d.mixed_pixel_fraction;
-  if (effect == "noise") s.noise_at_1m_mm = d.noise_at_1m_mm;
   if (effect == "specular") {
     s.specular_lobe_matte_deg = d.specular_lobe_matte_deg;
     s.specular_lobe_machined_deg = d.specular_lobe_machined_deg;
@@ -423,13 +423,17 @@ int main(int argc, char** argv) {
                              Suite{"suite/bin_1920x1200_20_third_scenes", false, 301, 1},
                              Suite{"suite/bin_960x600_20_fourth_scenes", false, 401, 2},
                              Suite{"suite/bin_1920x1200_20_fourth_scenes", false, 401, 1}};
-  // The tuned suite seen by the structured-light sensor model (sim/sensor_model.hpp), at its
-  // defaults and with each effect alone.
-  suites.push_back({"suite/bin_960x600_20_scenes_structured_light", false, 101, 2, structuredLight()});
-  for (const char* effect :
-       {"shadows", "mixed", "noise", "specular", "multipath", "quantization"})
-    suites.push_back({std::string("suite/bin_960x600_20_scenes_structured_light_only_") + effect,
-                      false, 101, 2, structuredLightOnly(effect)});
+  // The tuned suite seen by the structured-light sensor model (sim/sensor_model.hpp): at its
+  // defaults, its base (grazing by either incidence and the noise), and the base plus each
+  // other effect alone.
+  suites.push_back(
+      {"suite/bin_960x600_20_scenes_structured_light", false, 101, 2, structuredLight()});
+  suites.push_back({"suite/bin_960x600_20_scenes_structured_light_base", false, 101, 2,
+                    structuredLightBasePlus("")});
+  for (const char* effect : {"shadows", "mixed", "specular", "multipath", "quantization"})
+    suites.push_back(
+        {std::string("suite/bin_960x600_20_scenes_structured_light_base_plus_") + effect, false,
+         101, 2, structuredLightBasePlus(effect)});
   for (const Suite& suite : suites)
     benchmark::RegisterBenchmark(suite.name.c_str(),
                                  [suite](benchmark::State& s) {
