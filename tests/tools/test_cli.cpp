@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -342,6 +344,25 @@ TEST(PartCli, CupGraspsReachLocateWithTheirReasons) {
   std::tie(rc, text) = run("locate --config " + cell.string() + " --scene " + scene.string());
   EXPECT_EQ(rc, 2) << text;
   EXPECT_NE(text.find("'part.grasps[0].gripper'"), std::string::npos) << text;
+}
+
+TEST(SynthCli, StructuredLightSensorAndBadSensorNames) {
+  const fs::path ideal = tmp("sl_ideal.pcd"), sl = tmp("sl.pcd");
+  auto [rc, text] = run("synth --model " + data("bracket.stl") +
+                        " --count 4 --seed 2 --downscale 4 --out " + ideal.string());
+  ASSERT_EQ(rc, 0) << text;
+  std::tie(rc, text) = run("synth --model " + data("bracket.stl") +
+                           " --count 4 --seed 2 --downscale 4 --sensor structured_light "
+                           "--material polished --out " + sl.string());
+  ASSERT_EQ(rc, 0) << text;
+  const auto returns = [](const fs::path& f) {
+    const CloudPtr c = loadCloud(f.string(), Units::Millimetres, CloudRole::Scene);
+    return std::count_if(c->begin(), c->end(), [](const Point& p) { return std::isfinite(p.z); });
+  };
+  EXPECT_LT(returns(sl), returns(ideal));
+  std::tie(rc, text) = run("synth --count 0 --sensor lidar --out " + tmp("x.pcd").string());
+  EXPECT_NE(rc, 0) << text;  // refused by the option's check, as every option's bad value
+  EXPECT_NE(text.find("--sensor"), std::string::npos) << text;
 }
 
 TEST(PartCli, RefusesBrokenMeshesNamingTheFileAndWritesNothing) {
