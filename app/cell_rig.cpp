@@ -77,7 +77,12 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
     if (syn) hooks.on_picked = [take](const PickRequest& r) { take(r); };
   }
   if (syn) hooks.shake_bin = [syn] { return syn->shake(); };
-  if (syn && config.camera.synthetic.refill) hooks.bin_empty = [syn] { syn->refill(); };
+  // The operator of a refilling bin: tips in a box when the bin is empty, and when the cell
+  // gives up on it (stirring what is left in with the new parts).
+  if (syn && config.camera.synthetic.refill) {
+    hooks.bin_empty = [syn] { syn->refill(); };
+    hooks.nothing_pickable = [syn] { syn->refill(); };
+  }
 
   // localizer
   Localizer loc;
@@ -126,6 +131,7 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   CellHooks user = std::move(options.hooks);
   if (user.shake_bin) hooks.shake_bin = user.shake_bin;
   if (user.bin_empty) hooks.bin_empty = user.bin_empty;
+  if (user.nothing_pickable) hooks.nothing_pickable = user.nothing_pickable;
   if (user.on_picked) {
     auto mine = hooks.on_picked;
     hooks.on_picked = [mine, u = user.on_picked](const PickRequest& r) {

@@ -129,6 +129,9 @@ struct CellHooks {
   /// A scan found no part in the bin (called for every such scan; the cell polls on): a
   /// synthetic bin refills here.
   std::function<void()> bin_empty;
+  /// The cell has just given up on the bin (bin_not_empty_but_nothing_pickable): an operator is
+  /// needed; a synthetic bin refills here.
+  std::function<void()> nothing_pickable;
   /// The robot reported Picked for a request (the part left the bin).
   std::function<void(const PickRequest&)> on_picked;
   /// A pick ended (Placed, Failed or Rejected).

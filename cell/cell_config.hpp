@@ -52,8 +52,9 @@ void describe(V& v, SyntheticCameraConfig& c) {
   BINPICK_KEY(v, c, settle_mm, "mm", Range{0, 100},
               "largest settling displacement of a neighbour (0: none)");
   BINPICK_KEY(v, c, refill, "", Any{},
-              "true: each scan that finds the bin empty tips in `parts` new parts (as an "
-              "operator empties a box into it), so that a run never ends at bin_empty");
+              "true: each scan that finds the bin empty, and the cell giving up on it "
+              "(bin_not_empty_but_nothing_pickable), tips in `parts` new parts with the ones "
+              "left (an operator emptying a box into it), so that a run never ends");
   // Any: the file is a switch that comes and goes, so it need not exist.
   BINPICK_KEY(v, c, stall_file, "", Any{},
               "fault injection: while this file exists a capture does not return (a camera that "

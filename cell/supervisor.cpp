@@ -557,8 +557,11 @@ void Supervisor::bookScan(std::uint64_t seq, const FrameState& f, Clock::time_po
   ++unproductive_;
   if (unproductive_ < settings_.cell.stuck_scans) return;
   if (shakeBin()) return;
+  const bool entering = state_ != CellState::NothingPickable;
   transition(Trigger::Stuck,
              std::to_string(unproductive_) + " scans in a row show parts but give no pick");
+  if (entering && state_ == CellState::NothingPickable && hooks_.nothing_pickable)
+    hooks_.nothing_pickable();
   pollLater(now);
 }
 

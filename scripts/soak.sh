@@ -15,7 +15,8 @@
 #     PLACED, or a grasp reached a part the synthetic bin no longer had;
 #   - the cell stopped picking: a minute with no pick;
 #   - memory grew: RSS more than 1 MB above its value at the baseline minute (10; a run shorter
-#     than 30 minutes takes a third of its length), or descriptors or threads grew;
+#     than 30 minutes takes minute 6, when each kind of fault has happened once), or
+#     descriptors or threads grew;
 #   - /healthz did not answer while the HTTP clients were connected, or binpick run did not exit 0.
 #   scripts/soak.sh [--minutes N] [--out DIR]     (default 60 minutes, build/soak)
 # Uses build/ (BINPICK_BUILD_DIR): tools/binpick and tools/controller_sim/binpick-controller-sim.
@@ -192,9 +193,11 @@ misses=$(echo "$final" | field 'j["synthetic_bin"]["misses"]')
 [ "$placed_cell" -eq "$placed_ctrl" ] || fail "picks lost: the cell counted $placed_cell placed, the controller placed $placed_ctrl"
 [ "$misses" -eq 0 ] || fail "$misses grasps reached a part the bin no longer had"
 
-# memory, threads and descriptors after the baseline minute
+# memory, threads and descriptors after the baseline minute: 10, or for a short run 6, when every
+# kind of fault has happened once
 base=10
-[ "$minutes" -ge 30 ] || base=$(( minutes / 3 ))
+[ "$minutes" -ge 30 ] || base=6
+[ "$minutes" -gt "$base" ] || base=$(( minutes - 1 ))
 read -r rss0 thr0 fd0 <<< "$(awk -F, -v b="$base" 'NR == b + 1 {print $5, $6, $7}' "$out/soak.csv")"
 read -r rss_max thr_max fd_max <<< "$(awk -F, -v b="$base" 'NR > b + 1 {if ($5 > r) r = $5; if ($6 > t) t = $6; if ($7 > f) f = $7} END {print r + 0, t + 0, f + 0}' "$out/soak.csv")"
 rss_end=$(tail -1 "$out/soak.csv" | cut -d, -f5)

@@ -94,7 +94,7 @@ fi
 
 # Ten minutes of the whole cell against the controller simulator, one fault a minute (the
 # controller killed, the connection reset, the camera stalled, idle HTTP clients, ...): no pick
-# lost or run twice, a pick every minute, memory, threads and descriptors flat after minute 3.
+# lost or run twice, a pick every minute, memory, threads and descriptors flat after minute 6.
 # scripts/soak.sh --minutes 60 is the hour's run (bench/RESULTS.md).
 soak_minutes="${BINPICK_SOAK_MINUTES:-10}"
 if [ "$soak_minutes" != "0" ]; then

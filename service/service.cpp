@@ -190,6 +190,9 @@ int StatusServer::start(const ServiceConfig& c) {
       MHD_OPTION_CONNECTION_TIMEOUT, static_cast<unsigned>(c.client_timeout_s),
       MHD_OPTION_CONNECTION_LIMIT, static_cast<unsigned>(c.max_clients),
       MHD_OPTION_PER_IP_CONNECTION_LIMIT, static_cast<unsigned>(c.max_clients_per_address),
+      // A connection's memory pool: above 32 KiB libmicrohttpd maps it (mmap) instead of taking
+      // it from malloc, so a burst of clients leaves no fragmented heap behind when they go.
+      MHD_OPTION_CONNECTION_MEMORY_LIMIT, static_cast<std::size_t>(64 * 1024),
       MHD_OPTION_LISTEN_BACKLOG_SIZE, 128u,                                     //
       MHD_OPTION_EXTERNAL_LOGGER, &Impl::log, static_cast<void*>(impl_.get()),  //
       MHD_OPTION_END);
