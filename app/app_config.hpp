@@ -5,6 +5,7 @@
 /// key given twice or a value outside its range is an error that names it.
 
 #include "cell/cell_config.hpp"
+#include "cloud/regrid.hpp"
 #include "core/config_io.hpp"
 #include "service/service.hpp"
 #include "stages/localize.hpp"
@@ -40,14 +41,18 @@ void describe(V& v, PartConfig& c) {
               "false: never read or write the model preparation cache");
 }
 
-/// The scene source's unit (a camera or file replay).
+/// The scene source's unit (a camera or file replay) and the camera grid of scene files.
 struct SceneConfig {
   std::string units = "mm";
+  SceneGridConfig grid;
 };
 template <class V>
 void describe(V& v, SceneConfig& c) {
   BINPICK_KEY(v, c, units, "", OneOf{"mm", "m"},
               "unit of scene clouds: mm (Zivid) or m (PCL, ROS)");
+  BINPICK_SECTION(v, c, grid,
+                  "camera of scene files: intrinsics (unorganized clouds are put onto its "
+                  "grid; depth images are back-projected), depth scale");
 }
 
 /// A cell: the part, the scene unit and the localization (every tool), plus the camera, robot,

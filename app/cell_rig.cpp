@@ -31,7 +31,7 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
     const Units u = config.camera.files.units.empty() ? scene_units
                                                       : parseUnits(config.camera.files.units);
     try {
-      rig->camera = std::make_unique<FileReplayCamera>(config.camera.files, u);
+      rig->camera = std::make_unique<FileReplayCamera>(config.camera.files, u, config.scene.grid);
     } catch (const CameraError& e) {
       throw ConfigError(std::string("config key '") + e.what());
     }

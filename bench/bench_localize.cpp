@@ -14,11 +14,15 @@
 #include <memory>
 #include <string>
 #include <tuple>
+#include <utility>
 
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
 #include <yaml-cpp/yaml.h>
 
 #include "app/app_config.hpp"
 #include "core/memory.hpp"
+#include "cloud/cloud_io.hpp"
 #include "cloud/mesh.hpp"
 #include "app/model_cache.hpp"
 #include "app/model_io.hpp"
@@ -95,6 +99,88 @@ void localizeCase(benchmark::State& state, const Case& c) {
   state.counters["detections"] = static_cast<double>(r.detections.size());
   for (const auto& t : r.timings) state.counters[t.stage + "_ms"] = t.ms;  // last iteration
 }
+/// export/: the 8-bracket scene of seed 1 at 960x600 as the camera gives it (organized,
+/// binary-compressed PCD, as `binpick synth` writes it) and as camera software often exports it
+/// (the finite points with no grid: binary PLY, binary PCD). Each iteration loads the file
+/// (cloud/cloud_io.hpp loadCloud: the unorganized ones are put back onto a camera grid with
+/// intrinsics estimated from the points) and localizes it, so the load counts in the time.
+/// Counters: detections, load_ms (last iteration), and against the detections of the organized
+/// scene: matched (same part: nearest pose within 5 mm), max_mm / max_deg over the matched,
+/// same_parts = 1 when every detection is matched both ways within 0.1 mm / 0.1 deg.
+void exportCase(benchmark::State& state, const std::string& kind) {
+  const Case c = binModel(false);
+  SynthConfig sc;
+  sc.count = 8;
+  sc.seed = 1;
+  sc.downscale = 2;
+  const CloudPtr organized = synthesizeScene(loadMesh(data("bracket.stl")), sc).cloud;
+  const auto dir =
+      std::filesystem::temp_directory_path() /
+      ("binpick_bench_export_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  saveCloud(*organized, dir / "scene.pcd");
+  Cloud flat;
+  for (const auto& p : *organized)
+    if (pcl::isFinite(p)) flat.push_back(p);
+  pcl::io::savePLYFileBinary((dir / "flat.ply").string(), flat);
+  pcl::PCDWriter().writeBinary((dir / "flat.pcd").string(), flat);
+  const auto load = [&](const std::filesystem::path& f) {
+    std::optional<Intrinsics> k;
+    const CloudPtr scene = loadCloud(f, Units::Millimetres, CloudRole::Scene, nullptr, {}, &k);
+    return std::make_pair(scene, k);
+  };
+  const auto [ref_scene, ref_k] = load(dir / "scene.pcd");
+  const LocalizeResult ref = localize(ref_scene, *c.model, c.config, ref_k);
+  const std::filesystem::path file =
+      dir / (kind == "organized"         ? "scene.pcd"
+             : kind == "unorganized_ply" ? "flat.ply"
+                                         : "flat.pcd");
+  LocalizeResult r;
+  double load_ms = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto [scene, k] = load(file);
+    load_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    r = localize(scene, *c.model, c.config, k);
+    benchmark::DoNotOptimize(r);
+  }
+  // Each detection's nearest counterpart in the other list, both ways.
+  int matched = 0, within = 0;
+  double max_mm = 0, max_deg = 0;
+  const auto nearest = [](const Detection& d, const std::vector<Detection>& in) {
+    const Detection* best = nullptr;
+    for (const auto& e : in)
+      if (!best || translationDistance(d.T_cam_obj, e.T_cam_obj) <
+                       translationDistance(d.T_cam_obj, best->T_cam_obj))
+        best = &e;
+    return best;
+  };
+  for (const std::vector<Detection>* pair : {&ref.detections, &std::as_const(r).detections}) {
+    const auto& other = pair == &ref.detections ? r.detections : ref.detections;
+    for (const auto& d : *pair) {
+      const Detection* e = nearest(d, other);
+      if (!e || translationDistance(d.T_cam_obj, e->T_cam_obj) > 5.0) continue;
+      const double mm = translationDistance(d.T_cam_obj, e->T_cam_obj);
+      const double deg = rad2deg(rotationDistance(d.T_cam_obj, e->T_cam_obj));
+      if (pair == &r.detections) ++matched;
+      max_mm = std::max(max_mm, mm);
+      max_deg = std::max(max_deg, deg);
+      within += mm <= 0.1 && deg <= 0.1;
+    }
+  }
+  state.counters["detections"] = static_cast<double>(r.detections.size());
+  state.counters["organized_detections"] = static_cast<double>(ref.detections.size());
+  state.counters["matched"] = matched;
+  state.counters["max_mm"] = max_mm;
+  state.counters["max_deg"] = max_deg;
+  state.counters["same_parts"] =
+      within == static_cast<int>(ref.detections.size() + r.detections.size()) ? 1 : 0;
+  state.counters["load_ms"] = load_ms;
+  state.counters["points"] = static_cast<double>(flat.size());
+  std::filesystem::remove_all(dir);
+}
+
 /// localizeCase in a task arena of `threads` threads, inside the run's pool: the scaling figures
 /// (how much faster 2 threads are than 1). With --benchmark_enable_random_interleaving the
 /// repetitions of each arena size alternate in random order, so the host's drift in speed falls
@@ -358,6 +444,11 @@ int main(int argc, char** argv) {
     stage("stage/clusters_tree/" + n,
           [rest, clusters] { return clusterEuclidean(*rest, clusters); });
   }
+  for (const char* kind : {"organized", "unorganized_ply", "unorganized_pcd"})
+    benchmark::RegisterBenchmark(("export/bin8_960x600_" + std::string(kind)).c_str(),
+                                 [kind](benchmark::State& s) { exportCase(s, kind); })
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(5);
   const Mesh mesh = loadMesh(data("bracket.stl"));
   benchmark::RegisterBenchmark("synth/bin12_1920x1200",
                                [&mesh](benchmark::State& s) {

@@ -12,25 +12,20 @@
 #include <random>
 #include <thread>
 
+#include <spdlog/spdlog.h>
+
 namespace binpick {
 
 namespace fs = std::filesystem;
 
-namespace {
-bool isCloudFile(const fs::path& p) {
-  std::string e = p.extension().string();
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char ch) { return std::tolower(ch); });
-  return e == ".pcd" || e == ".ply";
-}
-}  // namespace
-
-FileReplayCamera::FileReplayCamera(const FileCameraConfig& config, Units units)
-    : loop_(config.loop), units_(units) {
+FileReplayCamera::FileReplayCamera(const FileCameraConfig& config, Units units,
+                                   const SceneGridConfig& grid)
+    : loop_(config.loop), units_(units), grid_(grid) {
   const fs::path p(config.path);
   std::error_code ec;
   if (fs::is_directory(p, ec)) {
     for (const auto& e : fs::directory_iterator(p, ec))
-      if (e.is_regular_file() && isCloudFile(e.path())) files_.push_back(e.path().string());
+      if (e.is_regular_file() && isSceneFile(e.path())) files_.push_back(e.path().string());
     std::sort(files_.begin(), files_.end());
   } else if (p.extension() == ".txt") {
     std::ifstream in(p);
@@ -48,7 +43,8 @@ FileReplayCamera::FileReplayCamera(const FileCameraConfig& config, Units units)
     files_.push_back(p.string());
   }
   if (files_.empty())
-    throw CameraError("camera.files.path: no .pcd or .ply file in '" + config.path + "'");
+    throw CameraError("camera.files.path: no .pcd, .ply, .png or .tif file in '" + config.path +
+                      "'");
 }
 
 Frame FileReplayCamera::capture() {
@@ -69,7 +65,9 @@ Frame FileReplayCamera::capture() {
   f.stamp = std::chrono::system_clock::now();
   f.source = "files:" + fs::path(file).filename().string();
   try {
-    f.cloud = loadCloud(file, units_, CloudRole::Scene);
+    std::vector<std::string> warnings;
+    f.cloud = loadCloud(file, units_, CloudRole::Scene, &warnings, grid_, &f.intrinsics);
+    for (const auto& w : warnings) spdlog::warn("file replay: {}", w);
   } catch (const std::exception& e) {
     throw CameraError(std::string("file replay: ") + e.what());
   }

@@ -52,11 +52,14 @@ class Camera {
   virtual std::string name() const = 0;
 };
 
-/// Replays PCD/PLY clouds in order (a directory sorted by name, one file, or a .txt list).
+/// Replays scene files in order (a directory sorted by name, one file, or a .txt list): PCD/PLY
+/// clouds, organized or not, and 16-bit PNG/TIFF depth images (cloud_io.hpp loadCloud).
 class FileReplayCamera : public Camera {
  public:
   /// Throws CameraError when the path holds no cloud file.
-  FileReplayCamera(const FileCameraConfig& config, Units units);
+  /// `grid`: the camera of the files (cloud/regrid.hpp), for unorganized clouds and depth
+  /// images.
+  FileReplayCamera(const FileCameraConfig& config, Units units, const SceneGridConfig& grid = {});
   Frame capture() override;
   std::string name() const override { return "files"; }
   const std::vector<std::string>& files() const { return files_; }
@@ -65,6 +68,7 @@ class FileReplayCamera : public Camera {
   std::vector<std::string> files_;
   bool loop_;
   Units units_;
+  SceneGridConfig grid_;
   std::size_t next_ = 0;
   std::uint64_t id_ = 0;
   std::mutex mu_;

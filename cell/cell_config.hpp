@@ -66,7 +66,8 @@ struct FileCameraConfig {
 template <class V>
 void describe(V& v, FileCameraConfig& c) {
   BINPICK_KEY(v, c, path, "", Path{Path::FileOrDir, Path::Optional},
-              "directory of .pcd/.ply (sorted by name), one cloud file, or a .txt list of files");
+              "directory of .pcd/.ply clouds or .png/.tif depth images (sorted by name), one "
+              "such file, or a .txt list of files");
   BINPICK_KEY(v, c, loop, "", Any{}, "replay from the first file after the last one");
   BINPICK_KEY(v, c, units, "", OneOf{"", "mm", "m"},
               "unit of the files: mm or m; empty = scene.units");

@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "cloud/depth_image.hpp"
+#include "cloud/ply_read.hpp"
 #include "core/file_write.hpp"
 
 namespace binpick {
@@ -252,21 +254,71 @@ void checkHeaderCounts(const std::filesystem::path& path) {
     checkStlHeader(name, in, size);
 }
 
+bool isSceneFile(const std::filesystem::path& path) {
+  const std::string ext = lowerExtension(path);
+  return ext == ".pcd" || ext == ".ply" || isDepthImageFile(path);
+}
+
+namespace {
+
+/// A point with an infinite coordinate, or NaN in some coordinates only, is no camera's: the
+/// error names the file and the first such point.
+void checkFinite(const Cloud& cloud, const std::string& name) {
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Point& p = cloud[i];
+    const bool nx = std::isnan(p.x), ny = std::isnan(p.y), nz = std::isnan(p.z);
+    if (nx && ny && nz) continue;  // no return
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) continue;
+    std::ostringstream os;
+    os << name << ": point " << i << " has a non-finite coordinate (" << p.x << " " << p.y << " "
+       << p.z << "); only NaN NaN NaN (a pixel without return) is taken";
+    throw std::runtime_error(os.str());
+  }
+}
+
+std::string intrinsicsText(const Intrinsics& k) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%dx%d, fx %.2f fy %.2f cx %.2f cy %.2f", k.width, k.height,
+                k.fx, k.fy, k.cx, k.cy);
+  return buf;
+}
+
+}  // namespace
+
 CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole role,
-                   std::vector<std::string>* warnings) {
+                   std::vector<std::string>* warnings, const SceneGridConfig& grid,
+                   std::optional<Intrinsics>* intrinsics) {
   const std::string name = path.string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     throw std::runtime_error(name + ": no such file");
   if (std::filesystem::file_size(path, ec) == 0) throw std::runtime_error(name + ": file is empty");
-  auto cloud = std::make_shared<Cloud>();
   const std::string ext = lowerExtension(path);
+  const auto given = givenIntrinsics(grid);
+  if (intrinsics) intrinsics->reset();
+  if (isDepthImageFile(path)) {
+    if (role != CloudRole::Scene)
+      throw std::runtime_error(name + ": a depth image is a scene, not a part model");
+    if (!given)
+      throw std::runtime_error(name + ": a depth image needs its camera's intrinsics "
+                                      "(scene.grid fx fy cx cy width height)");
+    CloudPtr cloud = loadDepthImage(path, *given, grid.depth_scale_mm);
+    if (intrinsics) *intrinsics = given;
+    if (warnings) {
+      auto w = checkExtent(*cloud, Units::Millimetres, role, name);
+      warnings->insert(warnings->end(), w.begin(), w.end());
+    }
+    return cloud;
+  }
   if (ext != ".pcd" && ext != ".ply")
-    throw std::runtime_error(name + ": unsupported cloud format '" + ext + "' (PCD or PLY)");
+    throw std::runtime_error(name + ": unsupported cloud format '" + ext +
+                             "' (PCD, PLY, or a PNG/TIFF depth image)");
   // Every count the header gives is held against the file's size before PCL allocates for it
   // (PCL trusts them, and its readHeader already reserves POINTS x point size), so a header that
   // lies cannot make it reserve gigabytes.
   checkHeaderCounts(path);
+  const double s = toMillimetres(units);
+  auto cloud = std::make_shared<Cloud>();
   int rc = -1;
   try {
     if (ext == ".pcd") {
@@ -285,8 +337,12 @@ CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole rol
       if (rc >= 0 && type == 0 &&
           cloud->size() != static_cast<std::size_t>(header.width) * header.height)
         throw std::runtime_error(name + ": truncated PCD (fewer points than the header says)");
+      if (s != 1.0)
+        for (auto& p : *cloud)
+          p.getVector3fMap() = (p.getVector3fMap().cast<double>() * s).cast<float>();
     } else {
-      rc = pcl::io::loadPLYFile(name, *cloud);
+      cloud = readPlyVertices(path, s);
+      rc = 0;
     }
   } catch (const std::bad_alloc&) {
     throw std::runtime_error(name + ": not enough memory for the points its header gives");
@@ -296,9 +352,33 @@ CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole rol
   }
   if (rc < 0) throw std::runtime_error(name + ": could not be parsed as " + ext.substr(1));
   if (cloud->empty()) throw std::runtime_error(name + ": cloud has no points");
-  const float s = static_cast<float>(toMillimetres(units));
-  if (s != 1.0f)
-    for (auto& p : *cloud) p.getVector3fMap() *= s;
+  checkFinite(*cloud, name);
+  if (role == CloudRole::Scene) {
+    if (!cloud->isOrganized()) {
+      RegridResult r = regridCloud(*cloud, grid, name);
+      if (warnings)
+        warnings->push_back(
+            name + ": unorganized scene of " + std::to_string(r.points) +
+            " points put onto a camera grid of " + intrinsicsText(r.intrinsics) +
+            (!r.estimated ? " from scene.grid"
+             : r.how == GridEstimate::Lattice
+                 ? " estimated from the points (they lie on a camera's pixel lattice)"
+                 : " estimated from the points' spacing (on no pixel lattice: give scene.grid "
+                   "for the camera's own grid)") +
+            "; " + std::to_string(r.placed) + " pixels filled" +
+            (r.hidden ? ", " + std::to_string(r.hidden) + " hidden points dropped" : ""));
+      cloud = r.cloud;
+      if (intrinsics) *intrinsics = r.intrinsics;
+    } else if (given && given->width == static_cast<int>(cloud->width) &&
+               given->height == static_cast<int>(cloud->height)) {
+      if (intrinsics) *intrinsics = given;
+    } else if (given && warnings) {
+      warnings->push_back(name + ": scene.grid gives a " + std::to_string(given->width) + "x" +
+                          std::to_string(given->height) + " image, the cloud is " +
+                          std::to_string(cloud->width) + "x" + std::to_string(cloud->height) +
+                          ": its intrinsics are estimated from the grid instead");
+    }
+  }
   if (warnings) {
     auto w = checkExtent(*cloud, units, role, name);
     warnings->insert(warnings->end(), w.begin(), w.end());

@@ -3,11 +3,13 @@
 /// Loading and saving point clouds with declared units. Inside binpick everything is in mm;
 /// a file's unit is declared by the caller (`--units m|mm`) and converted on load.
 
+#include "cloud/regrid.hpp"
 #include "cloud/types.hpp"
 
 #include <pcl/PCLPointCloud2.h>
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,13 +25,27 @@ double toMillimetres(Units u);
 /// Kind of thing being loaded, for the plausibility check of its extent.
 enum class CloudRole { Model, Scene };
 
-/// Loads a PCD or PLY cloud (x y z; other fields ignored), keeping its organization and NaNs,
-/// and scales it to mm. Throws std::runtime_error naming the file for a missing, unreadable,
-/// truncated or empty file. When the extent of the finite points is implausible for the
-/// declared unit (a model under 5 or over 5000 of it, a scene over 50 m or under 5 mm), a
-/// warning saying so is appended to `warnings`.
+/// Loads a cloud and scales it to mm: PCD (ascii, binary, binary_compressed; PCL's reader), PLY
+/// (ascii, binary of either endian, coordinates of any scalar type; cloud/ply_read.hpp) with
+/// whatever other fields they carry (ignored), or, for a scene, a 16-bit depth image (PNG,
+/// TIFF; cloud/depth_image.hpp) through the intrinsics and depth scale of `grid` (the unit is
+/// then depth_scale_mm's, not `units`). Organization and NaNs are kept. An unorganized scene is
+/// put onto its camera grid (cloud/regrid.hpp regridCloud, the intrinsics of `grid` or
+/// estimated, a warning saying which) so that it loads organized like a camera's own cloud; a
+/// cloud that cannot be placed on one is refused. `intrinsics`, when given, receives the grid's
+/// intrinsics when they are known (regridded, a depth image, or `grid`'s matching the size).
+///
+/// Throws std::runtime_error naming the file for a missing, unreadable, truncated or empty
+/// file, a point with an infinite coordinate or only some coordinates NaN (NaN NaN NaN is a
+/// pixel without return), a depth image without intrinsics or of another size. When the extent
+/// of the finite points is implausible for the declared unit (a model under 5 or over 5000 of
+/// it, a scene over 50 m or under 5 mm), a warning saying so is appended to `warnings`.
 CloudPtr loadCloud(const std::filesystem::path& path, Units units, CloudRole role,
-                   std::vector<std::string>* warnings = nullptr);
+                   std::vector<std::string>* warnings = nullptr, const SceneGridConfig& grid = {},
+                   std::optional<Intrinsics>* intrinsics = nullptr);
+
+/// True for the file types loadCloud reads for a scene (.pcd, .ply, .png, .tif, .tiff).
+bool isSceneFile(const std::filesystem::path& path);
 
 /// The plausibility check alone (cloud already in mm, `declared` is what the user said).
 std::vector<std::string> checkExtent(const Cloud& cloud_mm, Units declared, CloudRole role,

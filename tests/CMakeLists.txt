@@ -31,6 +31,7 @@ binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp core/test
   LINK binpick_app)
 binpick_test(test_mesh SOURCES cloud/test_mesh.cpp cloud/test_parts.cpp sim/test_synth.cpp
   LINK binpick_app)
+binpick_test(test_cloud_formats SOURCES cloud/test_cloud_formats.cpp LINK binpick_app)
 binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp
   stages/test_symmetry.cpp LINK binpick_app)
 binpick_test(test_localize SOURCES stages/test_localize.cpp LINK binpick_app)

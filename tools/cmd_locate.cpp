@@ -30,7 +30,9 @@ int runLocate(const LocateArgs& a) {
           ? modelCachePath(cfg.part, a.part.empty() ? cfg.part.profile : a.part, model_path)
           : "";
   const Model model = loadModelCached(model_path, model_units, cfg.localize, cache, &warnings);
-  const CloudPtr scene = loadCloud(a.scene, scene_units, CloudRole::Scene, &warnings);
+  std::optional<Intrinsics> intrinsics;
+  const CloudPtr scene =
+      loadCloud(a.scene, scene_units, CloudRole::Scene, &warnings, cfg.scene.grid, &intrinsics);
   if (!cfg.localize.bin.model.taught()) warnings.push_back(untaughtBinWarning());
   for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
 
@@ -41,7 +43,7 @@ int runLocate(const LocateArgs& a) {
     frames = PickFrames{loadPoseFile(a.hand_eye, "T_rob_cam"), loadPoseFile(a.reference, "T_rob_ref")};
   }
 
-  const LocalizeResult result = localize(scene, model, cfg.localize);
+  const LocalizeResult result = localize(scene, model, cfg.localize, intrinsics);
   std::cout << (a.title.empty() ? "" : a.title + "\n") << formatResult(result, model, frames);
   if (!a.json.empty()) {
     auto j = resultJson(result, model, frames);
@@ -52,7 +54,7 @@ int runLocate(const LocateArgs& a) {
   if (!a.png.empty()) {
     PictureOptions opt;
     opt.title = model.name + " in " + std::filesystem::path(a.scene).filename().string();
-    writeDetectionPicture(a.png, *scene, std::nullopt, model, result, opt);
+    writeDetectionPicture(a.png, *scene, intrinsics, model, result, opt);
     std::cout << "picture: " << a.png << "\n";
   }
   return static_cast<int>(result.detections.size());
@@ -70,7 +72,10 @@ Action addLocate(CLI::App& app) {
   auto scene_units = std::make_shared<std::string>();
   auto model_units = std::make_shared<std::string>();
   cmd->add_option("--model", a->model, "part model: STL/PLY mesh or PCD/PLY cloud (default: config part.model)");
-  cmd->add_option("--scene", a->scene, "scene cloud (PCD or PLY)")->required();
+  cmd->add_option("--scene", a->scene,
+                  "scene: PCD or PLY cloud, organized or not (an unorganized one is put onto its "
+                  "camera grid), or a 16-bit PNG/TIFF depth image (needs scene.grid intrinsics)")
+      ->required();
   cmd->add_option("--config", a->config, "cell config YAML (default: config/bin_mm.yaml)");
   cmd->add_option("--part", a->part,
                   "part profile YAML (binpick part), loaded over --config: the model, its "

@@ -141,7 +141,8 @@ Action addTeach(CLI::App& app) {
       const AppConfig cfg =
           loadAppConfig(a->config.empty() ? configPath("bin_mm.yaml") : a->config);
       std::vector<std::string> warnings;
-      const CloudPtr cap = loadCloud(a->capture, parseUnits(a->units), CloudRole::Scene, &warnings);
+      const CloudPtr cap = loadCloud(a->capture, parseUnits(a->units), CloudRole::Scene, &warnings,
+                                     cfg.scene.grid);
       const TeachExtraction t = extractPart(*cap, cfg.localize);
       for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
       for (const auto& w : t.warnings) std::cerr << "warning: " << w << "\n";
