@@ -1,21 +1,22 @@
 /// \file mesh.cpp
-/// Mesh loading through PCL's io (VTK readers for STL/OBJ/VTK, PCL's own reader for PLY),
+/// Mesh loading through PCL's io (VTK readers for STL/OBJ/VTK) and cloud/ply_read.hpp for PLY,
 /// binary STL writing (through core/file_write.hpp), area and area-weighted surface sampling.
 
 #include "cloud/mesh.hpp"
 
 #include "cloud/cloud_io.hpp"
+#include "cloud/ply_read.hpp"
 #include "core/file_write.hpp"
 
 #include <pcl/PolygonMesh.h>
 #include <pcl/conversions.h>
-#include <pcl/io/ply_io.h>
 #include <pcl/io/vtk_lib_io.h>
 
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <sstream>
 #include <random>
@@ -53,31 +54,39 @@ Mesh loadMesh(const std::filesystem::path& path, double scale) {
 
   // VTK's readers report errors only on stderr and return an empty mesh, so every failure
   // mode is detected below from the result instead of from a return code.
-  pcl::PolygonMesh pm;
+  // PLY through binpick's reader (any coordinate type: PCL's maps no double onto PointXYZ),
+  // the others through PCL; both give vertices and polygons.
   const std::string ext = lowerExtension(path);
   const std::string name = path.string();
   // The header's counts against the file's size first: the readers allocate what they say.
   checkHeaderCounts(path);  // throws naming the file
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  std::vector<std::vector<std::int64_t>> polygons;
   try {
-    if (ext == ".stl") {
-      pcl::io::loadPolygonFileSTL(name, pm);
-    } else if (ext == ".ply") {
-      if (pcl::io::loadPLYFile(name, pm) < 0) fail(path, "unreadable PLY file");
+    if (ext == ".ply") {
+      PlyContents ply = readPly(path);  // throws naming the file
+      xyz = *ply.vertices;
+      polygons = std::move(ply.faces);
     } else {
-      pcl::io::loadPolygonFile(name, pm);  // .obj, .vtk; dispatches on the extension
+      pcl::PolygonMesh pm;
+      if (ext == ".stl")
+        pcl::io::loadPolygonFileSTL(name, pm);
+      else
+        pcl::io::loadPolygonFile(name, pm);  // .obj, .vtk; dispatches on the extension
+      if (pm.cloud.width * pm.cloud.height == 0 || pm.cloud.data.empty())
+        fail(path, "no vertices (unreadable or empty mesh)");
+      pcl::fromPCLPointCloud2(pm.cloud, xyz);
+      for (const auto& poly : pm.polygons)
+        polygons.emplace_back(poly.vertices.begin(), poly.vertices.end());
     }
   } catch (const std::bad_alloc&) {
     fail(path, "not enough memory for what its header gives");
   } catch (const std::length_error& e) {
     fail(path, std::string("its counts are beyond what can be held (") + e.what() + ")");
   }
+  if (xyz.empty()) fail(path, "no vertices (unreadable or empty mesh)");
 
   Mesh mesh;
-  if (pm.cloud.width * pm.cloud.height == 0 || pm.cloud.data.empty()) {
-    fail(path, "no vertices (unreadable or empty mesh)");
-  }
-  pcl::PointCloud<pcl::PointXYZ> xyz;
-  pcl::fromPCLPointCloud2(pm.cloud, xyz);
   mesh.vertices.reserve(xyz.size());
   for (const auto& p : xyz.points) {
     const Eigen::Vector3f v = (p.getVector3fMap().cast<double>() * scale).cast<float>();
@@ -88,11 +97,10 @@ Mesh loadMesh(const std::filesystem::path& path, double scale) {
   }
 
   const auto n = static_cast<long long>(mesh.vertices.size());
-  for (const auto& poly : pm.polygons) {
-    const auto& idx = poly.vertices;
+  for (const auto& idx : polygons) {
     for (const auto i : idx) {
-      if (static_cast<long long>(i) < 0 || static_cast<long long>(i) >= n) fail(path, "polygon refers to vertex " + std::to_string(i) + " of " +
-                                 std::to_string(n));
+      if (static_cast<long long>(i) < 0 || static_cast<long long>(i) >= n)
+        fail(path, "polygon refers to vertex " + std::to_string(i) + " of " + std::to_string(n));
     }
     // Fan triangulation keeps the polygon's winding (and so its outward normal) for convex
     // polygons, which is what STL/PLY exporters write.

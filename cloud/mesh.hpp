@@ -9,7 +9,8 @@
 
 namespace binpick {
 
-/// Loads an STL (ASCII or binary) or a PLY mesh with faces. Coordinates are multiplied by
+/// Loads an STL (ASCII or binary) or a PLY mesh with faces (ascii or binary of either endian,
+/// float or double coordinates: cloud/ply_read.hpp). Coordinates are multiplied by
 /// `scale` (1 for millimetres, 1000 for metres). Throws std::runtime_error naming the file and
 /// the problem (missing, empty, no triangles, NaN vertex).
 Mesh loadMesh(const std::filesystem::path& path, double scale = 1.0);

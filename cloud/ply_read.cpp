@@ -141,7 +141,9 @@ class Data {
 
 }  // namespace
 
-CloudPtr readPlyVertices(const std::filesystem::path& path, double scale) {
+namespace {
+
+PlyContents read(const std::filesystem::path& path, double scale, bool faces) {
   const std::string name = path.string();
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(name + ": cannot open");
@@ -224,12 +226,16 @@ CloudPtr readPlyVertices(const std::filesystem::path& path, double scale) {
   if (ix < 0 || iy < 0 || iz < 0) fail("PLY vertex element has no x y z properties");
 
   auto cloud = std::make_shared<Cloud>();
+  PlyContents out;
   long viewport[2] = {0, 0};
   Data data(bytes, at, format, name);
   for (const auto& e : elements) {
     const bool is_vertex = &e == vertex, is_camera = e.name == "camera";
-    // After the points only PCL's camera element (the grid) is needed: stop at anything else.
-    if (&e > vertex && !is_camera && e.count > 0) break;
+    const bool is_face = faces && e.name == "face";
+    // After the points only PCL's camera element (the grid) and, for a mesh, the faces are
+    // needed: stop at anything else.
+    if (&e > vertex && !is_camera && !is_face && e.count > 0) break;
+    if (is_face) out.faces.reserve(e.count);
     if (is_vertex) cloud->reserve(e.count);
     std::vector<double> row(e.properties.size());
     for (std::uint64_t k = 0; k < e.count; ++k) {
@@ -249,8 +255,12 @@ CloudPtr readPlyVertices(const std::filesystem::path& path, double scale) {
         if (!data.read(p.count_type, &n)) truncated();
         if (!(n >= 0 && n <= 1e6))
           fail("bad PLY list length in " + e.name + " " + std::to_string(k));
-        for (long j = 0; j < static_cast<long>(n); ++j)
+        const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
+        if (indices) out.faces.emplace_back();
+        for (long j = 0; j < static_cast<long>(n); ++j) {
           if (!data.read(p.type, &v)) truncated();
+          if (indices) out.faces.back().push_back(static_cast<std::int64_t>(v));
+        }
       }
       if (is_vertex) {
         cloud->push_back(Point(static_cast<float>(row[ix] * scale),
@@ -274,7 +284,18 @@ CloudPtr readPlyVertices(const std::filesystem::path& path, double scale) {
     cloud->height = 1;
   }
   cloud->is_dense = false;
-  return cloud;
+  out.vertices = cloud;
+  return out;
+}
+
+}  // namespace
+
+CloudPtr readPlyVertices(const std::filesystem::path& path, double scale) {
+  return read(path, scale, false).vertices;
+}
+
+PlyContents readPly(const std::filesystem::path& path, double scale) {
+  return read(path, scale, true);
 }
 
 }  // namespace binpick

@@ -6,7 +6,9 @@
 /// element (faces, edges) read past. PCL 1.13's PLYReader maps a `double x` onto no field of
 /// pcl::PointXYZ, so Open3D's default export loaded as a cloud of NaNs; this reader converts.
 
+#include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include "cloud/types.hpp"
 
@@ -18,5 +20,15 @@ namespace binpick {
 /// std::runtime_error naming the file when it cannot be opened, its header is not PLY or has no x y
 /// z vertex properties, or its data end before the header's counts are read (a half-written file).
 CloudPtr readPlyVertices(const std::filesystem::path& path, double scale = 1.0);
+
+/// What readPly reads: the vertices (as readPlyVertices) and the faces.
+struct PlyContents {
+  CloudPtr vertices;
+  std::vector<std::vector<std::int64_t>> faces;  ///< vertex indices of each polygon, as written
+};
+
+/// readPlyVertices and the polygons of the `face` element (its `vertex_indices` or
+/// `vertex_index` list; none without one). Indices are not checked against the vertex count.
+PlyContents readPly(const std::filesystem::path& path, double scale = 1.0);
 
 }  // namespace binpick

@@ -253,6 +253,54 @@ TEST(CloudFormats, EveryPlyVariantLoadsTheSamePoints) {
   expectSamePoints(*loadCloud(tmp("metres.ply"), Units::Metres, CloudRole::Model), flat);
 }
 
+// A mesh in PLY with double coordinates (Open3D's default), big endian: loads as a mesh with
+// its faces; the bracket written so is the same mesh.
+TEST(CloudFormats, DoublePlyMeshLoads) {
+  const Mesh bracket = loadMesh(data("bracket.stl"));
+  for (const char* format : {"ascii", "binary_little_endian", "binary_big_endian"}) {
+    SCOPED_TRACE(format);
+    std::ostringstream h;
+    h << "ply\nformat " << format << " 1.0\nelement vertex " << bracket.vertices.size()
+      << "\nproperty double x\nproperty double y\nproperty double z\nproperty double nx\n"
+         "property double ny\nproperty double nz\nelement face "
+      << bracket.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+    std::string body;
+    const bool ascii = std::string(format) == "ascii";
+    const auto put = [&](const void* v, std::size_t n) {
+      std::string b(static_cast<const char*>(v), n);
+      if (std::string(format) == "binary_big_endian") std::reverse(b.begin(), b.end());
+      body += b;
+    };
+    for (const auto& v : bracket.vertices) {
+      for (int i = 0; i < 6; ++i) {
+        const double x = i < 3 ? static_cast<double>(v[i]) : 0.0;
+        if (ascii)
+          body += std::to_string(x) + (i == 5 ? "\n" : " ");
+        else
+          put(&x, 8);
+      }
+    }
+    for (const auto& t : bracket.triangles) {
+      if (ascii) {
+        body += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " +
+                std::to_string(t[2]) + "\n";
+        continue;
+      }
+      body += static_cast<char>(3);
+      for (int i = 0; i < 3; ++i) {
+        const std::int32_t k = t[i];
+        put(&k, 4);
+      }
+    }
+    const auto p = tmp(std::string("mesh_") + format + ".ply");
+    std::ofstream(p, std::ios::binary) << h.str() << body;
+    const Mesh m = loadMesh(p);
+    ASSERT_EQ(m.vertices.size(), bracket.vertices.size());
+    EXPECT_EQ(m.triangles, bracket.triangles);
+    EXPECT_NEAR(meshArea(m), meshArea(bracket), 1e-2 * meshArea(bracket));
+  }
+}
+
 // PCL's PCD reader for the three encodings, with and without normals, colour and intensity;
 // PCL's PLY writer (organized, its camera element giving the grid) read by ours.
 TEST(CloudFormats, EveryPcdEncodingLoadsTheSamePoints) {
