@@ -315,7 +315,7 @@ class Polish {
       if (!patch) return;
       const Verification own = verifyHypothesis(model, d.T_cam_obj, scene.view, config.verify);
       const auto net = [](const Verification& v) { return v.supported - v.violated; };
-      int best = net(own), second = -1 << 30;
+      int best = net(own), second = -(1 << 30);
       std::optional<std::pair<IcpResult, Verification>> winner;
       for (const auto& g : turns) {
         const Verification first =
