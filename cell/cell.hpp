@@ -124,13 +124,14 @@ struct CellSettings {
 
 /// Hooks into the cell's life, called on the supervisor thread (keep them short).
 struct CellHooks {
-  /// The cell is stuck (parts seen, none pickable): shake the bin. False when it cannot.
+  /// The cell is stuck (parts seen, none pickable) and no pick is under way: shake the bin.
+  /// False when it cannot.
   std::function<bool()> shake_bin;
-  /// A scan found no part in the bin (called for every such scan; the cell polls on): a
-  /// synthetic bin refills here.
+  /// A scan found no part in the bin and no pick is under way (called for every such scan; the
+  /// cell polls on): a synthetic bin refills here.
   std::function<void()> bin_empty;
-  /// The cell has just given up on the bin (bin_not_empty_but_nothing_pickable): an operator is
-  /// needed; a synthetic bin refills here.
+  /// A scan left the cell given up on the bin (bin_not_empty_but_nothing_pickable), no pick
+  /// under way (called for every such scan): an operator is needed; a synthetic bin refills here.
   std::function<void()> nothing_pickable;
   /// The robot reported Picked for a request (the part left the bin).
   std::function<void(const PickRequest&)> on_picked;

@@ -550,18 +550,18 @@ void Supervisor::bookScan(std::uint64_t seq, const FrameState& f, Clock::time_po
   if (f.job->rec.clusters == 0 && f.job->error.empty()) {
     shakes_ = 0;
     transition(Trigger::BinFoundEmpty, "no part in the bin (frame " + std::to_string(seq) + ")");
-    if (hooks_.bin_empty) hooks_.bin_empty();
+    // the bin is filled, shaken or stirred only while the robot is out of it
+    if (hooks_.bin_empty && picks_.empty()) hooks_.bin_empty();
     pollLater(now);
     return;
   }
   ++unproductive_;
   if (unproductive_ < settings_.cell.stuck_scans) return;
+  if (!picks_.empty()) return;  // a pick is still under way: shake or give up once it ends
   if (shakeBin()) return;
-  const bool entering = state_ != CellState::NothingPickable;
   transition(Trigger::Stuck,
              std::to_string(unproductive_) + " scans in a row show parts but give no pick");
-  if (entering && state_ == CellState::NothingPickable && hooks_.nothing_pickable)
-    hooks_.nothing_pickable();
+  if (state_ == CellState::NothingPickable && hooks_.nothing_pickable) hooks_.nothing_pickable();
   pollLater(now);
 }
 

@@ -12,7 +12,9 @@
 # soak.csv, and plots them into soak.png (gnuplot). It fails (exit 1, the reason last) when:
 #   - a pick ran twice: the controller's job took one sequence number twice;
 #   - a pick was lost: the cell's placed count differs from the picks the controller reported
-#     PLACED, or a grasp reached a part the synthetic bin no longer had;
+#     PLACED (less those a killed controller forgot before it could send PLACED: the cell counts
+#     them lost_in_controller_restart, and they are reported), or a grasp reached a part the
+#     synthetic bin no longer had;
 #   - the cell stopped picking: a minute with no pick;
 #   - memory grew: RSS more than 1 MB above its value at the baseline minute (10; a run shorter
 #     than 30 minutes takes minute 6, when each kind of fault has happened once), or
@@ -174,14 +176,18 @@ for m in $(seq 1 "$minutes"); do
   last_picks=$picks
 done
 
+# The end: the controller frozen first, so that no pick is placed once the cell has stopped
+# counting; then the cell stopped (SIGTERM: it must exit 0), then the controller killed.
+kill -STOP "$sim_pid" 2>/dev/null || true
+sleep 1
 final=$(status || echo '{}')
 kill -TERM "$cell_pid"
 rc=0
 wait "$cell_pid" || rc=$?
 cell_pid=""
 [ "$rc" -eq 0 ] || fail "binpick run exited $rc on SIGTERM"
-kill -CONT "$sim_pid" 2>/dev/null || true
-kill -TERM "$sim_pid"; wait "$sim_pid" 2>/dev/null || true
+kill -KILL "$sim_pid" 2>/dev/null || true
+wait "$sim_pid" 2>/dev/null || true
 sim_pid=""
 
 # the controller's own record, over all its lives
@@ -190,7 +196,16 @@ twice=$(sed -n 's/.*job took pick \([0-9]*\).*/\1/p' "$out/sim.log" | sort -n | 
 placed_ctrl=$(sed -n 's/.*event PLACED \([0-9]*\).*/\1/p' "$out/sim.log" | sort -un | wc -l)
 placed_cell=$(echo "$final" | field 'j["counters"]["picks"]')
 misses=$(echo "$final" | field 'j["synthetic_bin"]["misses"]')
-[ "$placed_cell" -eq "$placed_ctrl" ] || fail "picks lost: the cell counted $placed_cell placed, the controller placed $placed_ctrl"
+# A controller killed between its PLACED and sending it forgets the pick with its RAM: the cell
+# then counts it lost_in_controller_restart (its journal says unknown). Those are told apart; a
+# PLACED pick the cell counted failed for any other reason, or not at all, is lost.
+sed -n 's/.*event PLACED \([0-9]*\).*/\1/p' "$out/sim.log" | sort -u > "$out/placed.txt"
+sed -n 's/.*info pick \([0-9]*\) .* failed: lost_in_controller_restart.*/\1/p' "$out/cell.log" | sort -u > "$out/forgotten.txt"
+sed -n 's/.*info pick \([0-9]*\) .* failed: .*/\1/p' "$out/cell.log" | sort -u > "$out/failed.txt"
+forgotten=$(comm -12 "$out/placed.txt" "$out/forgotten.txt" | wc -l)
+miscounted=$(comm -12 "$out/placed.txt" "$out/failed.txt" | comm -23 - "$out/forgotten.txt" | wc -l)
+[ "$miscounted" -eq 0 ] || fail "picks lost: $miscounted the controller placed were counted failed"
+[ "$placed_cell" -eq $(( placed_ctrl - forgotten )) ] || fail "picks lost: the cell counted $placed_cell placed, the controller placed $placed_ctrl ($forgotten of them forgotten by a killed controller)"
 [ "$misses" -eq 0 ] || fail "$misses grasps reached a part the bin no longer had"
 
 # memory, threads and descriptors after the baseline minute: 10, or for a short run 6, when every
@@ -229,7 +244,7 @@ EOF
 fi
 
 faults=$(wc -l < "$out/faults.log")
-echo "soak.sh: $minutes minutes, $placed_cell picks placed ($placed_ctrl by the controller), $(echo "$final" | field 'j["counters"]["failures"]') failed, $faults faults injected, RSS ${rss0:-?} kB at minute $base and $rss_end kB at the end; $out/soak.csv, $out/soak.png"
+echo "soak.sh: $minutes minutes, $placed_cell picks placed ($placed_ctrl by the controller, $forgotten of them forgotten by a killed controller), $(echo "$final" | field 'j["counters"]["failures"]') failed, $faults faults injected, RSS ${rss0:-?} kB at minute $base and $rss_end kB at the end; $out/soak.csv, $out/soak.png"
 if [ ${#failures[@]} -gt 0 ]; then
   echo "soak.sh: FAILED: ${failures[*]}"
   exit 1
