@@ -232,6 +232,8 @@ set xlabel "minute"
 set ylabel "picks per minute"
 set y2label "threads, descriptors"
 set y2tics
+set y2range [0:*]
+set yrange [0:*]
 plot "$out/soak.csv" every ::1 using 1:3 with linespoints title "picks/min", \
      "" every ::1 using 1:6 axes x1y2 with lines title "threads", \
      "" every ::1 using 1:7 axes x1y2 with lines title "descriptors"
