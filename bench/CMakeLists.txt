@@ -29,4 +29,5 @@ binpick_warnings(binpick_bench_service)
 # Grasp planning for one frame: 12 parts x 8 grasps (stages/grasp.hpp).
 add_executable(binpick_bench_grasp bench_grasp.cpp)
 target_link_libraries(binpick_bench_grasp PRIVATE binpick_sim binpick_stages benchmark::benchmark)
+target_include_directories(binpick_bench_grasp PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
 binpick_warnings(binpick_bench_grasp)

@@ -10,25 +10,13 @@
 #include "sim/synth.hpp"
 #include "stages/grasp.hpp"
 #include "stages/model.hpp"
+#include "support/box_mesh.hpp"
 
 namespace {
 
 using namespace binpick;
 
-/// A closed box of size (x, y, z) centred on the origin, triangles counter-clockwise outside.
-Mesh box(float x, float y, float z) {
-  Mesh m;
-  for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back((i & 1 ? 0.5f : -0.5f) * x, (i & 2 ? 0.5f : -0.5f) * y,
-                            (i & 4 ? 0.5f : -0.5f) * z);
-  const int q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : q) {
-    m.triangles.emplace_back(f[0], f[1], f[2]);
-    m.triangles.emplace_back(f[0], f[2], f[3]);
-  }
-  return m;
-}
+using binpick::testing::box;
 
 const Mesh kPart = box(60, 40, 20);
 
