@@ -51,15 +51,29 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   // robot
   SyntheticCellCamera* syn = rig->synthetic;
   const PickFrames frames = rig->frames;
+  if (!options.log)
+    options.log =
+        std::make_shared<spdlog::logger>("cell", std::make_shared<spdlog::sinks::stderr_sink_mt>());
   // A pick of a part grasp is checked against the truth with its tool: a collision fails it.
-  auto take = [syn, frames, grasps = config.part.grasps, plan = config.grasp](const PickRequest& r) {
+  // A grasp that reaches no part is a wrong pick: it is told, with how far the nearest part was.
+  auto take = [syn, frames, grasps = config.part.grasps, plan = config.grasp,
+               log = options.log](const PickRequest& r) {
+    const auto missed = [&](int got) {
+      if (got != -1) return got >= 0;
+      const Eigen::Vector3d at = (frames.T_rob_cam.inverse() * r.T_rob_pick).translation();
+      log->warn(
+          "synthetic bin: pick {} (camera frame {}, detection #{}) reached no part: the nearest "
+          "part origin is {:.1f} mm from the grasp at ({:.1f}, {:.1f}, {:.1f}) mm (camera)",
+          r.id, r.frame_id, r.detection, syn->nearestPartMm(at), at.x(), at.y(), at.z());
+      return false;
+    };
     if (r.grasp < 0 || static_cast<std::size_t>(r.grasp) >= grasps.size())
-      return syn->takePart(detectionFromPick(frames, r.T_rob_pick)) >= 0;
+      return missed(syn->takePart(detectionFromPick(frames, r.T_rob_pick)));
     const GraspConfig& g = grasps[static_cast<std::size_t>(r.grasp)];
     for (const GripperConfig& tool : plan.grippers)
       if (tool.name == g.gripper)
-        return syn->takeWithTool(frames.T_rob_cam.inverse() * r.T_rob_pick, tool, g,
-                                 r.approach_mm) >= 0;
+        return missed(syn->takeWithTool(frames.T_rob_cam.inverse() * r.T_rob_pick, tool, g,
+                                        r.approach_mm));
     return false;
   };
   CellHooks hooks;
@@ -96,9 +110,6 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
     rig->model = std::make_shared<const Model>(loadModelCached(
         config.part.model, parseUnits(config.part.units), config.localize,
         modelCachePath(config.part, config.part.profile, config.part.model), &warnings));
-    if (!warnings.empty() && !options.log)
-      options.log = std::make_shared<spdlog::logger>(
-          "cell", std::make_shared<spdlog::sinks::stderr_sink_mt>());
     for (const auto& w : warnings) options.log->warn(w);
     if (!options.localizer) loc = pclLocalizer(rig->model, config.localize);
   }
@@ -143,12 +154,7 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   hooks.on_frame = user.on_frame;
 
   CellSettings s;
-  if (!config.localize.bin.model.taught()) {
-    if (!options.log)
-      options.log = std::make_shared<spdlog::logger>(
-          "cell", std::make_shared<spdlog::sinks::stderr_sink_mt>());
-    options.log->warn(untaughtBinWarning());
-  }
+  if (!config.localize.bin.model.taught()) options.log->warn(untaughtBinWarning());
   s.cell = config.cell;
   s.camera = config.camera;
   s.frames = rig->frames;

@@ -513,7 +513,10 @@ int main(int argc, char** argv) {
                              Suite{"suite/bin_960x600_20_third_scenes", false, 301, 2},
                              Suite{"suite/bin_1920x1200_20_third_scenes", false, 301, 1},
                              Suite{"suite/bin_960x600_20_fourth_scenes", false, 401, 2},
-                             Suite{"suite/bin_1920x1200_20_fourth_scenes", false, 401, 1}};
+                             Suite{"suite/bin_1920x1200_20_fourth_scenes", false, 401, 1},
+                             // the coarse image of the cell's synthetic profiles and the soak
+                             Suite{"suite/bin_480x300_20_scenes", false, 101, 4},
+                             Suite{"suite/bin_480x300_20_fourth_scenes", false, 401, 4}};
   // The tuned suite seen by the structured-light sensor model (sim/sensor_model.hpp): at its
   // defaults, its base (grazing by either incidence and the noise), and the base plus each
   // other effect alone.

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -268,6 +269,13 @@ std::size_t SyntheticCellCamera::refills() const {
 std::size_t SyntheticCellCamera::misses() const {
   std::lock_guard<std::mutex> lk(mu_);
   return misses_;
+}
+double SyntheticCellCamera::nearestPartMm(const Eigen::Vector3d& p_cam) const {
+  std::lock_guard<std::mutex> lk(mu_);
+  const Eigen::Vector3d p_world = T_cam_world_.inverse() * p_cam;
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& T : T_world_obj_) best = std::min(best, (T.translation() - p_world).norm());
+  return best;
 }
 std::vector<int> SyntheticCellCamera::takenCounts() const {
   std::lock_guard<std::mutex> lk(mu_);

@@ -109,6 +109,9 @@ class SyntheticCellCamera : public Camera {
   std::size_t refills() const;
   /// takePart calls that reached no part (a grasp at a part that is not, or no longer, there).
   std::size_t misses() const;
+  /// Distance from `p_cam` (camera frame, mm) to the nearest part origin in the bin; infinity
+  /// when it is empty. What a miss is told with.
+  double nearestPartMm(const Eigen::Vector3d& p_cam) const;
   std::vector<int> takenCounts() const;
   /// The camera pose above the bin floor (world frame of synth.hpp).
   Eigen::Isometry3d T_cam_world() const { return T_cam_world_; }

@@ -370,8 +370,10 @@ void Supervisor::pickAccepted(PickState& p) {
   transition(Trigger::RobotAnswering, "robot answering");
 }
 
-/// The grasp held: the scan was productive.
+/// The grasp held: the scan was productive. Once per pick, whatever the link repeats: the hooks
+/// take the part out of their bin.
 void Supervisor::pickHeld(PickState& p) {
+  if (p.rec.picked) return;
   p.rec.picked = true;
   if (FrameState* f = frameOf(p)) ++f->picked;
   unproductive_ = 0;

@@ -370,13 +370,29 @@ struct MotoPlusLink::Impl {
           item.st = St::Accepted;
           out.push_back({RobotEventKind::Accepted, id, ""});
         }
+        // Each event once per pick: after a reconnect the journal's answer ("picked",
+        // "failing") can come before the same event, queued on the controller while the
+        // connection was down (PROTOCOL.md section 6). A second Picked would take a second
+        // part out of the hooks' bin.
         if (m->type == MsgType::Picked) {
+          if (item.picked) {
+            ++st.repeated_events;
+            return;
+          }
           item.picked = true;
           out.push_back({RobotEventKind::Picked, id, ""});
         } else if (m->type == MsgType::Failed) {
+          if (item.failed) {
+            ++st.repeated_events;
+            return;
+          }
           item.failed = true;
           out.push_back({RobotEventKind::Failed, id, m->text});
         } else if (m->type == MsgType::Clear) {
+          if (item.cleared) {
+            ++st.repeated_events;
+            return;
+          }
           item.cleared = true;
           out.push_back({RobotEventKind::Clear, id, ""});
           for (auto& [oid, o] : items)  // the slot frees up: retry a busy pose now
@@ -618,6 +634,7 @@ std::string MotoPlusLink::describeState() const {
          " session=" + d.session_token + " queued=" + std::to_string(queued) +
          " sent=" + std::to_string(sent) + " accepted=" + std::to_string(accepted) +
          " connects=" + std::to_string(d.st.connects) + " resends=" + std::to_string(d.st.resends) +
+         (d.st.repeated_events ? " repeated=" + std::to_string(d.st.repeated_events) : "") +
          (d.last_error.empty() ? "" : " last_error=\"" + d.last_error + "\"");
 }
 

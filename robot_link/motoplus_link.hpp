@@ -33,6 +33,7 @@ class MotoPlusLink final : public RobotLink {
     std::uint64_t unknown_seq = 0;    ///< answers/events for no request of ours
     std::uint64_t heartbeats_sent = 0;
     std::uint64_t journal_answers = 0;  ///< picks whose fate came from the journal
+    std::uint64_t repeated_events = 0;  ///< a pick's PICKED, CLEAR or FAILED again: dropped
   };
 
   /// Starts the I/O thread, which connects at once. Uses config.host, config.port (0 =

@@ -54,12 +54,14 @@ rm -f "$stall"
 secret="$out/sim.secret"
 install -m 600 config/sim.secret "$secret"
 
+# 960x600: the resolution the bracket's suites hold at (no accepted pose off by 5 mm in 616
+# parts, bench/RESULTS.md); at 480x300 one pose in a few hundred is, and its grasp misses.
 cat > "$out/cell.yaml" <<EOF
 # written by scripts/soak.sh
 base: $root/config/cell_motoplus.yaml
 camera:
   timeout_ms: 3000
-  synthetic: {parts: 8, downscale: 4, seed: 11, refill: true, stall_file: $stall}
+  synthetic: {parts: 8, downscale: 2, seed: 11, refill: true, stall_file: $stall}
 robot:
   port: $sim_port
   motoplus: {heartbeat_ms: 200, heartbeat_timeout_ms: 1000, secret_file: $secret}

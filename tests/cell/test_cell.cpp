@@ -126,6 +126,79 @@ TEST(Cell, EmptiesTheBinPickingEveryPartExactlyOnce) {
   EXPECT_LT(st.metrics.frames, 9u);
 }
 
+/// A link that reports every grasp held twice, as a link might after a reconnect (the journal's
+/// answer, then the event the controller had queued): Accepted, Picked, Picked, Clear, Placed.
+class StutteringRobot : public RobotLink {
+ public:
+  StutteringRobot() : RobotLink(PoseLimits{}, -1) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~StutteringRobot() override { stop(); }
+  bool ready() const override { return true; }
+  std::string describeState() const override { return "stuttering"; }
+
+ protected:
+  std::string enqueue(const PickRequest& r, double) override {
+    std::lock_guard<std::mutex> lk(mu_);
+    queue_.push_back(r.id);
+    cv_.notify_all();
+    return "";
+  }
+  void halt() override {
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  void run() {
+    for (;;) {
+      std::uint64_t id;
+      {
+        std::unique_lock<std::mutex> lk(mu_);
+        cv_.wait(lk, [&] { return quit_ || !queue_.empty(); });
+        if (quit_) return;
+        id = queue_.front();
+        queue_.erase(queue_.begin());
+      }
+      using K = RobotEventKind;
+      std::vector<RobotEvent> ev = {
+          {K::Accepted, id, ""}, {K::Picked, id, ""}, {K::Picked, id, ""},
+          {K::Clear, id, ""},    {K::Placed, id, ""}};
+      emit(ev);
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<std::uint64_t> queue_;
+  bool quit_ = false;
+  std::thread thread_;
+};
+
+TEST(Cell, AGraspHeldTwiceTakesOnePart) {
+  const CellSettings s = settings();
+  SyntheticCellCamera camera(bracket(), smallBin(5));
+  StutteringRobot robot;
+  std::atomic<int> picked_hooks{0};
+  CellHooks hooks;
+  hooks.on_picked = [&](const PickRequest& r) {
+    ++picked_hooks;
+    camera.takePart(detectionFromPick(s.frames, r.T_rob_pick));
+  };
+  Cell cell(s, camera, robot, truthLocalizer({}), hooks);
+  cell.start();
+  ASSERT_TRUE(cell.waitFor(ended, kWait)) << toString(cell.status().state);
+  EXPECT_EQ(cell.status().state, CellState::BinEmpty) << cell.status().reason;
+  EXPECT_TRUE(stopAfterTheEnd(cell));
+  EXPECT_EQ(cell.status().metrics.picks, 5u);
+  EXPECT_EQ(picked_hooks.load(), 5);
+  EXPECT_EQ(camera.misses(), 0u);
+  for (int t : camera.takenCounts()) EXPECT_EQ(t, 1);
+}
+
 TEST(Cell, EveryStuckSpellGetsItsShakes) {
   // Each part lies unpickable until a shake frees it; one shake per spell is allowed. A budget
   // spent once for the whole run would pick one part and then stay stuck.

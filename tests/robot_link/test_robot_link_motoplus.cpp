@@ -2,6 +2,7 @@
 // torn lines, a silent peer, controller restarts, refusals on both sides, garbage.
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <future>
 #include <random>
 
@@ -556,6 +557,79 @@ TEST(MotoPlusLink, GarbageFromThePeerNeverCrashesOrConfusesTheClient) {
     EXPECT_GE(l.link.stats().unknown_seq, 1u);  // ACK 99
     EXPECT_TRUE(l.link.ready());
     done_checking();
+  }
+  close(lfd);
+}
+
+/// One connection of a scripted controller on `lfd`: the challenge, the answer to the PC's HELLO,
+/// then `on(line, send)` for every other line until it returns false or kWait passes.
+void scriptedConnection(int lfd,
+                        const std::function<bool(const std::string&,
+                                                 const std::function<void(const std::string&)>&)>& on) {
+  pollfd a{lfd, POLLIN, 0};
+  if (poll(&a, 1, static_cast<int>(std::chrono::milliseconds(kWait).count())) != 1) return;
+  const int c = accept(lfd, nullptr, nullptr);
+  if (c < 0) return;
+  const std::function<void(const std::string&)> send = [c](const std::string& s) {
+    ::send(c, s.data(), s.size(), MSG_NOSIGNAL);
+  };
+  send("HELLO 0 2 binpick-fs100\nCHALLENGE 0 00112233445566778899aabbccddeeff\n");
+  std::string in;
+  char buf[512];
+  const auto end = Clock::now() + kWait;
+  for (bool more = true; more && Clock::now() < end;) {
+    pollfd p{c, POLLIN, 0};
+    if (poll(&p, 1, 50) != 1) continue;
+    const ssize_t n = recv(c, buf, sizeof(buf), 0);
+    if (n <= 0) break;
+    in.append(buf, static_cast<std::size_t>(n));
+    for (std::size_t nl; more && (nl = in.find('\n')) != std::string::npos;) {
+      const std::string l = in.substr(0, nl);
+      in.erase(0, nl + 1);
+      if (l.rfind("HELLO ", 0) == 0)
+        send("HELLO " + l.substr(6, l.find(' ', 6) - 6) + " 2 binpick-fs100\n");
+      else
+        more = on(l, send);
+    }
+  }
+  close(c);
+}
+
+// After a reconnect the journal may answer "picked" before the controller sends the PICKED it
+// queued while the connection was down: the link reports the pick held once, not twice (the
+// hooks would take a second part out of their bin).
+TEST(MotoPlusLink, PickedFromTheJournalAndThenLiveIsReportedOnce) {
+  int port = 0;
+  const int lfd = listenTcp(port);
+  ASSERT_GE(lfd, 0);
+  std::thread peer([&] {
+    // the first connection accepts PICK 1 and drops
+    scriptedConnection(lfd, [](const std::string& l, const auto& send) {
+      if (l.rfind("PICK 1 ", 0) != 0) return true;
+      send("ACK 1 P501\n");
+      return false;
+    });
+    // the second answers the PC's question from the journal, then sends the queued events
+    scriptedConnection(lfd, [](const std::string& l, const auto& send) {
+      if (l.rfind("JOURNAL ", 0) != 0) return true;
+      const std::string q = l.substr(8, l.find(' ', 8) - 8);
+      send("JOURNAL " + q + " 1 picked\nPICKED 1\nCLEAR 1\nPLACED 1\n");
+      return false;
+    });
+  });
+  struct Join {
+    std::thread& t;
+    ~Join() { t.join(); }
+  } join{peer};
+  {
+    Linked l(fastConfig(port));
+    ASSERT_TRUE(waitUntil([&] { return l.link.ready(); }, kWait)) << l.link.describeState();
+    ASSERT_TRUE(l.link.submit(downPick(1)));
+    ASSERT_TRUE(l.rec.waitFor(K::Placed, 1, kWait)) << l.rec.dump();
+    EXPECT_EQ(l.rec.kinds(1), kCycle) << l.rec.dump();
+    EXPECT_EQ(l.link.stats().journal_answers, 1u);
+    EXPECT_EQ(l.link.stats().repeated_events, 1u);
+    EXPECT_EQ(l.link.stats().connects, 2u);
   }
   close(lfd);
 }
