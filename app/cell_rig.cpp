@@ -9,6 +9,7 @@
 #include "cloud/mesh.hpp"
 #include "app/model_cache.hpp"
 #include "app/model_io.hpp"
+#include "cell/genicam_camera.hpp"
 #include "robot_link/robot_link.hpp"
 
 namespace binpick {
@@ -37,6 +38,9 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
     } catch (const CameraError& e) {
       throw ConfigError(std::string("config key '") + e.what());
     }
+  } else if (kind == "genicam") {
+    rig->camera =
+        std::make_unique<GenicamCamera>(config.camera.genicam, config.camera.timeout_ms);
   } else if (kind == "zivid") {
 #if BINPICK_HAVE_ZIVID
     rig->camera = std::make_unique<ZividCamera>(config.camera.zivid);

@@ -31,3 +31,12 @@ add_executable(binpick_bench_grasp bench_grasp.cpp)
 target_link_libraries(binpick_bench_grasp PRIVATE binpick_sim binpick_stages benchmark::benchmark)
 target_include_directories(binpick_bench_grasp PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
 binpick_warnings(binpick_bench_grasp)
+
+# GenICam capture over loopback against Aravis' fake GigE Vision camera (cell/genicam_camera).
+add_executable(binpick_bench_genicam bench_genicam.cpp)
+target_link_libraries(binpick_bench_genicam PRIVATE binpick_cell ${BINPICK_ARAVIS_LIBRARIES}
+  benchmark::benchmark)
+target_include_directories(binpick_bench_genicam SYSTEM PRIVATE ${BINPICK_ARAVIS_INCLUDE_DIRS})
+target_include_directories(binpick_bench_genicam PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
+target_compile_definitions(binpick_bench_genicam PRIVATE BINPICK_TEST_DATA_DIR="${BINPICK_DATA_DIR}")
+binpick_warnings(binpick_bench_genicam)

@@ -99,6 +99,65 @@ void describe(V& v, ZividCameraConfig& c) {
   BINPICK_KEY(v, c, aperture, "", Range{1, 32}, "f-number of the single acquisition");
 }
 
+/// A GigE Vision 3D camera through Aravis (cell/genicam_camera.hpp, docs/cameras.md): depth
+/// (Coord3D_C16, Mono16 or Coord3D_C32f with a scale) or point maps (Coord3D_ABC32f).
+struct GenicamCameraConfig {
+  std::string device;
+  std::string pixel_format = "Coord3D_C16";
+  double depth_scale_mm = 0;
+  double depth_offset_mm = 0;
+  double fx_px = 0;
+  double fy_px = 0;
+  double cx_px = 0;
+  double cy_px = 0;
+  int width = 0;
+  int height = 0;
+  double exposure_us = 0;
+  std::string trigger = "software";
+  int packet_size = 0;
+  int socket_buffer_mb = 16;
+  int buffers = 4;
+};
+/// Ranges: GigE Vision images are at most 65535 pixels a side; a depth count is below 100 mm
+/// on any camera (a 16-bit count of 100 mm would span 6.5 km); GVSP packets fit a 64 KiB
+/// datagram; exposures beyond 10 s are a typo.
+template <class V>
+void describe(V& v, GenicamCameraConfig& c) {
+  // Any: Aravis matches the id against the devices it discovers.
+  BINPICK_KEY(v, c, device, "", Any{},
+              "Aravis device id (arv-tool-0.8 lists them: Vendor-Model-Serial, or the camera's "
+              "IP address); empty = the first one found");
+  BINPICK_KEY(v, c, pixel_format, "", OneOf{"Coord3D_C16", "Mono16", "Coord3D_C32f", "Coord3D_ABC32f"},
+              "what the camera streams: depth counts (C16, Mono16), depth in float (C32f), or "
+              "x y z per pixel (ABC32f)");
+  BINPICK_KEY(v, c, depth_scale_mm, "mm", Range{0, 100},
+              "mm per depth count (and the factor of the float formats); 0 = the camera's "
+              "Scan3dCoordinateScale (1 for the float formats when it has none)");
+  BINPICK_KEY(v, c, depth_offset_mm, "mm", Range{-100000, 100000},
+              "added to every depth (Scan3dCoordinateOffset, if the camera has one, when 0)");
+  BINPICK_KEY(v, c, fx_px, "px", Range{0, 1e6},
+              "focal length along u of the streamed image; 0 = the camera's Scan3dFocalLength "
+              "(depth formats only: a point map needs none)");
+  BINPICK_KEY(v, c, fy_px, "px", Range{0, 1e6}, "focal length along v; 0 = as fx_px");
+  BINPICK_KEY(v, c, cx_px, "px", Range{0, 65535},
+              "principal point u; 0 = the camera's Scan3dPrincipalPointU, else the image centre");
+  BINPICK_KEY(v, c, cy_px, "px", Range{0, 65535},
+              "principal point v; 0 = the camera's Scan3dPrincipalPointV, else the image centre");
+  BINPICK_KEY(v, c, width, "px", Range{0, 65535}, "image width to set; 0 = the camera's");
+  BINPICK_KEY(v, c, height, "px", Range{0, 65535}, "image height to set; 0 = the camera's");
+  BINPICK_KEY(v, c, exposure_us, "us", Range{0, 10000000},
+              "exposure time to set; 0 = the camera's");
+  BINPICK_KEY(v, c, trigger, "", OneOf{"software", "free_run"},
+              "software: one frame per capture, triggered by binpick; free_run: the newest "
+              "frame the camera streams");
+  BINPICK_KEY(v, c, packet_size, "B", Range{0, 65000},
+              "GVSP packet size; 0 = negotiated with the camera (the largest the path carries)");
+  BINPICK_KEY(v, c, socket_buffer_mb, "MiB", Range{0, 1024},
+              "receive buffer of the stream socket (a frame arrives in one burst); 0 = Aravis' "
+              "own sizing");
+  BINPICK_KEY(v, c, buffers, "", Range{2, 64}, "frame buffers queued on the stream");
+}
+
 struct CameraConfig {
   std::string kind = "synthetic";
   double timeout_ms = 5000;
@@ -108,11 +167,13 @@ struct CameraConfig {
   SyntheticCameraConfig synthetic;
   FileCameraConfig files;
   ZividCameraConfig zivid;
+  GenicamCameraConfig genicam;
 };
 template <class V>
 void describe(V& v, CameraConfig& c) {
-  BINPICK_KEY(v, c, kind, "", OneOf{"synthetic", "files", "zivid"},
-              "camera source: synthetic (simulated bin) | files (replay) | zivid");
+  BINPICK_KEY(v, c, kind, "", OneOf{"synthetic", "files", "zivid", "genicam"},
+              "camera source: synthetic (simulated bin) | files (replay) | zivid | genicam "
+              "(GigE Vision 3D camera)");
   BINPICK_KEY(v, c, timeout_ms, "ms", Range{1, 600000},
               "a capture taking longer than this counts as failed");
   BINPICK_KEY(v, c, retries, "", Range{0, 1000},
@@ -123,6 +184,7 @@ void describe(V& v, CameraConfig& c) {
   BINPICK_SECTION(v, c, synthetic, "simulated bin (kind: synthetic)");
   BINPICK_SECTION(v, c, files, "file replay (kind: files)");
   BINPICK_SECTION(v, c, zivid, "Zivid SDK camera (kind: zivid, needs a build with the SDK)");
+  BINPICK_SECTION(v, c, genicam, "GigE Vision 3D camera through Aravis (kind: genicam)");
 }
 inline void check(const CameraConfig& c) {
   checkNotAbove(c.backoff_min_ms, c.backoff_max_ms, "backoff_min_ms", "backoff_max_ms");

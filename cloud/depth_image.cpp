@@ -40,18 +40,38 @@ CloudPtr loadDepthImage(const std::filesystem::path& path, const Intrinsics& K,
                              " but the intrinsics (scene.grid "
                              "width, height) say " +
                              std::to_string(K.width) + "x" + std::to_string(K.height));
+  if (!depth.isContinuous()) depth = depth.clone();
+  return depthToCloud(depth.ptr<std::uint16_t>(0), K, depth_scale_mm);
+}
+
+namespace {
+
+template <class T>
+CloudPtr backProject(const T* depth, const Intrinsics& K, double scale_mm, double offset_mm) {
   auto cloud = std::make_shared<Cloud>(K.width, K.height, Point(NAN, NAN, NAN));
   cloud->is_dense = false;
-  for (int v = 0; v < depth.rows; ++v) {
-    const auto* row = depth.ptr<std::uint16_t>(v);
-    for (int u = 0; u < depth.cols; ++u) {
-      if (row[u] == 0) continue;
-      const double z = row[u] * depth_scale_mm;
+  for (int v = 0; v < K.height; ++v) {
+    const T* row = depth + static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width);
+    for (int u = 0; u < K.width; ++u) {
+      const double d = static_cast<double>(row[u]);
+      if (d == 0 || !std::isfinite(d)) continue;
+      const double z = d * scale_mm + offset_mm;
       cloud->at(u, v) = Point(static_cast<float>((u - K.cx) * z / K.fx),
                               static_cast<float>((v - K.cy) * z / K.fy), static_cast<float>(z));
     }
   }
   return cloud;
+}
+
+}  // namespace
+
+CloudPtr depthToCloud(const std::uint16_t* depth, const Intrinsics& K, double scale_mm,
+                      double offset_mm) {
+  return backProject(depth, K, scale_mm, offset_mm);
+}
+CloudPtr depthToCloud(const float* depth, const Intrinsics& K, double scale_mm,
+                      double offset_mm) {
+  return backProject(depth, K, scale_mm, offset_mm);
 }
 
 }  // namespace binpick

@@ -4,6 +4,7 @@
 /// cloud: pixel (u, v) with count d > 0 becomes z = d * depth_scale_mm, x = (u - cx) z / fx,
 /// y = (v - cy) z / fy; a count of 0 is no return (NaN).
 
+#include <cstdint>
 #include <filesystem>
 
 #include "cloud/types.hpp"
@@ -18,5 +19,14 @@ bool isDepthImageFile(const std::filesystem::path& path);
 /// image, or its size is not K.width x K.height.
 CloudPtr loadDepthImage(const std::filesystem::path& path, const Intrinsics& K,
                         double depth_scale_mm);
+
+/// The back-projection of a depth map of K.width x K.height values, row-major: value d becomes
+/// z = d * scale_mm + offset_mm (x, y as above); 0 and non-finite values are no return (NaN).
+/// Counts from a depth image or a GenICam Coord3D_C16 / Mono16 stream, floats from
+/// Coord3D_C32f.
+CloudPtr depthToCloud(const std::uint16_t* depth, const Intrinsics& K, double scale_mm,
+                      double offset_mm = 0);
+CloudPtr depthToCloud(const float* depth, const Intrinsics& K, double scale_mm,
+                      double offset_mm = 0);
 
 }  // namespace binpick

@@ -13,6 +13,8 @@ packages=(
   libbenchmark-dev libgtest-dev
   libyaml-cpp-dev libspdlog-dev libcli11-dev nlohmann-json3-dev
   libmicrohttpd-dev libcpp-httplib-dev libsystemd-dev libnanoflann-dev libssl-dev
+  # GigE Vision cameras (camera.kind: genicam) and the fake camera of its tests
+  libaravis-dev
   # the packaging phase (scripts/package_test.sh) and the status page's browser test
   dpkg-dev adduser curl chromium
   # scripts/soak.sh: the connection reset (ss, from iproute2) and the plot

@@ -7,9 +7,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # test_<name> from the given sources, linked to the given layers.
-#   binpick_test(NAME SOURCES a.cpp LINK binpick_app ... [PREFIX motoplus.] [TIMEOUT s] [LABELS l])
+#   binpick_test(NAME SOURCES a.cpp LINK binpick_app ... [PREFIX motoplus.] [TIMEOUT s] [LABELS l]
+#                [LOCK resource])   (LOCK: ctest runs no two tests holding it at once)
 function(binpick_test name)
-  cmake_parse_arguments(T "" "PREFIX;TIMEOUT;LABELS" "SOURCES;LINK" ${ARGN})
+  cmake_parse_arguments(T "" "PREFIX;TIMEOUT;LABELS;LOCK" "SOURCES;LINK" ${ARGN})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
@@ -22,8 +23,14 @@ function(binpick_test name)
     BINPICK_MP_JOBS_DIR="${PROJECT_SOURCE_DIR}/motoplus/jobs"
     BINPICK_MP_SRC_DIR="${PROJECT_SOURCE_DIR}/motoplus/src")
   binpick_warnings(${name})
-  gtest_discover_tests(${name} TEST_PREFIX "${T_PREFIX}" DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+  set(props TIMEOUT ${T_TIMEOUT})
+  if(T_LABELS)
+    list(APPEND props LABELS ${T_LABELS})
+  endif()
+  if(T_LOCK)
+    list(APPEND props RESOURCE_LOCK ${T_LOCK})
+  endif()
+  gtest_discover_tests(${name} TEST_PREFIX "${T_PREFIX}" DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
 endfunction()
 
 # Localization, synthesis, config, calibration, the CLI.
@@ -79,11 +86,16 @@ binpick_test(test_cell SOURCES cell/test_cell.cpp LINK binpick_app binpick_servi
   binpick_controller_sim_core PkgConfig::HTTPLIB TIMEOUT 120)
 binpick_test(test_cell_run SOURCES cell/test_cell_run.cpp LINK binpick_app binpick_controller_sim_core PkgConfig::HTTPLIB
   TIMEOUT 120)
+# The GenICam camera against Aravis' fake GigE Vision camera: one at a time on a machine (its
+# control port, 3956 on 127.0.0.1).
+binpick_test(test_genicam SOURCES cell/test_genicam.cpp LINK binpick_app ${BINPICK_ARAVIS_LIBRARIES}
+  TIMEOUT 240 LOCK gige_port_3956)
+target_include_directories(test_genicam SYSTEM PRIVATE ${BINPICK_ARAVIS_INCLUDE_DIRS})
 binpick_test(test_status_server SOURCES service/test_status_server.cpp
   LINK binpick_service PkgConfig::HTTPLIB)
 binpick_test(test_status_page SOURCES service/test_status_page.cpp LINK binpick_app PkgConfig::HTTPLIB
   TIMEOUT 240 LABELS browser)
-foreach(t test_cell test_cell_run test_status_page)
+foreach(t test_cell test_cell_run test_status_page test_genicam)
   binpick_use_pch(${t})
 endforeach()
 foreach(t ${BINPICK_MP_TESTS} ${BINPICK_RL_TESTS})
