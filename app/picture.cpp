@@ -104,8 +104,18 @@ void drawGrasps(cv::Mat& img, LabelLayout& labels, const Projector& project, con
                 const LocalizeResult& result, const PictureOptions& o) {
   const cv::Scalar yellow(0, 255, 255), red(80, 80, 255);
   const GraspPlan& plan = *o.plan;
-  if (plan.chosen() >= 0) {
-    const GraspCandidate& c = plan.candidates.front();
+  // the highlighted detection's grasp (the pick sent), else the plan's choice
+  const GraspCandidate* pick = plan.chosen() >= 0 ? &plan.candidates.front() : nullptr;
+  if (o.highlight >= 0) {
+    pick = nullptr;
+    for (const GraspCandidate& c : plan.candidates)
+      if (c.feasible() && c.detection == o.highlight) {
+        pick = &c;
+        break;
+      }
+  }
+  if (pick) {
+    const GraspCandidate& c = *pick;
     const GraspConfig& g = (*o.grasps)[static_cast<std::size_t>(c.grasp)];
     const GripperConfig* tool = nullptr;
     for (const GripperConfig& t : o.grippers->grippers)

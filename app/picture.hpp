@@ -22,7 +22,8 @@ struct PictureOptions {
   std::string title;          ///< drawn in the top-left corner
   int highlight = -1;         ///< index into result.detections drawn as the chosen pick; -1: none
   /// With a grasp plan of result.detections (not owned; null: none): the chosen grasp's cup
-  /// footprint or jaws in yellow, and each detection without a grasp marked with the reason.
+  /// footprint or jaws in yellow (the highlighted detection's best grasp, when one is
+  /// highlighted), and each detection without a grasp marked with the reason.
   const GraspPlan* plan = nullptr;
   const std::vector<GraspConfig>* grasps = nullptr;  ///< the plan's grasps
   const GraspPlanConfig* grippers = nullptr;         ///< the plan's grippers

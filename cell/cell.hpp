@@ -82,6 +82,9 @@ struct FrameRecord {
   /// With grasps: the detections without a feasible grasp, each "rank N: reason" (N from 1, the
   /// reason of its least turned first grasp).
   std::vector<std::string> grasp_refusals;
+  /// With grasps: the frame's plan, its candidates' `detection` indexing the frame's detections
+  /// (for the status picture). Only the newest frame's record keeps it, not the history.
+  std::shared_ptr<const GraspPlan> grasp_plan;
 };
 
 enum class PickOutcome { Pending, Placed, Failed, Rejected };

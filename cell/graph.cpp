@@ -218,6 +218,9 @@ struct CellGraph::Nodes {
         ranks.push_back(static_cast<int>(i));
       }
     const GraspPlan plan = localizer.plan_grasps(frame, pickable, world);
+    auto shown = std::make_shared<GraspPlan>(plan);  // by the frame's own detection indices
+    for (GraspCandidate& g : shown->candidates) g.detection = ranks[static_cast<std::size_t>(g.detection)];
+    rec.grasp_plan = std::move(shown);
     std::vector<Candidate> candidates;
     std::vector<bool> taken(pickable.size(), false), noted(pickable.size(), false);
     for (const GraspCandidate& g : plan.candidates) {

@@ -304,6 +304,7 @@ void Supervisor::bookFrame(const Job& j) {
   last_frame_ = rec;
   last_detections_ = j.result.detections;
   frame_history_.push_back(rec);
+  frame_history_.back().grasp_plan.reset();  // one plan is enough: the newest (last_frame_)
   if (frame_history_.size() > 1000) frame_history_.pop_front();
 }
 

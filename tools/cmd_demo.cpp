@@ -5,6 +5,9 @@
 #include "app/model_io.hpp"
 #include "app/picture.hpp"
 #include "sim/synth.hpp"
+#include "cloud/mesh.hpp"
+#include "stages/grasp.hpp"
+#include "stages/part_profile.hpp"
 
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
@@ -49,7 +52,23 @@ struct CellDemoArgs {
   double max_seconds = 170;
   std::string png_dir;
   bool skip_cell = false, skip_scenes = false;
+  bool grasps = true;
 };
+
+/// The demo's vacuum tool, sized from the part (a slim tool of the kind bin picking uses): a
+/// cup a quarter of the part's diameter across on an extension of three quarters of it, a body
+/// as wide as two thirds of the part above that.
+GripperConfig demoCup(double part_diameter_mm) {
+  GripperConfig g;
+  g.name = "cup";
+  g.cup_diameter_mm = part_diameter_mm / 4;
+  g.cup_height_mm = part_diameter_mm * 3 / 4;
+  g.body = {ToolSolid{}};
+  g.body[0].radius_mm = part_diameter_mm / 3;
+  g.body[0].z_min_mm = -4 * part_diameter_mm;
+  g.body[0].z_max_mm = -g.cup_height_mm;
+  return g;
+}
 
 /// The whole simulated cell: a synthetic bin, the simulated robot, the flow graph, until the
 /// bin is empty (or nothing more can be picked).
@@ -62,14 +81,25 @@ int runCellDemo(const CellDemoArgs& a) {
   cfg.robot.sim.fail_rate = a.fail_rate;
   cfg.service.log_cycles = false;
   cfg.part.cache_enabled = false;  // the installed profiles' folder is shared: no cache there
+  std::string tool = "the pick is the part's frame (no grasp planning)";
+  if (a.grasps) {  // cup grasps on the part's flat faces, checked against the bin and the scene
+    const Mesh mesh = loadMesh(cfg.part.model, toMillimetres(parseUnits(cfg.part.units)));
+    const GripperConfig cup = demoCup(measurePart(mesh).diameter_mm);
+    cfg.grasp.grippers = {cup};
+    cfg.part.grasps = cupGrasps(mesh, cup, 8);
+    char line[160];
+    std::snprintf(line, sizeof line, "a %.0f mm cup on a %.0f mm extension, %zu cup grasps",
+                  cup.cup_diameter_mm, cup.cup_height_mm, cfg.part.grasps.size());
+    tool = line;
+  }
   validate(cfg);
   if (!a.png_dir.empty()) std::filesystem::create_directories(a.png_dir);
 
   std::printf("\n== simulated cell: %d L-brackets in a synthetic bin (%dx%d), simulated robot "
-              "(%.0f+%.0f+%.0f+%.0f ms, %.0f %% missed grasps), %d picks per scan ==\n",
+              "(%.0f+%.0f+%.0f+%.0f ms, %.0f %% missed grasps), %d picks per scan; %s ==\n",
               a.parts, 1920 / a.downscale, 1200 / a.downscale, cfg.robot.sim.pick_ms,
               cfg.robot.sim.clear_ms, cfg.robot.sim.place_ms, cfg.robot.sim.return_ms,
-              100 * a.fail_rate, a.picks_per_scan);
+              100 * a.fail_rate, a.picks_per_scan, tool.c_str());
   std::fflush(stdout);
 
   // The truth of each frame, to name the part a pick took and its pose error.
@@ -168,6 +198,10 @@ int runCellDemo(const CellDemoArgs& a) {
               static_cast<unsigned long long>(st.metrics.failures),
               static_cast<unsigned long long>(st.metrics.rejections), frames.size(),
               static_cast<unsigned long long>(st.metrics.shakes), wall);
+  if (a.grasps)
+    std::printf("  grasps: %zu collided in the truth (the tool hit a part, the floor or a wall), "
+                "%zu reached no part\n",
+                rig->synthetic->collisions(), rig->synthetic->misses());
   std::printf("  mean cycle time %.2f s (between pick starts), robot-bound cycle time %.2f s "
               "(robot motion alone)\n",
               cycles ? cycle_sum / cycles / 1e3 : 0.0, rig->sim->cycleMs() / 1e3);
@@ -209,6 +243,8 @@ Action addDemo(CLI::App& app) {
   cmd->add_option("--max-seconds", c->max_seconds, "stop the cell after this long");
   cmd->add_option("--png-dir", c->png_dir, "write one picture per cell frame here");
   cmd->add_flag("--skip-cell", c->skip_cell, "only the embedded scenes");
+  cmd->add_flag("!--no-grasps", c->grasps,
+                "the simulated cell picks at the part's frame, without grasp planning");
   cmd->add_flag("--skip-scenes", c->skip_scenes, "only the simulated cell");
   return [out, c] {
     if (c->skip_scenes) return runCellDemo(*c);

@@ -42,19 +42,24 @@ struct LastFrame {
   CloudConstPtr cloud;
   std::optional<Intrinsics> intrinsics;
   LocalizeResult result;
+  std::shared_ptr<const GraspPlan> plan;  ///< with grasps: the frame's
   std::uint64_t seq = 0;
   std::string png;  ///< rendered for png_key
   std::string png_key;
+  std::vector<GraspConfig> grasps;  ///< part.grasps
+  GraspPlanConfig grippers;         ///< the grasp section
 
   void keep(const Frame& f, const LocalizeResult& r, const FrameRecord& rec) {
     std::lock_guard<std::mutex> lk(mu);
     cloud = f.cloud;
     intrinsics = f.intrinsics;
     result = r;
+    plan = rec.grasp_plan;
     seq = rec.seq;
   }
 
-  /// PNG bytes, the chosen pick highlighted when it came from this frame; "" before a frame.
+  /// PNG bytes, the chosen pick highlighted when it came from this frame (with grasps, its
+  /// grasp drawn, and the detections refused marked with the reason); "" before a frame.
   std::string picture(const Model& model, const std::optional<PickRecord>& pick) {
     std::unique_lock<std::mutex> lk(mu);
     if (!cloud) return "";
@@ -64,12 +69,18 @@ struct LastFrame {
     const CloudConstPtr c = cloud;
     const auto k = intrinsics;
     const LocalizeResult r = result;
+    const std::shared_ptr<const GraspPlan> p = plan;
     const std::uint64_t s = seq;
     lk.unlock();
     PictureOptions po;
     po.max_width = 640;
     po.highlight = chosen;
     po.title = "frame " + std::to_string(s);
+    if (p && !grasps.empty()) {  // grasps and grippers are set once, before the cell starts
+      po.plan = p.get();
+      po.grasps = &grasps;
+      po.grippers = &grippers;
+    }
     const auto bytes = encodeDetectionPicture(*c, k, model, r, po);
     lk.lock();
     png.assign(bytes.begin(), bytes.end());
@@ -133,6 +144,8 @@ int runService(const RunArgs& a) {
   RigOptions opt;
   opt.log = log;
   auto last = std::make_shared<LastFrame>();
+  last->grasps = cfg.part.grasps;
+  last->grippers = cfg.grasp;
   opt.hooks.on_frame = [last](const Frame& f, const LocalizeResult& r, const FrameRecord& rec) {
     last->keep(f, r, rec);
   };

@@ -26,6 +26,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <regex>
 
 namespace {
@@ -307,6 +308,17 @@ TEST(CellRig, GraspsChosenByThePlannerNeverCollideInTheTruth) {
   RigOptions opt;
   opt.log = quietLog();
   opt.localizer = truthLocalizer({});
+  // each frame's plan, as the status picture gets it (by the frame's detection indices)
+  std::mutex mu;
+  std::map<std::uint64_t, std::shared_ptr<const GraspPlan>> plans;
+  std::size_t bad_index = 0;
+  opt.hooks.on_frame = [&](const Frame&, const LocalizeResult& r, const FrameRecord& rec) {
+    std::lock_guard<std::mutex> lk(mu);
+    plans[rec.seq] = rec.grasp_plan;
+    if (rec.grasp_plan)
+      for (const auto& c : rec.grasp_plan->candidates)
+        bad_index += c.detection < 0 || static_cast<std::size_t>(c.detection) >= r.detections.size();
+  };
   auto rig = buildCell(cfg, opt);
   ASSERT_TRUE(static_cast<bool>(rig->cell));
   // the truth localizer knows no model: the planner's own-point test needs the real one
@@ -322,6 +334,19 @@ TEST(CellRig, GraspsChosenByThePlannerNeverCollideInTheTruth) {
   EXPECT_EQ(rig->synthetic->misses(), 0u);
   EXPECT_GE(st.metrics.picks, 3u);
   for (int n : rig->synthetic->takenCounts()) EXPECT_LE(n, 1);
+  // every pick sent is a feasible candidate of its frame's plan, for its detection, at that
+  // candidate's TCP: what the status picture draws is what the robot got
+  EXPECT_EQ(bad_index, 0u);
+  std::lock_guard<std::mutex> lk(mu);
+  for (const PickRecord& p : rig->cell->picks()) {
+    const auto plan = plans[p.frame_seq];
+    ASSERT_TRUE(plan) << "frame " << p.frame_seq;
+    bool found = false;
+    for (const auto& c : plan->candidates)
+      found = found || (c.feasible() && c.detection == p.rank &&
+                        (c.T_rob_tcp.matrix() - p.T_rob_pick.matrix()).norm() < 1e-9);
+    EXPECT_TRUE(found) << "pick " << p.request << " (frame " << p.frame_seq << " #" << p.rank << ")";
+  }
   RecordProperty("picks", std::to_string(st.metrics.picks));
   RecordProperty("left", std::to_string(rig->synthetic->partsLeft()));
 }

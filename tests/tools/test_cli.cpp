@@ -220,6 +220,9 @@ TEST(Demo, RunsOnTheEmbeddedScenes) {
   EXPECT_NE(out.find("synthetic bin"), std::string::npos) << out;
   EXPECT_NE(out.find("PCL milk scene"), std::string::npos) << out;
   EXPECT_NE(out.find("against the truth"), std::string::npos) << out;
+  // the simulated cell plans cup grasps, and none of them collides in the truth
+  EXPECT_NE(out.find("cup grasps =="), std::string::npos) << out;
+  EXPECT_NE(out.find("grasps: 0 collided in the truth"), std::string::npos) << out;
   for (const char* f : {"bin_bracket.png", "milk.png", "bin_bracket.json", "milk.json"})
     EXPECT_GT(fs::file_size(dir / f), 1000u) << f;
   std::ifstream in(dir / "milk.json");
