@@ -55,7 +55,10 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
     p.reason = "scene has no finite points";
     return p;
   }
-  const CloudConstPtr sampled = timings.run("subsample", [&] { return subsampleGrid(scene, config.subsample); });
+  // Mixed pixels go first: from the search, and from the view that verifies against the scene.
+  const CloudConstPtr clean =
+      timings.run("mixed_pixels", [&] { return removeMixedPixels(scene, config.mixed_pixels); });
+  const CloudConstPtr sampled = timings.run("subsample", [&] { return subsampleGrid(clean, config.subsample); });
   // A camera's grid stays a grid through the crop (NaN outside) unless the voxel filter follows:
   // the outlier filter then searches pixel windows, not a k-d tree over every point.
   const bool keep_grid = sampled->isOrganized() && !(config.voxel.leaf_mm > 0);
@@ -96,7 +99,7 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
   } else if (p.clusters.empty()) {
     p.reason = "no cluster of at least " + std::to_string(config.clusters.min_points) + " points";
   } else {
-    p.view = timings.run("scene_view", [&] { return makeSceneView(scene, filtered, intrinsics, planes.planes); });
+    p.view = timings.run("scene_view", [&] { return makeSceneView(clean, filtered, intrinsics, planes.planes); });
   }
   p.timings = timings.take();
   return p;

@@ -71,6 +71,7 @@ void describe(V& v, MatcherConfig& c) {
 /// camera): lengths from 0.01 mm to a few hundred, fractions 0 to 1, angles 0 to 180 deg (90 for
 /// an incidence), counts from what a 2-megapixel frame holds.
 struct LocalizeConfig {
+  MixedPixelConfig mixed_pixels;
   SubsampleConfig subsample;
   CropBoxConfig crop_box;
   VoxelConfig voxel;
@@ -93,6 +94,8 @@ struct LocalizeConfig {
 };
 template <class V>
 void describe(V& v, LocalizeConfig& c) {
+  BINPICK_SECTION(v, c, mixed_pixels,
+                  "before everything: mixed pixels along depth edges (structured light)");
   BINPICK_SECTION(v, c, subsample, "before step 3: one pixel per block of a fine organized grid");
   BINPICK_SECTION(v, c, crop_box, "step 3: region of interest in the camera frame");
   BINPICK_SECTION(v, c, voxel, "optional downsampling after the crop");

@@ -13,6 +13,33 @@
 
 namespace binpick {
 
+/// Before everything (not in the thesis): mixed ("flying") pixels. Where a ray grazes a depth
+/// edge, a structured-light or time-of-flight camera returns a depth between the two surfaces
+/// (docs/sensor.md), a veil of points in free space along the outline that pulls fits and
+/// verification towards it. A pixel is one when, along its row or its column, both neighbours
+/// lie steeper than `max_incidence_deg` off the pixel's ray (in front, behind, or one of each:
+/// both sides of an edge can be mixed): no surface the camera can see is that steep (a real
+/// surface at that slope returns no light), so the pixel sits on no surface it could see. A
+/// surface pixel at an edge has a neighbour on its own surface and stays. The test needs only the points (the lateral spacing
+/// is measured, not derived from intrinsics) and is set by the camera, not the part.
+struct MixedPixelConfig {
+  bool enabled = true;
+  double max_incidence_deg = 85.0;
+};
+template <class V>
+void describe(V& v, MixedPixelConfig& c) {
+  BINPICK_KEY(v, c, enabled, "", Any{},
+              "drop mixed pixels of an organized cloud before anything else (unorganized "
+              "clouds are kept as they are)");
+  BINPICK_KEY(v, c, max_incidence_deg, "deg", Range{45, 89.9},
+              "the steepest incidence at which the camera still sees a surface (its grazing "
+              "limit); a pixel whose neighbours on both sides are steeper is mixed");
+}
+/// `organized` without its mixed pixels (NaN there; the same grid), or `organized` itself
+/// when disabled, unorganized or none is found. `removed` gets their count.
+CloudConstPtr removeMixedPixels(const CloudConstPtr& organized, const MixedPixelConfig& config,
+                                std::size_t* removed = nullptr);
+
 /// Before step 3 (not in the thesis): keep every f-th pixel of every f-th row of an organized
 /// cloud, as a camera's subsampling mode does, so that a full-resolution frame is searched at the
 /// point spacing the parts need. Each kept point is one the camera measured: an average of the

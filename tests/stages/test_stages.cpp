@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <random>
@@ -87,6 +89,56 @@ TEST(Subsample, MissingPixelsStayMissingCoarseOrUnorganizedCloudsAreKept) {
   config.target_spacing_mm = 0.7;
   EXPECT_EQ(subsampleGrid(flat, config), flat);
   EXPECT_EQ(subsampleGrid(std::make_shared<Cloud>(), config)->size(), 0u);
+}
+
+/// A pinhole grid (f = 500 px) looking at z(u, v) mm; NaN where z is.
+CloudPtr depthGrid(int w, int h, const std::function<double(int, int)>& z) {
+  auto c = std::make_shared<Cloud>(w, h, Point(NAN, NAN, NAN));
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const double d = z(u, v);
+      if (!std::isfinite(d)) continue;
+      c->at(u, v) = Point(static_cast<float>((u - w / 2.0) * d / 500), static_cast<float>((v - h / 2.0) * d / 500),
+                          static_cast<float>(d));
+    }
+  return c;
+}
+
+TEST(MixedPixels, PixelsBetweenTheSidesOfAnEdgeGoSurfacesStay) {
+  // a step from 900 mm (u < 20) to 1000 mm (u > 21); pixels 20 and 21 both mixed, crossed
+  // (20 nearer the far side than 21 is), and a lone spike at (30, 5)
+  const CloudPtr step = depthGrid(40, 10, [](int u, int v) {
+    if (u == 30 && v == 5) return 960.0;
+    return u < 20 ? 900.0 : u == 20 ? 970.0 : u == 21 ? 930.0 : 1000.0;
+  });
+  std::size_t removed = 0;
+  const CloudConstPtr out = removeMixedPixels(step, MixedPixelConfig{}, &removed);
+  EXPECT_EQ(removed, 2u * 10 + 1);
+  for (int v = 0; v < 10; ++v) {
+    EXPECT_FALSE(std::isfinite(out->at(20, v).z));
+    EXPECT_FALSE(std::isfinite(out->at(21, v).z));
+    EXPECT_TRUE(std::isfinite(out->at(19, v).z));  // the edge of the near surface
+    EXPECT_TRUE(std::isfinite(out->at(22, v).z));  // and of the far one
+  }
+  EXPECT_FALSE(std::isfinite(out->at(30, 5).z));
+  EXPECT_TRUE(std::isfinite(step->at(20, 0).z));  // the input is not touched
+  // a plane tilted 80 degrees off the rays (steep, but a surface the camera sees) and a plain
+  // edge without mixed pixels keep every point
+  const double t = std::tan(80 * M_PI / 180) * 2;  // mm per pixel at 1 m: 2 mm lateral spacing
+  const CloudPtr tilted = depthGrid(40, 10, [&](int u, int) { return 1000 + t * (u - 20) * 0.9; });
+  EXPECT_EQ(removeMixedPixels(tilted, MixedPixelConfig{}, &removed), tilted);
+  EXPECT_EQ(removed, 0u);
+  const CloudPtr edge = depthGrid(40, 10, [](int u, int) { return u < 20 ? 900.0 : 1000.0; });
+  EXPECT_EQ(removeMixedPixels(edge, MixedPixelConfig{}, &removed), edge);
+  EXPECT_EQ(removed, 0u);
+  // off, or an unorganized cloud: the input itself
+  MixedPixelConfig off;
+  off.enabled = false;
+  EXPECT_EQ(removeMixedPixels(step, off), step);
+  auto flat = std::make_shared<Cloud>(*step);
+  flat->width = static_cast<std::uint32_t>(flat->size());
+  flat->height = 1;
+  EXPECT_EQ(removeMixedPixels(flat, MixedPixelConfig{}), flat);
 }
 
 TEST(CropBox, KeepsInsideDropsOutsideAndNaN) {
