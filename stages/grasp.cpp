@@ -4,6 +4,8 @@
 
 #include "stages/grasp.hpp"
 
+#include <array>
+
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -313,14 +315,19 @@ std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp
   return "";
 }
 
-std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
-                                   std::size_t max_grasps) {
-  struct Face {
-    Eigen::Vector3d n;
-    double d = 0, area = 0;
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    std::vector<std::array<Eigen::Vector3d, 3>> tris;
-  };
+namespace {
+
+/// A flat face of a mesh: its coplanar triangles (normals within 0.5 deg, offsets within
+/// 0.05 mm), n . x = d, its area and centroid.
+struct Face {
+  Eigen::Vector3d n;
+  double d = 0, area = 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  std::vector<std::array<Eigen::Vector3d, 3>> tris;
+};
+
+/// The mesh's flat faces, the largest first.
+std::vector<Face> flatFaces(const Mesh& mesh) {
   std::vector<Face> faces;
   const double cos_tol = std::cos(0.5 * kPi / 180.0);
   for (const Eigen::Vector3i& t : mesh.triangles) {
@@ -346,23 +353,37 @@ std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
     f->area += area;
     f->tris.push_back({a, b, c});
   }
-  const double r = cup.cup_diameter_mm / 2;
-  std::sort(faces.begin(), faces.end(),
-            [](const Face& a, const Face& b) { return a.area > b.area; });
-  // the part's own surface, for the cup's column
+  std::sort(faces.begin(), faces.end(), [](const Face& a, const Face& b) { return a.area > b.area; });
+  return faces;
+}
+
+/// Whether p (on the face's plane) lies on one of its triangles.
+bool onFace(const Face& f, const Eigen::Vector3d& p) {
+  for (const auto& t : f.tris) {
+    const Eigen::Vector3d v0 = t[1] - t[0], v1 = t[2] - t[0], v2 = p - t[0];
+    const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0),
+                 d21 = v2.dot(v1), den = d00 * d11 - d01 * d01;
+    const double v = (d11 * d20 - d01 * d21) / den, w = (d00 * d21 - d01 * d20) / den;
+    if (v >= -1e-9 && w >= -1e-9 && v + w <= 1 + 1e-9) return true;
+  }
+  return false;
+}
+
+/// A sample of the part's own surface (what a cup's column and the fingers must stay out of).
+std::vector<Eigen::Vector3d> ownSurface(const Mesh& mesh) {
   std::vector<Eigen::Vector3d> surface;
   for (const Point& p : sampleSurface(mesh, 20000, 3).points->points)
     surface.emplace_back(p.x, p.y, p.z);
-  const auto onFace = [](const Face& f, const Eigen::Vector3d& p) {
-    for (const auto& t : f.tris) {
-      const Eigen::Vector3d v0 = t[1] - t[0], v1 = t[2] - t[0], v2 = p - t[0];
-      const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0),
-                   d21 = v2.dot(v1), den = d00 * d11 - d01 * d01;
-      const double v = (d11 * d20 - d01 * d21) / den, w = (d00 * d21 - d01 * d20) / den;
-      if (v >= -1e-9 && w >= -1e-9 && v + w <= 1 + 1e-9) return true;
-    }
-    return false;
-  };
+  return surface;
+}
+
+}  // namespace
+
+std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
+                                   std::size_t max_grasps) {
+  const std::vector<Face> faces = flatFaces(mesh);
+  const double r = cup.cup_diameter_mm / 2;
+  const std::vector<Eigen::Vector3d> surface = ownSurface(mesh);
   std::vector<GraspConfig> out;
   const double largest = faces.empty() ? 1.0 : faces.front().area;
   for (const Face& f : faces) {
@@ -405,6 +426,79 @@ std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
       out.push_back(g);
       break;
     }
+  }
+  return out;
+}
+
+std::vector<GraspConfig> jawGrasps(const Mesh& mesh, const GripperConfig& jaw,
+                                   std::size_t max_grasps) {
+  const std::vector<Face> faces = flatFaces(mesh);
+  const std::vector<Eigen::Vector3d> surface = ownSurface(mesh);
+  const double cos_tol = std::cos(2.0 * kPi / 180.0);
+  const double hy = jaw.finger_width_mm / 2, t = jaw.finger_thickness_mm, L = jaw.finger_length_mm;
+  struct Found {
+    GraspConfig g;
+    double area;
+  };
+  std::vector<Found> found;
+  for (std::size_t i = 0; i < faces.size(); ++i)
+    for (std::size_t j = i + 1; j < faces.size(); ++j) {
+      const Face &A = faces[i], &B = faces[j];
+      if (A.n.dot(B.n) > -cos_tol) continue;  // not opposite
+      const double w = A.d + B.d;             // A: n.x = dA, B: n.x = -dB
+      if (w <= 0 || w < jaw.opening_min_mm || w > jaw.opening_max_mm) continue;
+      const Eigen::Vector3d n = A.n;
+      // the contact centre on the mid-plane: A's centroid first, then its triangles' centroids
+      std::vector<Eigen::Vector3d> centres{A.centroid};
+      for (const auto& tri : A.tris) centres.push_back((tri[0] + tri[1] + tri[2]) / 3);
+      if (centres.size() > 200) centres.resize(200);
+      const auto onBoth = [&](const Eigen::Vector3d& m) {
+        return onFace(A, m + (A.d - n.dot(m)) * n) && onFace(B, m + (A.d - w - n.dot(m)) * n);
+      };
+      bool done = false;
+      for (const Eigen::Vector3d& a0 : centres) {
+        const Eigen::Vector3d m = a0 + (A.d - w / 2 - n.dot(a0)) * n;  // on the mid-plane
+        if (!onBoth(m)) continue;
+        // approaches in the mid-plane, 8 directions: the finger pads (width along y) on both
+        // faces, and no surface of the part where a finger goes
+        const Eigen::Vector3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+        for (int k = 0; k < 8 && !done; ++k) {
+          const double ang = 2 * kPi * k / 8;
+          const Eigen::Vector3d a = std::cos(ang) * e1 + std::sin(ang) * e2;  // into the part
+          const Eigen::Vector3d y = a.cross(n);
+          if (!onBoth(m + hy * y) || !onBoth(m - hy * y) || !onBoth(m - std::min(L, 2 * hy) * a))
+            continue;
+          bool free = true;
+          for (const Eigen::Vector3d& p : surface) {
+            const Eigen::Vector3d q = p - m;
+            const double x = std::abs(q.dot(n)), z = q.dot(a), yy = std::abs(q.dot(y));
+            if (x > w / 2 + 0.5 && x < w / 2 + t && yy < hy && z > -L && z < 0.5) {
+              free = false;
+              break;
+            }
+          }
+          if (!free) continue;
+          GraspConfig g;
+          g.gripper = jaw.name;
+          g.position_mm = m;
+          g.approach = a;
+          g.closing = n;
+          g.width_mm = w;
+          g.free_turn = false;
+          found.push_back({g, std::min(A.area, B.area)});
+          done = true;
+        }
+        if (done) break;
+      }
+    }
+  std::stable_sort(found.begin(), found.end(),
+                   [](const Found& a, const Found& b) { return a.area > b.area; });
+  std::vector<GraspConfig> out;
+  const double largest = found.empty() ? 1.0 : found.front().area;
+  for (const Found& f : found) {
+    if (out.size() >= max_grasps) break;
+    out.push_back(f.g);
+    out.back().priority = f.area / largest;
   }
   return out;
 }
@@ -489,7 +583,11 @@ GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& mode
                      [](const Variant& a, const Variant& b) { return a.wrist < b.wrist; });
     bool set = false;
     for (const Variant& v : variants) {
-      const std::string why = checker.refusal(*gripper, g, di, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
+      // sorted by turn: past the limit, every later variant is too
+      const std::string why =
+          v.wrist > config.max_wrist_turn_deg + 1e-9
+              ? fmt("unreachable: wrist turn %.0f deg", v.wrist)
+              : checker.refusal(*gripper, g, di, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
       if (!set || why.empty()) {
         cand.T_cam_tcp = v.T_cam_tcp;
         cand.T_rob_tcp = v.T_rob_tcp;

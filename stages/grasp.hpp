@@ -128,6 +128,7 @@ void check(const GraspConfig& c);
 /// How grasps are checked and chosen.
 struct GraspPlanConfig {
   double max_tilt_deg = 45;
+  double max_wrist_turn_deg = 180;
   double clearance_mm = 3;
   int collision_points = 3;
   int turn_steps = 12;
@@ -138,6 +139,10 @@ template <class V>
 void describe(V& v, GraspPlanConfig& c) {
   BINPICK_KEY(v, c, max_tilt_deg, "deg", Range{0, 180},
               "the largest angle between the approach and straight down (robot -z)");
+  BINPICK_KEY(v, c, max_wrist_turn_deg, "deg", Range{0, 180},
+              "the largest turn of the tool from the taught reference orientation (the wrist's "
+              "range, or a hose that must not wind up); 180: any, the least of the equivalent "
+              "grasps is taken");
   BINPICK_KEY(v, c, clearance_mm, "mm", Range{0, 100},
               "the tool keeps this far from the bin and from every point not the target's");
   BINPICK_KEY(v, c, collision_points, "", Range{1, 100000},
@@ -174,6 +179,7 @@ struct GraspCandidate {
   double wrist_turn_deg = 0;  ///< from the taught tool orientation
   double score = 0;
   /// "" when feasible, else why not: "unreachable: tilt 52 deg", "unreachable: workspace",
+  /// "unreachable: wrist turn 150 deg" (the least turn of its equivalents),
   /// "unreachable: opening 95 mm", "collision: wall 2", "collision: floor", "collision: part #3"
   /// (the detection of rank 3, counted from 1 as the tools' tables and pictures do),
   /// "collision: scene", "covered: part #3", "covered: scene",
@@ -203,6 +209,15 @@ std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp
 /// face's normal, and no surface of the part itself in the cup's column (cup_height_mm above the
 /// face). At most `max_grasps`, the largest faces first; priority = face area / largest area.
 std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
+                                   std::size_t max_grasps);
+
+/// Jaw grasps generated from the part's mesh: pairs of opposite flat faces (normals within
+/// 2 deg of opposite) whose distance is within the jaw's opening, closing across them at a point
+/// of the mid-plane whose projections lie on both faces; the approach, one of 8 directions in
+/// the mid-plane, such that both finger pads (finger_width_mm wide) lie on both faces and no
+/// surface of the part is where a finger goes. One grasp per face pair, at most `max_grasps`,
+/// the largest pairs (by the smaller face) first; priority = that area / the largest's.
+std::vector<GraspConfig> jawGrasps(const Mesh& mesh, const GripperConfig& jaw,
                                    std::size_t max_grasps);
 
 /// T_obj_tcp of a grasp: origin at position_mm, z along approach, x along closing (made

@@ -3,6 +3,8 @@
 #include <iostream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "app/app_config.hpp"
 #include "app/part_profile_io.hpp"
 #include "cloud/cloud_io.hpp"
@@ -30,6 +32,8 @@ Action addPart(CLI::App& app) {
   struct Args {
     std::string mesh, out, camera, units = "mm";
     double cup_diameter_mm = 0, cup_height_mm = 30;
+    std::vector<double> jaw_opening;  // min max, mm
+    double finger_width_mm = 20, finger_thickness_mm = 10, finger_length_mm = 50;
     std::size_t grasps = 8;
   };
   auto a = std::make_shared<Args>();
@@ -46,6 +50,19 @@ Action addPart(CLI::App& app) {
   cmd->add_option("--cup-height", a->cup_height_mm,
                   "the cup's height: its column above a face must be free of the part (mm)")
       ->check(CLI::Range(1.0, 1000.0));
+  cmd->add_option("--jaw-opening", a->jaw_opening,
+                  "also write jaw grasps across the opposite flat faces this opening spans (MIN "
+                  "MAX, mm), for the gripper named jaw (grasp.grippers)")
+      ->expected(2);
+  cmd->add_option("--finger-width", a->finger_width_mm,
+                  "jaw: a finger's width; its pad must lie on both faces (mm)")
+      ->capture_default_str();
+  cmd->add_option("--finger-thickness", a->finger_thickness_mm,
+                  "jaw: a finger's thickness along the closing axis (mm)")
+      ->capture_default_str();
+  cmd->add_option("--finger-length", a->finger_length_mm,
+                  "jaw: tips to the palm; the part must leave the fingers this much room (mm)")
+      ->capture_default_str();
   cmd->add_option("--grasps", a->grasps, "at most this many grasps, the largest faces first")
       ->check(CLI::Range(1, 64));
   return [a]() -> int {
@@ -76,15 +93,56 @@ Action addPart(CLI::App& app) {
         std::cerr << "binpick part: warning: " << a->mesh << ": no flat face fits a "
                   << a->cup_diameter_mm << " mm cup: no grasp written\n";
     }
+    if (!a->jaw_opening.empty()) {
+      GripperConfig jaw;
+      jaw.name = "jaw";
+      jaw.kind = "jaw";
+      jaw.opening_min_mm = a->jaw_opening[0];
+      jaw.opening_max_mm = a->jaw_opening[1];
+      jaw.finger_width_mm = a->finger_width_mm;
+      jaw.finger_thickness_mm = a->finger_thickness_mm;
+      jaw.finger_length_mm = a->finger_length_mm;
+      if (!(jaw.opening_min_mm >= 0 && jaw.opening_min_mm < jaw.opening_max_mm))
+        throw std::runtime_error("--jaw-opening: MIN must be at least 0 and below MAX");
+      const std::vector<GraspConfig> jaws = jawGrasps(mesh, jaw, a->grasps);
+      p.grasps.insert(p.grasps.end(), jaws.begin(), jaws.end());
+      std::ostringstream rule;
+      rule << (p.grasp_rule.empty() ? "" : "; ") << "jaw grasps (binpick part --jaw-opening "
+           << jaw.opening_min_mm << " " << jaw.opening_max_mm
+           << "): across the opposite flat faces the opening spans, the largest first";
+      p.grasp_rule += rule.str();
+      if (jaws.empty())
+        std::cerr << "binpick part: warning: " << a->mesh << ": no pair of opposite flat faces "
+                  << "fits a " << jaw.opening_min_mm << "-" << jaw.opening_max_mm
+                  << " mm jaw: no jaw grasp written\n";
+    }
     const fs::path out = fs::absolute(a->out);
     p.model = fs::relative(fs::absolute(a->mesh), out.parent_path()).string();
     writeFileWhole(out, partProfileYaml(p));
-    // What was written must read back as a config layer; if not, it is not left behind.
+    // What was written must read back as a config layer; if not, it is not left behind. With
+    // jaw grasps, over a cell that has the jaw they are for (the camera profile has a cup only).
+    const fs::path check_cell =
+        fs::temp_directory_path() / ("binpick_part_check_" + std::to_string(::getpid()) + ".yaml");
     try {
-      loadAppConfig(camera, out.string());
+      if (a->jaw_opening.empty()) {
+        loadAppConfig(camera, out.string());
+      } else {
+        std::ostringstream cell;
+        cell << "base: " << fs::absolute(camera).string() << "\ngrasp:\n  grippers:\n"
+             << "    - {name: cup, cup_diameter_mm: " << std::max(1.0, a->cup_diameter_mm)
+             << "}\n    - {name: jaw, kind: jaw, opening_min_mm: " << a->jaw_opening[0]
+             << ", opening_max_mm: " << a->jaw_opening[1]
+             << ", finger_width_mm: " << a->finger_width_mm
+             << ", finger_thickness_mm: " << a->finger_thickness_mm
+             << ", finger_length_mm: " << a->finger_length_mm << "}\n";
+        writeFileWhole(check_cell, cell.str());
+        loadAppConfig(check_cell.string(), out.string());
+        fs::remove(check_cell);
+      }
     } catch (...) {
       std::error_code ec;
       fs::remove(out, ec);
+      fs::remove(check_cell, ec);
       throw;
     }
     std::cout << "wrote " << a->out << ": " << p.symmetry.group.name() << ", diameter "

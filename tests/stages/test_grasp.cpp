@@ -191,6 +191,16 @@ TEST(Grasp, ASymmetricPartIsGraspedWithTheLeastWristTurn) {
   const GraspPlan sym = planGrasps(b.detections, model(d2), {g}, GraspPlanConfig{}, b.world, 1.0);
   ASSERT_EQ(sym.chosen(), 0);
   EXPECT_NEAR(sym.candidates.front().wrist_turn_deg, 10.0, 1.0);
+  // a wrist that turns 90 deg at most: without the symmetry the grasp is out of its reach,
+  // with it the equivalent 10 deg turn is taken
+  GraspPlanConfig stiff;
+  stiff.max_wrist_turn_deg = 90;
+  const GraspPlan far = planGrasps(b.detections, model(), {g}, stiff, b.world, 1.0);
+  EXPECT_EQ(far.chosen(), -1);
+  EXPECT_EQ(find(far, 0, 0).refusal, "unreachable: wrist turn 170 deg");
+  const GraspPlan near = planGrasps(b.detections, model(d2), {g}, stiff, b.world, 1.0);
+  ASSERT_EQ(near.chosen(), 0);
+  EXPECT_NEAR(near.candidates.front().wrist_turn_deg, 10.0, 1.0);
 }
 
 TEST(Grasp, TheWorkspaceAndTheTiltLimitRefuse) {
@@ -205,6 +215,40 @@ TEST(Grasp, TheWorkspaceAndTheTiltLimitRefuse) {
   side.approach = {1, 0, 0};
   const GraspPlan tilt = planGrasps(b.detections, model(), {side}, GraspPlanConfig{}, b.world, 1.0);
   EXPECT_EQ(find(tilt, 0, 0).refusal, "unreachable: tilt 90 deg");
+}
+
+// Jaw grasps from the mesh: across the opposite faces the opening spans, the largest pair
+// first; none where the opening or the faces are too small.
+TEST(Grasp, JawGraspsComeFromOppositeFacesWithinTheOpening) {
+  const Mesh b = box(80, 30, 50);  // widths 80 (x), 30 (y), 50 (z)
+  GripperConfig jaw;
+  jaw.name = "jaw";
+  jaw.kind = "jaw";
+  jaw.opening_max_mm = 60;
+  jaw.finger_width_mm = 16;
+  jaw.finger_thickness_mm = 8;
+  jaw.finger_length_mm = 40;
+  const std::vector<GraspConfig> both = jawGrasps(b, jaw, 8);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_NEAR(both[0].width_mm, 30, 1e-6);  // faces 80 x 50 before 80 x 30
+  EXPECT_NEAR(both[1].width_mm, 50, 1e-6);
+  EXPECT_DOUBLE_EQ(both[0].priority, 1.0);
+  for (const GraspConfig& g : both) {
+    EXPECT_EQ(g.gripper, "jaw");
+    EXPECT_FALSE(g.free_turn);
+    EXPECT_NEAR(std::abs(g.closing.dot(g.approach)), 0.0, 1e-9);
+    EXPECT_NO_THROW(check(g));
+  }
+  EXPECT_NEAR(std::abs(both[0].closing.y()), 1.0, 1e-9);
+  jaw.opening_max_mm = 40;
+  const std::vector<GraspConfig> narrow = jawGrasps(b, jaw, 8);
+  ASSERT_EQ(narrow.size(), 1u);
+  EXPECT_NEAR(narrow[0].width_mm, 30, 1e-6);
+  jaw.opening_max_mm = 20;  // narrower than every pair
+  EXPECT_TRUE(jawGrasps(b, jaw, 8).empty());
+  jaw.finger_width_mm = 90;  // a pad wider than any face
+  jaw.opening_max_mm = 60;
+  EXPECT_TRUE(jawGrasps(b, jaw, 8).empty());
 }
 
 TEST(GraspConfigErrors, NameTheKey) {

@@ -349,6 +349,31 @@ TEST(PartCli, CupGraspsReachLocateWithTheirReasons) {
   EXPECT_NE(text.find("'part.grasps[0].gripper'"), std::string::npos) << text;
 }
 
+// Jaw grasps from the mesh: across the bracket's opposite faces within the opening, read back
+// by a cell with a jaw; an opening that is no range is refused.
+TEST(PartCli, JawGraspsFromOppositeFaces) {
+  const fs::path profile = tmp("bracket_jaw.yaml");
+  auto [rc, text] = run("part --mesh " + data("bracket.stl") + " --out " + profile.string() +
+                        " --jaw-opening 0 60 --finger-width 10");
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream in(profile);
+  const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(yaml.find("    - {gripper: jaw"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("jaw grasps (binpick part --jaw-opening 0 60)"), std::string::npos) << yaml;
+  const fs::path cell = tmp("jaw_cell.yaml");
+  std::ofstream(cell) << "base: " << configPath("bin_mm.yaml") << "\npart:\n  profile: "
+                      << profile.string()
+                      << "\ngrasp:\n  grippers:\n    - {name: jaw, kind: jaw, opening_max_mm: 60, "
+                         "finger_width_mm: 10}\n";
+  std::tie(rc, text) = run("config --check " + cell.string());
+  EXPECT_EQ(rc, 0) << text;
+  std::tie(rc, text) = run("part --mesh " + data("bracket.stl") + " --out " +
+                           tmp("bad_jaw.yaml").string() + " --jaw-opening 50 10");
+  EXPECT_EQ(rc, 2) << text;
+  EXPECT_NE(text.find("--jaw-opening"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(tmp("bad_jaw.yaml")));
+}
+
 TEST(SynthCli, StructuredLightSensorAndBadSensorNames) {
   const fs::path ideal = tmp("sl_ideal.pcd"), sl = tmp("sl.pcd");
   auto [rc, text] = run("synth --model " + data("bracket.stl") +
