@@ -3,8 +3,8 @@
 // capture: the software trigger, the frame's packets, the back-projection into the organized
 // cloud the graph gets. Counters: frames lost (gaps in the camera's block ids), incomplete
 // frames, timeouts, connections; the time is from trigger to cloud.
-//   build/bench/binpick_bench_genicam --benchmark_filter=genicam/1920x1200
-//   (--benchmark_min_time=600: the ten-minute run of bench/RESULTS.md)
+//   build/bench/binpick_bench_genicam --benchmark_filter=genicam/
+//   (--benchmark_filter=genicam_long/: the ten-minute run of bench/RESULTS.md)
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -88,6 +88,13 @@ void BM_GenicamCapture(benchmark::State& state) {
 }
 BENCHMARK(BM_GenicamCapture)->Name("genicam/1920x1200")->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_GenicamCapture)->Name("genicam/960x600")->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The long run: 9,600 full frames back to back, about ten minutes (frames lost or reordered).
+BENCHMARK(BM_GenicamCapture)
+    ->Name("genicam_long/1920x1200_9600_frames")
+    ->Arg(1)
+    ->Iterations(9600)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -522,6 +522,12 @@ int main(int argc, char** argv) {
   // other effect alone.
   suites.push_back(
       {"suite/bin_960x600_20_scenes_structured_light", false, 101, 2, structuredLight()});
+  for (const auto& [name, seed] : {std::pair<const char*, int>{"heldout", 201}, {"third", 301},
+                                   {"fourth", 401}})
+    suites.push_back({std::string("suite/bin_960x600_20_") + name + "_scenes_structured_light",
+                      false, seed, 2, structuredLight()});
+  suites.push_back({"suite/bin_1920x1200_20_fourth_scenes_structured_light", false, 401, 1,
+                    structuredLight()});
   suites.push_back({"suite/bin_960x600_20_scenes_structured_light_base", false, 101, 2,
                     structuredLightBasePlus("")});
   for (const char* effect : {"shadows", "mixed", "specular", "multipath", "quantization"})
@@ -544,7 +550,8 @@ int main(int argc, char** argv) {
     for (const auto& [size, downscale, scenes, sensor] :
          {std::tuple<const char*, int, int, SensorModel>{"960x600", 2, 20, SensorModel{}},
           {"1920x1200", 1, 10, SensorModel{}},
-          {"960x600_structured_light", 2, 20, structuredLight()}})
+          {"960x600_structured_light", 2, 20, structuredLight()},
+          {"1920x1200_structured_light", 1, 10, structuredLight()}})
       benchmark::RegisterBenchmark(
           ("parts/" + part + "/" + size).c_str(),
           [part, downscale = downscale, scenes = scenes, sensor = sensor](benchmark::State& s) {
