@@ -285,19 +285,39 @@ struct GenicamCamera::Impl {
       }
       arv_stream_push_buffer(stream, b);
     }
-    GError* e = nullptr;
-    if (cfg.trigger == "software") {
-      arv_camera_software_trigger(cam, &e);
-      check(e, "trigger", "refuses the software trigger");
-    }
-    ArvBuffer* b = arv_stream_timeout_pop_buffer(stream, static_cast<guint64>(timeout_ms * 1e3));
-    if (!b) {
-      ++st.timeouts;
-      disconnect();
-      char ms[32];
-      std::snprintf(ms, sizeof ms, "%.0f", timeout_ms);
-      throw CameraError(who() + ": no frame within " + ms + " ms (camera.timeout_ms)" +
-                        (cfg.trigger == "software" ? " of the trigger" : ""));
+    // An incomplete frame (packets lost or late) is asked for again while the timeout lasts,
+    // three times at most: a busy link loses a frame now and then, and a camera just
+    // (re)started often its first.
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<long>(timeout_ms * 1e3));
+    ArvBuffer* b = nullptr;
+    for (int attempt = 0;; ++attempt) {
+      GError* e = nullptr;
+      if (cfg.trigger == "software") {
+        arv_camera_software_trigger(cam, &e);
+        check(e, "trigger", "refuses the software trigger");
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::microseconds>(
+          deadline - std::chrono::steady_clock::now());
+      b = left.count() > 0 ? arv_stream_timeout_pop_buffer(stream, static_cast<guint64>(left.count()))
+                           : nullptr;
+      if (!b) {
+        ++st.timeouts;
+        disconnect();
+        char ms[32];
+        std::snprintf(ms, sizeof ms, "%.0f", timeout_ms);
+        throw CameraError(who() + ": no frame within " + ms + " ms (camera.timeout_ms)" +
+                          (cfg.trigger == "software" ? " of the trigger" : ""));
+      }
+      const ArvBufferStatus status = arv_buffer_get_status(b);
+      if (status == ARV_BUFFER_STATUS_SUCCESS) break;
+      ++st.incomplete;
+      arv_stream_push_buffer(stream, b);
+      if (attempt + 1 >= 3 || std::chrono::steady_clock::now() >= deadline)
+        throw CameraError(who() + ": frame incomplete (" + statusName(status) + ", " +
+                          std::to_string(attempt + 1) +
+                          " tries); on a busy link lower camera.genicam.packet_size or raise "
+                          "socket_buffer_mb");
     }
     struct Requeue {  // the buffer goes back to the stream whatever happens below
       ArvStream* s;
@@ -306,13 +326,6 @@ struct GenicamCamera::Impl {
         if (b) arv_stream_push_buffer(s, b);
       }
     } requeue{stream, b};
-    const ArvBufferStatus status = arv_buffer_get_status(b);
-    if (status != ARV_BUFFER_STATUS_SUCCESS) {
-      ++st.incomplete;
-      throw CameraError(who() + ": frame incomplete (" + statusName(status) +
-                        "); on a busy link lower camera.genicam.packet_size or raise "
-                        "socket_buffer_mb");
-    }
     seeBlock(arv_buffer_get_frame_id(b));
     const ArvPixelFormat pf = arv_buffer_get_image_pixel_format(b);
     const int w = arv_buffer_get_image_width(b), h = arv_buffer_get_image_height(b);

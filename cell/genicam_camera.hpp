@@ -35,10 +35,11 @@ class GenicamCamera : public Camera {
   GenicamCamera& operator=(const GenicamCamera&) = delete;
 
   /// Connects when not connected, triggers (software) or waits for the next frame (free run),
-  /// converts. Throws CameraError naming the device and what went wrong: no such device, a
-  /// setting it refuses (with the config key), no frame in time, an incomplete frame, a pixel
-  /// format or size other than configured. Any failure but an incomplete frame drops the
-  /// connection, and the next call connects anew.
+  /// converts. An incomplete frame is asked for again, up to 3 tries within the timeout. Throws
+  /// CameraError naming the device and what went wrong: no such device, a setting it refuses
+  /// (with the config key), no frame in time, 3 incomplete frames, a pixel format or size other
+  /// than configured. Any failure but incomplete frames drops the connection, and the next call
+  /// connects anew.
   Frame capture() override;
   std::string name() const override { return "genicam"; }
   Stats stats() const;

@@ -371,9 +371,9 @@ bool onFace(const Face& f, const Eigen::Vector3d& p) {
 
 /// A sample of the part's own surface (what a cup's column and the fingers must stay out of).
 std::vector<Eigen::Vector3d> ownSurface(const Mesh& mesh) {
+  const SurfaceSample sample = sampleSurface(mesh, 20000, 3);  // held: the loop reads its cloud
   std::vector<Eigen::Vector3d> surface;
-  for (const Point& p : sampleSurface(mesh, 20000, 3).points->points)
-    surface.emplace_back(p.x, p.y, p.z);
+  for (const Point& p : sample.points->points) surface.emplace_back(p.x, p.y, p.z);
   return surface;
 }
 

@@ -106,8 +106,9 @@ TEST(Genicam, TriggeredFramesArriveInOrderExactToTheCount) {
   EXPECT_EQ(st.connects, 1u);
   EXPECT_EQ(st.lost, 0u);
   EXPECT_EQ(st.timeouts, 0u);
-  // triggered: one frame per capture, none in between
-  EXPECT_EQ(fake.fills(), 5);
+  // triggered: one frame per capture, none in between (and one per incomplete frame asked
+  // for again, on a loaded machine)
+  EXPECT_EQ(fake.fills(), static_cast<int>(st.frames + st.incomplete));
 }
 
 TEST(Genicam, AFormatWeDoNotReadIsAnErrorNamingItThenTheCameraIsSetUpAgain) {
