@@ -62,22 +62,27 @@ std::unique_ptr<CellRig> buildCell(const AppConfig& config, RigOptions options) 
   // A grasp that reaches no part is a wrong pick: it is told, with how far the nearest part was.
   auto take = [syn, frames, grasps = config.part.grasps, plan = config.grasp,
                log = options.log](const PickRequest& r) {
+    const std::size_t stale_before = syn->staleMisses();
     const auto missed = [&](int got) {
       if (got != -1) return got >= 0;
       const Eigen::Vector3d at = (frames.T_rob_cam.inverse() * r.T_rob_pick).translation();
       log->warn(
-          "synthetic bin: pick {} (camera frame {}, detection #{}) reached no part: the nearest "
-          "part origin is {:.1f} mm from the grasp at ({:.1f}, {:.1f}, {:.1f}) mm (camera)",
-          r.id, r.frame_id, r.detection, syn->nearestPartMm(at), at.x(), at.y(), at.z());
+          "synthetic bin: pick {} (camera frame {}, detection #{}) reached no part ({}): the "
+          "nearest part origin is {:.1f} mm from the grasp at ({:.1f}, {:.1f}, {:.1f}) mm "
+          "(camera)",
+          r.id, r.frame_id, r.detection,
+          syn->staleMisses() > stale_before ? "one left the bin there after its frame: stale"
+                                            : "none was there: a wrong pose",
+          syn->nearestPartMm(at), at.x(), at.y(), at.z());
       return false;
     };
     if (r.grasp < 0 || static_cast<std::size_t>(r.grasp) >= grasps.size())
-      return missed(syn->takePart(detectionFromPick(frames, r.T_rob_pick)));
+      return missed(syn->takePart(detectionFromPick(frames, r.T_rob_pick), r.frame_id));
     const GraspConfig& g = grasps[static_cast<std::size_t>(r.grasp)];
     for (const GripperConfig& tool : plan.grippers)
       if (tool.name == g.gripper)
         return missed(syn->takeWithTool(frames.T_rob_cam.inverse() * r.T_rob_pick, tool, g,
-                                        r.approach_mm));
+                                        r.approach_mm, r.frame_id));
     return false;
   };
   CellHooks hooks;

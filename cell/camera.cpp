@@ -104,7 +104,10 @@ SyntheticCellCamera::SyntheticCellCamera(Mesh part, const SyntheticCameraConfig&
   T_cam_world_ = renderScene(part_, {}, probe).T_cam_world;
   // The truth a grasp's tool is checked against: the part's surface and the bin's planes.
   const SurfaceSample sample = sampleSurface(part_, 4000, 7);
-  for (const Point& p : sample.points->points) surface_.emplace_back(p.x, p.y, p.z);
+  for (const Point& p : sample.points->points) {
+    surface_.emplace_back(p.x, p.y, p.z);
+    part_radius_mm_ = std::max(part_radius_mm_, surface_.back().norm());
+  }
   const BinGeometry& g = probe.bin;
   const auto plane = [this](const Eigen::Vector3d& n, double d) {
     BinPlane p;
@@ -153,7 +156,22 @@ Frame SyntheticCellCamera::capture() {
   return f;
 }
 
-int SyntheticCellCamera::takePart(const Eigen::Isometry3d& T_cam_obj) {
+void SyntheticCellCamera::leave(const Eigen::Vector3d& p_world) {
+  gone_.push_back({p_world, id_});
+  if (gone_.size() > 512) gone_.pop_front();
+}
+
+void SyntheticCellCamera::miss(const Eigen::Vector3d& p_world, std::uint64_t frame_id,
+                               double reach_mm) {
+  ++misses_;
+  for (const Gone& g : gone_)
+    if (frame_id < g.from_frame && (g.p_world - p_world).norm() <= reach_mm) {
+      ++stale_misses_;
+      return;
+    }
+}
+
+int SyntheticCellCamera::takePart(const Eigen::Isometry3d& T_cam_obj, std::uint64_t frame_id) {
   std::lock_guard<std::mutex> lk(mu_);
   const Eigen::Vector3d p_world = T_cam_world_.inverse() * T_cam_obj.translation();
   std::size_t best = T_world_obj_.size();
@@ -166,11 +184,12 @@ int SyntheticCellCamera::takePart(const Eigen::Isometry3d& T_cam_obj) {
     }
   }
   if (best == T_world_obj_.size()) {
-    ++misses_;
+    miss(p_world, frame_id, config_.grasp_tolerance_mm);
     return -1;
   }
   const int id = ids_[best];
   const Eigen::Vector3d taken_at = T_world_obj_[best].translation();
+  leave(taken_at);
   T_world_obj_.erase(T_world_obj_.begin() + static_cast<long>(best));
   ids_.erase(ids_.begin() + static_cast<long>(best));
   ++taken_[static_cast<std::size_t>(id)];
@@ -198,6 +217,7 @@ void SyntheticCellCamera::refill() {
   std::lock_guard<std::mutex> lk(mu_);
   ++draws_;
   ++refills_;
+  for (const auto& T : T_world_obj_) leave(T.translation());
   // the parts left (the cell saw none: hidden, or outside its view) go with the new ones
   const int count = static_cast<int>(T_world_obj_.size()) + config_.parts;
   T_world_obj_ = dropParts(part_, synthConfig(config_, 200000 + draws_, count));
@@ -208,7 +228,7 @@ void SyntheticCellCamera::refill() {
 }
 int SyntheticCellCamera::takeWithTool(const Eigen::Isometry3d& T_cam_tcp,
                                       const GripperConfig& gripper, const GraspConfig& grasp,
-                                      double approach_mm) {
+                                      double approach_mm, std::uint64_t frame_id) {
   std::lock_guard<std::mutex> lk(mu_);
   const Eigen::Vector3d tcp_world = T_cam_world_.inverse() * T_cam_tcp.translation();
   const double reach = config_.grasp_tolerance_mm + grasp.width_mm / 2;
@@ -225,7 +245,8 @@ int SyntheticCellCamera::takeWithTool(const Eigen::Isometry3d& T_cam_tcp,
     }
   }
   if (best == T_world_obj_.size()) {
-    ++misses_;
+    // a stale grasp lands on where its part was, within the tool's reach of its surface
+    miss(tcp_world, frame_id, reach + part_radius_mm_);
     return -1;
   }
   std::vector<Eigen::Vector3d> others;
@@ -239,6 +260,7 @@ int SyntheticCellCamera::takeWithTool(const Eigen::Isometry3d& T_cam_tcp,
     return -2;
   }
   const int id = ids_[best];
+  leave(T_world_obj_[best].translation());
   T_world_obj_.erase(T_world_obj_.begin() + static_cast<long>(best));
   ids_.erase(ids_.begin() + static_cast<long>(best));
   ++taken_[static_cast<std::size_t>(id)];
@@ -252,6 +274,7 @@ bool SyntheticCellCamera::shake() {
   std::lock_guard<std::mutex> lk(mu_);
   if (T_world_obj_.empty()) return false;
   ++draws_;
+  for (const auto& T : T_world_obj_) leave(T.translation());
   T_world_obj_ = dropParts(
       part_, synthConfig(config_, 100000 + draws_, static_cast<int>(T_world_obj_.size())));
   return true;
@@ -269,6 +292,10 @@ std::size_t SyntheticCellCamera::refills() const {
 std::size_t SyntheticCellCamera::misses() const {
   std::lock_guard<std::mutex> lk(mu_);
   return misses_;
+}
+std::size_t SyntheticCellCamera::staleMisses() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return stale_misses_;
 }
 double SyntheticCellCamera::nearestPartMm(const Eigen::Vector3d& p_cam) const {
   std::lock_guard<std::mutex> lk(mu_);

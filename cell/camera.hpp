@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -85,16 +86,17 @@ class SyntheticCellCamera : public Camera {
   Frame capture() override;
   std::string name() const override { return "synthetic"; }
 
-  /// A grasp at the part origin `T_cam_obj` (camera frame): removes the nearest part within
-  /// grasp_tolerance_mm and returns its id, or -1 when the grasp reaches no part.
-  int takePart(const Eigen::Isometry3d& T_cam_obj);
+  /// A grasp at the part origin `T_cam_obj` (camera frame), planned from camera frame
+  /// `frame_id`: removes the nearest part within grasp_tolerance_mm and returns its id, or -1
+  /// when the grasp reaches no part (a miss, see staleMisses).
+  int takePart(const Eigen::Isometry3d& T_cam_obj, std::uint64_t frame_id = 0);
   /// A grasp by `gripper` at `grasp` with its TCP at T_cam_tcp (camera frame), come down
   /// `approach_mm` along its approach: takes the part whose surface the TCP touches (within
   /// grasp_tolerance_mm, and half the grasp's width for a jaw) and returns its id; -1 when it
   /// touches none; -2 when the tool would collide, in the truth, with another part or the bin
   /// (counted in collisions(); the part stays).
   int takeWithTool(const Eigen::Isometry3d& T_cam_tcp, const GripperConfig& gripper,
-                   const GraspConfig& grasp, double approach_mm);
+                   const GraspConfig& grasp, double approach_mm, std::uint64_t frame_id = 0);
   /// takeWithTool calls refused because the tool would have collided.
   std::size_t collisions() const;
   /// Shakes the bin: the parts left are dropped again with a new seed. Returns false when the
@@ -109,6 +111,10 @@ class SyntheticCellCamera : public Camera {
   std::size_t refills() const;
   /// takePart calls that reached no part (a grasp at a part that is not, or no longer, there).
   std::size_t misses() const;
+  /// The misses at a part that left the bin (taken, or dropped anew by a refill or a shake)
+  /// after the grasp's frame was captured: a pick planned from a stale view, a cell's fault.
+  /// The others reached where no part has been since that frame: a wrong pose.
+  std::size_t staleMisses() const;
   /// Distance from `p_cam` (camera frame, mm) to the nearest part origin in the bin; infinity
   /// when it is empty. What a miss is told with.
   double nearestPartMm(const Eigen::Vector3d& p_cam) const;
@@ -128,8 +134,19 @@ class SyntheticCellCamera : public Camera {
   std::uint64_t draws_ = 0;  ///< settle and shake draws, advance the seed
   std::size_t refills_ = 0;
   std::size_t misses_ = 0;
+  std::size_t stale_misses_ = 0;
+  /// Where parts left the bin (world frame, their origin) and the first camera frame that no
+  /// longer shows them; the newest 512.
+  struct Gone {
+    Eigen::Vector3d p_world;
+    std::uint64_t from_frame;
+  };
+  std::deque<Gone> gone_;
+  void leave(const Eigen::Vector3d& p_world);
+  void miss(const Eigen::Vector3d& p_world, std::uint64_t frame_id, double reach_mm);
   std::size_t collisions_ = 0;
   std::vector<Eigen::Vector3d> surface_;  ///< a sample of the part's surface, model frame
+  double part_radius_mm_ = 0;             ///< the farthest of it from the part's origin
   BinModel bin_;                           ///< the synthetic bin's planes, camera frame
 };
 

@@ -14,7 +14,8 @@
 #   - a pick was lost: the cell's placed count differs from the picks the controller reported
 #     PLACED (less those a killed controller forgot before it could send PLACED: the cell counts
 #     them lost_in_controller_restart, and they are reported), or a grasp reached a part the
-#     synthetic bin no longer had;
+#     synthetic bin no longer had (planned from a frame older than the part's leaving; a grasp
+#     where no part has been since its frame is a wrong pose, reported, not failed on);
 #   - the cell stopped picking: a minute with no pick;
 #   - memory grew: RSS more than 1 MB above its value at the baseline minute (10; a run shorter
 #     than 30 minutes takes minute 6, when each kind of fault has happened once), or
@@ -198,6 +199,7 @@ twice=$(sed -n 's/.*job took pick \([0-9]*\).*/\1/p' "$out/sim.log" | sort -n | 
 placed_ctrl=$(sed -n 's/.*event PLACED \([0-9]*\).*/\1/p' "$out/sim.log" | sort -un | wc -l)
 placed_cell=$(echo "$final" | field 'j["counters"]["picks"]')
 misses=$(echo "$final" | field 'j["synthetic_bin"]["misses"]')
+stale=$(echo "$final" | field 'j["synthetic_bin"]["stale_misses"]')
 # A controller killed between its PLACED and sending it forgets the pick with its RAM: the cell
 # then counts it lost_in_controller_restart (its journal says unknown). Those are told apart; a
 # PLACED pick the cell counted failed for any other reason, or not at all, is lost.
@@ -208,7 +210,11 @@ forgotten=$(comm -12 "$out/placed.txt" "$out/forgotten.txt" | wc -l)
 miscounted=$(comm -12 "$out/placed.txt" "$out/failed.txt" | comm -23 - "$out/forgotten.txt" | wc -l)
 [ "$miscounted" -eq 0 ] || fail "picks lost: $miscounted the controller placed were counted failed"
 [ "$placed_cell" -eq $(( placed_ctrl - forgotten )) ] || fail "picks lost: the cell counted $placed_cell placed, the controller placed $placed_ctrl ($forgotten of them forgotten by a killed controller)"
-[ "$misses" -eq 0 ] || fail "$misses grasps reached a part the bin no longer had"
+[ "$stale" -eq 0 ] || fail "$stale grasps reached a part the bin no longer had (planned from a view older than its leaving)"
+# A grasp where no part has been since its frame is a wrong pose: the localization's (its
+# suites in bench/RESULTS.md), reported here with the rate, not a fault of the cell.
+wrong=$(( misses - stale ))
+[ "$wrong" -eq 0 ] || echo "soak.sh: $wrong grasps reached no part that was there (wrong poses; cell.log names each)"
 
 # memory, threads and descriptors after the baseline minute: 10, or for a short run 6, when every
 # kind of fault has happened once
@@ -248,7 +254,7 @@ EOF
 fi
 
 faults=$(wc -l < "$out/faults.log")
-echo "soak.sh: $minutes minutes, $placed_cell picks placed ($placed_ctrl by the controller, $forgotten of them forgotten by a killed controller), $(echo "$final" | field 'j["counters"]["failures"]') failed, $faults faults injected, RSS ${rss0:-?} kB at minute $base and $rss_end kB at the end; $out/soak.csv, $out/soak.png"
+echo "soak.sh: $minutes minutes, $placed_cell picks placed ($placed_ctrl by the controller, $forgotten of them forgotten by a killed controller), $(echo "$final" | field 'j["counters"]["failures"]') failed, ${wrong:-?} wrong poses, $faults faults injected, RSS ${rss0:-?} kB at minute $base and $rss_end kB at the end; $out/soak.csv, $out/soak.png"
 if [ ${#failures[@]} -gt 0 ]; then
   echo "soak.sh: FAILED: ${failures[*]}"
   exit 1

@@ -171,7 +171,8 @@ int runService(const RunArgs& a) {
       j["synthetic_bin"] = {{"parts_left", syn->partsLeft()},
                             {"refills", syn->refills()},
                             {"taken", taken},
-                            {"misses", syn->misses()}};
+                            {"misses", syn->misses()},
+                            {"stale_misses", syn->staleMisses()}};
       return j.dump();
     };
     h.metrics_text = [&cell] { return cell.metricsText(); };

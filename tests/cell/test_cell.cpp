@@ -658,9 +658,19 @@ TEST(SyntheticBin, ARefillTipsInNewPartsWithNewIds) {
   const std::vector<int> taken = camera.takenCounts();
   ASSERT_EQ(taken.size(), 4u);
   for (int n : taken) EXPECT_EQ(n, 1);
-  // a grasp where a part was: the truth says nothing is there, and counts it
-  EXPECT_LT(camera.takePart(after.truth.front().T_cam_obj), 0);
+  // a grasp where a part was: the truth says nothing is there, and counts it; planned from
+  // the frame that showed the part, it is stale (the cell's fault)
+  EXPECT_LT(camera.takePart(after.truth.front().T_cam_obj, after.id), 0);
   EXPECT_EQ(camera.misses(), 1u);
+  EXPECT_EQ(camera.staleMisses(), 1u);
+  // from a frame captured after the part went, or where no part ever was: a wrong pose
+  const std::uint64_t later = camera.capture().id;
+  EXPECT_LT(camera.takePart(after.truth.front().T_cam_obj, later), 0);
+  Eigen::Isometry3d nowhere = after.truth.front().T_cam_obj;
+  nowhere.translation().x() += 400;
+  EXPECT_LT(camera.takePart(nowhere, after.id), 0);
+  EXPECT_EQ(camera.misses(), 3u);
+  EXPECT_EQ(camera.staleMisses(), 1u);
   // parts left behind go into the bin again with the new ones
   camera.refill();
   ASSERT_EQ(camera.capture().truth.size(), 2u);
