@@ -1,6 +1,8 @@
 #pragma once
 /// \file memory.hpp
-/// How the process keeps memory between frames.
+/// How the process keeps memory between frames, and what it holds.
+
+#include <cstddef>
 
 namespace binpick {
 
@@ -14,5 +16,19 @@ namespace binpick {
 /// largest frame's working set, which the process needs again for the next frame anyway. Call
 /// once at start, before the threads; no effect without glibc.
 void keepFreedMemory();
+
+/// The process's memory, in KiB. With keepFreedMemory() the resident set is a high-water mark:
+/// it steps up when frames in flight reach a new peak together and does not come down. A leak
+/// shows in `heap_in_use_kb` instead, the bytes allocated and not yet freed, read while the
+/// cell is idle (scripts/soak.sh stalls the camera for it).
+struct MemoryUse {
+  std::size_t rss_kb = 0;          ///< resident set (/proc/self/statm)
+  std::size_t heap_in_use_kb = 0;  ///< allocated, not freed: arenas and mapped blocks (mallinfo2)
+  std::size_t heap_held_kb = 0;    ///< taken from the kernel by malloc, in use or kept
+};
+
+/// The figures now. mallinfo2(3) walks every arena's free lists under its lock: microseconds
+/// to a millisecond, for a status request, not for a frame. 0 where unknown (no glibc, no /proc).
+MemoryUse memoryUse();
 
 }  // namespace binpick

@@ -8,8 +8,13 @@
 #   4 40 idle and 40 slowloris HTTP clients on the status port for 30 s, /healthz asked meanwhile
 #   5 the controller frozen (SIGSTOP) for 4 s, longer than both heartbeat timeouts
 #   6 the controller stopped (SIGTERM) and restarted
-# Every minute it records picks, failures, RSS, threads and descriptors of `binpick run` into
-# soak.csv, and plots them into soak.png (gnuplot). It fails (exit 1, the reason last) when:
+# Every minute it records picks, failures, RSS, threads, descriptors and the heap in use of
+# `binpick run` into soak.csv, and plots them into soak.png (gnuplot). The heap is read with the
+# camera stalled for 1.5 s at the minute's end, when no frame is in flight: what is then still
+# allocated is what the process keeps, and a leak adds to it. The RSS is a high-water mark
+# (core/memory.hpp keeps freed memory for the next frame): it steps up when frames in flight
+# reach a new peak together, at any time, and only its size is bounded. It fails (exit 1, the
+# reason last) when:
 #   - a pick ran twice: the controller's job took one sequence number twice;
 #   - a pick was lost: the cell's placed count differs from the picks the controller reported
 #     PLACED (less those a killed controller forgot before it could send PLACED: the cell counts
@@ -17,9 +22,9 @@
 #     synthetic bin no longer had (planned from a frame older than the part's leaving; a grasp
 #     where no part has been since its frame is a wrong pose, reported, not failed on);
 #   - the cell stopped picking: a minute with no pick;
-#   - memory grew: RSS more than 1 MB above its value at the baseline minute (10; a run shorter
-#     than 30 minutes takes minute 6, when each kind of fault has happened once), or
-#     descriptors or threads grew;
+#   - memory leaked: the idle heap in use more than 1 MB above its value at the baseline minute
+#     (10; a run shorter than 30 minutes takes minute 6, when each kind of fault has happened
+#     once), or the RSS more than 10 % above it, or descriptors or threads grew;
 #   - /healthz did not answer while the HTTP clients were connected, or binpick run did not exit 0.
 #   scripts/soak.sh [--minutes N] [--out DIR]     (default 60 minutes, build/soak)
 # Uses build/ (BINPICK_BUILD_DIR): tools/binpick and tools/controller_sim/binpick-controller-sim.
@@ -156,7 +161,7 @@ fault() {
   echo "minute $m: $what" >> "$out/faults.log"
 }
 
-echo "minute,picks,picks_in_minute,failures,rss_kb,threads,fds,refills,state" > "$out/soak.csv"
+echo "minute,picks,picks_in_minute,failures,rss_kb,threads,fds,refills,state,heap_in_use_kb" > "$out/soak.csv"
 echo "soak.sh: $minutes minutes, status http://127.0.0.1:$port/, results in $out"
 start=$(date +%s)
 last_picks=0
@@ -166,15 +171,19 @@ for m in $(seq 1 "$minutes"); do
   fault "$m"
   while [ $(( $(date +%s) - start )) -lt $(( m * 60 )) ]; do sleep 1; done
   kill -0 "$cell_pid" 2>/dev/null || { fail "binpick run died in minute $m"; break; }
-  s=$(status) || { fail "minute $m: /status did not answer"; continue; }
+  # idle for the sample: the camera stalled (below camera.timeout_ms), the frames in flight done
+  touch "$stall"; sleep 1.5
+  s=$(status) || { rm -f "$stall"; fail "minute $m: /status did not answer"; continue; }
+  rm -f "$stall"
   picks=$(echo "$s" | field 'j["counters"]["picks"]')
   fails=$(echo "$s" | field 'j["counters"]["failures"]')
   refills=$(echo "$s" | field 'j["synthetic_bin"]["refills"]')
   state=$(echo "$s" | field 'j["state"]')
+  heap=$(echo "$s" | field 'j["memory"]["heap_in_use_kb"]')
   rss=$(awk '/^VmRSS/ {print $2}' "/proc/$cell_pid/status")
   threads=$(awk '/^Threads/ {print $2}' "/proc/$cell_pid/status")
   fds=$(ls "/proc/$cell_pid/fd" | wc -l)
-  echo "$m,$picks,$((picks - last_picks)),$fails,$rss,$threads,$fds,$refills,$state" >> "$out/soak.csv"
+  echo "$m,$picks,$((picks - last_picks)),$fails,$rss,$threads,$fds,$refills,$state,$heap" >> "$out/soak.csv"
   [ "$picks" -gt "$last_picks" ] || fail "minute $m: no pick"
   last_picks=$picks
 done
@@ -221,11 +230,13 @@ wrong=$(( misses - stale ))
 base=10
 [ "$minutes" -ge 30 ] || base=6
 [ "$minutes" -gt "$base" ] || base=$(( minutes - 1 ))
-read -r rss0 thr0 fd0 <<< "$(awk -F, -v b="$base" 'NR == b + 1 {print $5, $6, $7}' "$out/soak.csv")"
-read -r rss_max thr_max fd_max <<< "$(awk -F, -v b="$base" 'NR > b + 1 {if ($5 > r) r = $5; if ($6 > t) t = $6; if ($7 > f) f = $7} END {print r + 0, t + 0, f + 0}' "$out/soak.csv")"
+read -r rss0 thr0 fd0 heap0 <<< "$(awk -F, -v b="$base" 'NR == b + 1 {print $5, $6, $7, $10}' "$out/soak.csv")"
+read -r rss_max thr_max fd_max heap_max <<< "$(awk -F, -v b="$base" 'NR > b + 1 {if ($5 > r) r = $5; if ($6 > t) t = $6; if ($7 > f) f = $7; if ($10 > h) h = $10} END {print r + 0, t + 0, f + 0, h + 0}' "$out/soak.csv")"
 rss_end=$(tail -1 "$out/soak.csv" | cut -d, -f5)
+heap_end=$(tail -1 "$out/soak.csv" | cut -d, -f10)
 if [ -n "$rss0" ]; then
-  [ "$rss_max" -le $(( rss0 + 1024 )) ] || fail "memory grew: RSS $rss0 kB at minute $base, up to $rss_max kB after"
+  [ "$heap_max" -le $(( heap0 + 1024 )) ] || fail "memory leaked: heap in use (idle) $heap0 kB at minute $base, up to $heap_max kB after"
+  [ "$rss_max" -le $(( rss0 + rss0 / 10 )) ] || fail "memory grew: RSS $rss0 kB at minute $base, up to $rss_max kB after (more than 10 %)"
   [ "$thr_max" -le "$thr0" ] || fail "threads grew: $thr0 at minute $base, up to $thr_max after"
   [ "$fd_max" -le "$fd0" ] || fail "descriptors grew: $fd0 at minute $base, up to $fd_max after"
 fi
@@ -245,16 +256,18 @@ set yrange [0:*]
 plot "$out/soak.csv" every ::1 using 1:3 with linespoints title "picks/min", \
      "" every ::1 using 1:6 axes x1y2 with lines title "threads", \
      "" every ::1 using 1:7 axes x1y2 with lines title "descriptors"
-set ylabel "RSS (MB)"
+set ylabel "MB"
 unset y2label
 unset y2tics
-plot "$out/soak.csv" every ::1 using 1:(\$5/1024) with linespoints title "RSS"
+set yrange [*:*]
+plot "$out/soak.csv" every ::1 using 1:(\$5/1024) with linespoints title "RSS", \
+     "" every ::1 using 1:(\$10/1024) with linespoints title "heap in use, idle"
 unset multiplot
 EOF
 fi
 
 faults=$(wc -l < "$out/faults.log")
-echo "soak.sh: $minutes minutes, $placed_cell picks placed ($placed_ctrl by the controller, $forgotten of them forgotten by a killed controller), $(echo "$final" | field 'j["counters"]["failures"]') failed, ${wrong:-?} wrong poses, $faults faults injected, RSS ${rss0:-?} kB at minute $base and $rss_end kB at the end; $out/soak.csv, $out/soak.png"
+echo "soak.sh: $minutes minutes, $placed_cell picks placed ($placed_ctrl by the controller, $forgotten of them forgotten by a killed controller), $(echo "$final" | field 'j["counters"]["failures"]') failed, ${wrong:-?} wrong poses, $faults faults injected, RSS ${rss0:-?} kB at minute $base and $rss_end kB at the end, heap in use (idle) ${heap0:-?} kB and ${heap_end:-?} kB; $out/soak.csv, $out/soak.png"
 if [ ${#failures[@]} -gt 0 ]; then
   echo "soak.sh: FAILED: ${failures[*]}"
   exit 1

@@ -35,6 +35,7 @@ endfunction()
 
 # Localization, synthesis, config, calibration, the CLI.
 binpick_test(test_pose SOURCES core/test_pose.cpp core/test_config.cpp core/test_file_write.cpp
+  core/test_memory.cpp
   LINK binpick_app)
 binpick_test(test_mesh SOURCES cloud/test_mesh.cpp cloud/test_parts.cpp sim/test_synth.cpp
   sim/test_sensor.cpp

@@ -4,6 +4,7 @@
 #include "app/app_config.hpp"
 #include "app/cell_rig.hpp"
 #include "app/picture.hpp"
+#include "core/memory.hpp"
 #include "service/service.hpp"
 
 #include <nlohmann/json.hpp>
@@ -163,9 +164,14 @@ int runService(const RunArgs& a) {
   if (cfg.service.port >= 0) {
     StatusServer::Handlers h;
     h.status_json = [&cell, syn = rig->synthetic] {
-      if (!syn) return cell.statusJson();
-      // the simulated bin's truth, for soak runs and the curious: what the robot really took
       auto j = nlohmann::json::parse(cell.statusJson());
+      // the process's memory (core/memory.hpp: which figure shows a leak)
+      const MemoryUse mem = memoryUse();
+      j["memory"] = {{"rss_kb", mem.rss_kb},
+                     {"heap_in_use_kb", mem.heap_in_use_kb},
+                     {"heap_held_kb", mem.heap_held_kb}};
+      if (!syn) return j.dump();
+      // the simulated bin's truth, for soak runs and the curious: what the robot really took
       std::size_t taken = 0;
       for (int n : syn->takenCounts()) taken += static_cast<std::size_t>(n);
       j["synthetic_bin"] = {{"parts_left", syn->partsLeft()},
@@ -175,7 +181,16 @@ int runService(const RunArgs& a) {
                             {"stale_misses", syn->staleMisses()}};
       return j.dump();
     };
-    h.metrics_text = [&cell] { return cell.metricsText(); };
+    h.metrics_text = [&cell] {
+      const MemoryUse mem = memoryUse();
+      return cell.metricsText() +
+             "# HELP binpick_resident_bytes Resident set: a high-water mark\n"
+             "# TYPE binpick_resident_bytes gauge\nbinpick_resident_bytes " +
+             std::to_string(mem.rss_kb * 1024) +
+             "\n# HELP binpick_heap_in_use_bytes Allocated and not freed\n"
+             "# TYPE binpick_heap_in_use_bytes gauge\nbinpick_heap_in_use_bytes " +
+             std::to_string(mem.heap_in_use_kb * 1024) + "\n";
+    };
     h.history_json = [&cell] { return historyJson(cell); };
     h.frame_png = [&cell, last, model = rig->model]() -> std::string {
       if (!model) return "";
