@@ -26,10 +26,11 @@ target_link_libraries(binpick_bench_service PRIVATE binpick_service PkgConfig::B
 target_include_directories(binpick_bench_service PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
 binpick_warnings(binpick_bench_service)
 
-# Grasp planning for one frame: 12 parts x 8 grasps (stages/grasp.hpp).
+# Grasp planning: one frame of 12 parts x 8 grasps, and the part library's grasp suites.
 add_executable(binpick_bench_grasp bench_grasp.cpp)
-target_link_libraries(binpick_bench_grasp PRIVATE binpick_sim binpick_stages benchmark::benchmark)
+target_link_libraries(binpick_bench_grasp PRIVATE binpick_app benchmark::benchmark)
 target_include_directories(binpick_bench_grasp PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # support/
+target_compile_definitions(binpick_bench_grasp PRIVATE BINPICK_TEST_DATA_DIR="${BINPICK_DATA_DIR}")
 binpick_warnings(binpick_bench_grasp)
 
 # GenICam capture over loopback against Aravis' fake GigE Vision camera (cell/genicam_camera).

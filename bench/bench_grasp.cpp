@@ -1,15 +1,25 @@
-// Grasp planning for one frame (stages/grasp.hpp): 12 boxes (60 x 40 x 20 mm) dropped into the
-// synthetic bin at 960x600, every part detected where it lies, 8 grasps a part (6 cup grasps
-// generated from the mesh, one per face, and 2 jaw grasps), two grippers; planGrasps on the
-// oneTBB arena of 2 threads. Counters: candidates, feasible ones, the parts with a grasp.
+// Grasp planning (stages/grasp.hpp).
+// - plan/12x8: one frame, 12 boxes (60 x 40 x 20 mm) dropped into the synthetic bin at 960x600,
+//   every part detected where it lies, 8 grasps a part (6 cup grasps generated from the mesh, one
+//   per face, and 2 jaw grasps), two grippers; planGrasps on the oneTBB arena of 2 threads.
+//   Counters: candidates, feasible ones, the parts with a grasp.
+// - library/PART/truth and library/PART/localized: the part library's grasp suites, described at
+//   librarySuite below.
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
+#include <yaml-cpp/yaml.h>
 
+#include "app/app_config.hpp"
+#include "app/model_io.hpp"
+#include "app/part_profile_io.hpp"
+#include "core/memory.hpp"
 #include "cloud/mesh.hpp"
 #include "sim/synth.hpp"
 #include "stages/grasp.hpp"
+#include "stages/localize.hpp"
 #include "stages/model.hpp"
+#include "stages/part_profile.hpp"
 #include "support/box_mesh.hpp"
 
 namespace {
@@ -83,8 +93,176 @@ void BM_PlanGrasps12x8(benchmark::State& state) {
   state.counters["parts_with_grasp"] =
       static_cast<double>(std::count(parts.begin(), parts.end(), true));
 }
-BENCHMARK(BM_PlanGrasps12x8)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_PlanGrasps12x8)
+    ->Name("plan/12x8")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
+
+std::string data(const std::string& f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
+
+/// Whether some grasp of `grasps` takes the part at T_cam_obj in the truth: an equivalent of the
+/// grasp under the part's symmetry, or a turn of a free-turn cup, within the approach tilt
+/// limit, whose tool swept along the approach holds none of `others` (the other parts'
+/// surfaces, camera frame) and stays inside the bin (toolCollision, no clearance).
+bool pickableInTruth(const Eigen::Isometry3d& T_cam_obj, const std::vector<GraspConfig>& grasps,
+                     const GripperConfig& tool, const std::vector<Eigen::Isometry3d>& equivalents,
+                     const GraspPlanConfig& plan, const GraspWorld& w,
+                     const std::vector<Eigen::Vector3d>& others, const BinModel& bin) {
+  for (const GraspConfig& g : grasps) {
+    const int turns = g.free_turn ? plan.turn_steps : 1;
+    for (const Eigen::Isometry3d& E : equivalents)
+      for (int t = 0; t < turns; ++t) {
+        const Eigen::Isometry3d T_cam_tcp =
+            T_cam_obj * E * graspFrame(g) * Eigen::AngleAxisd(2 * M_PI * t / turns, Eigen::Vector3d::UnitZ());
+        const double down = -(w.T_rob_cam.linear() * T_cam_tcp.linear())(2, 2);
+        if (std::acos(std::clamp(down, -1.0, 1.0)) > plan.max_tilt_deg * M_PI / 180) continue;
+        if (toolCollision(tool, g, T_cam_tcp, w.approach_mm, others, bin).empty()) return true;
+      }
+  }
+  return false;
+}
+
+/// The part library's grasp suites (tests/data/parts/parts.yaml): per part, 12 bins of 5-12
+/// parts (seeds 701 on) at 960x600 seen by the structured-light sensor model, the vacuum tool
+/// sized from the part (cupSizedFor) with the cup grasps generated for it (cupGrasps, at most
+/// 8), the bin taught from its empty capture (teachBin), the planner at its defaults. A part is
+/// pickable when some grasp takes it in the truth (pickableInTruth: its face free, the tool clear
+/// of the other parts and the walls, the approach within the tilt limit).
+/// - truth: every part given to the planner where it lies (the planner's own share: the
+///   scene's points, the clearance, the sensor's artefacts). Counters: pickable, planned (a
+///   feasible grasp), pickable_planned, grasp_recall = pickable_planned / pickable, and
+///   colliding: planned grasps (each part's best) whose tool hits a part or the bin in the truth.
+/// - localized: the detections of localize() (the cell's case). Counters: detections, planned,
+///   colliding as above (against every true part but the one the detection is of), at_no_part
+///   (a planned grasp of a detection 5 mm / 5 deg from every part), chosen_colliding (the pick
+///   of each frame), and the pickable parts that got a planned grasp.
+void librarySuite(benchmark::State& state, const std::string& part, bool localized) {
+  const Mesh mesh = loadMesh(data("parts/" + part + ".stl"));
+  LocalizeConfig config = loadAppConfig(data("../../config/bin_bracket.yaml")).localize;
+  makePartProfile(mesh, "mm", config);
+  const Model model = loadModel(data("parts/" + part + ".stl"), Units::Millimetres, config);
+  const GripperConfig tool = cupSizedFor(mesh);
+  const std::vector<GraspConfig> grasps = cupGrasps(mesh, tool, 8);
+  GraspPlanConfig plan;
+  plan.grippers = {tool};
+  const std::vector<Eigen::Isometry3d> equivalents =
+      model.symmetry.trivial() ? std::vector<Eigen::Isometry3d>{Eigen::Isometry3d::Identity()}
+                               : model.symmetry.elements(plan.turn_steps);
+  std::vector<Eigen::Vector3d> surface;
+  const SurfaceSample sample = sampleSurface(mesh, 2000, 7);  // alive while its points are read
+  for (const Point& p : sample.points->points) surface.emplace_back(p.x, p.y, p.z);
+  SynthConfig sc;
+  sc.downscale = 2;
+  sc.sensor.kind = "structured_light";
+  GraspWorld w;
+  w.T_rob_cam =
+      Eigen::Translation3d(800, 0, 600) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  w.R_rob_ref = w.T_rob_cam.linear();
+  w.approach_mm = 100;
+  const SynthScene empty = renderEmptyBin(sc);
+  w.bin = teachBin(*empty.cloud);
+  const BinModel truth_bin = truthBin(sc.bin, empty.T_cam_world);
+  int pickable = 0, planned = 0, pickable_planned = 0, colliding = 0, at_no_part = 0,
+      chosen_colliding = 0, detections = 0;
+  double plan_ms = 0;
+  tbb::task_arena arena(2);
+  for (auto _ : state) {
+    for (int i = 0; i < 12; ++i) {
+      sc.count = 5 + i % 8;
+      sc.seed = static_cast<std::uint64_t>(701 + i);
+      const SynthScene scene = synthesizeScene(mesh, sc);
+      w.cloud = scene.cloud;
+      w.intrinsics = scene.intrinsics;
+      const std::size_t n = scene.instances.size();
+      // each part's surface, and the other parts' as the obstacles of one
+      std::vector<std::vector<Eigen::Vector3d>> posed(n);
+      for (std::size_t k = 0; k < n; ++k)
+        for (const Eigen::Vector3d& p : surface) posed[k].push_back(scene.instances[k].T_cam_obj * p);
+      const auto othersThan = [&](std::size_t skip) {
+        std::vector<Eigen::Vector3d> o;
+        for (std::size_t k = 0; k < n; ++k)
+          if (k != skip) o.insert(o.end(), posed[k].begin(), posed[k].end());
+        return o;
+      };
+      std::vector<bool> can(n);
+      for (std::size_t k = 0; k < n; ++k) {
+        can[k] = pickableInTruth(scene.instances[k].T_cam_obj, grasps, tool, equivalents, plan, w,
+                                 othersThan(k), truth_bin);
+        pickable += can[k];
+      }
+      std::vector<Detection> dets;
+      if (localized) {
+        dets = localize(scene.cloud, model, config).detections;
+      } else {
+        for (const SynthInstance& in : scene.instances) {
+          Detection d;
+          d.T_cam_obj = in.T_cam_obj;
+          d.score = 0.5 + 0.5 * in.visible_fraction;
+          dets.push_back(d);
+        }
+      }
+      detections += static_cast<int>(dets.size());
+      // which true part each detection is (-1: none within 5 mm / 5 deg)
+      std::vector<int> of(dets.size(), -1);
+      for (std::size_t j = 0; j < dets.size(); ++j)
+        for (std::size_t k = 0; k < n; ++k) {
+          const auto [t, r] = poseError(model, dets[j].T_cam_obj, scene.instances[k].T_cam_obj);
+          if (t <= 5.0 && r <= 5.0 * M_PI / 180) of[j] = static_cast<int>(k);
+        }
+      const auto t0 = std::chrono::steady_clock::now();
+      GraspPlan result;
+      arena.execute([&] { result = planGrasps(dets, model, grasps, plan, w, config.verify.inlier_mm); });
+      plan_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      std::vector<bool> done(dets.size(), false);
+      for (std::size_t c = 0; c < result.candidates.size(); ++c) {
+        const GraspCandidate& cand = result.candidates[c];
+        const auto j = static_cast<std::size_t>(cand.detection);
+        if (!cand.feasible() || done[j]) continue;  // the best feasible grasp of each detection
+        done[j] = true;
+        ++planned;
+        if (of[j] < 0) {
+          ++at_no_part;
+          continue;
+        }
+        const auto k = static_cast<std::size_t>(of[j]);
+        pickable_planned += can[k];
+        const bool hits = !toolCollision(tool, grasps[static_cast<std::size_t>(cand.grasp)],
+                                         cand.T_cam_tcp, w.approach_mm, othersThan(k), truth_bin)
+                               .empty();
+        colliding += hits;
+        if (c == 0) chosen_colliding += hits;
+      }
+    }
+  }
+  state.SetLabel(model.symmetry.trivial() ? "no symmetry" : model.symmetry.name());
+  state.counters["grasps"] = static_cast<double>(grasps.size());
+  state.counters["pickable"] = pickable;
+  state.counters["detections"] = detections;
+  state.counters["planned"] = planned;
+  state.counters["pickable_planned"] = pickable_planned;
+  state.counters["grasp_recall"] = pickable > 0 ? static_cast<double>(pickable_planned) / pickable : 0;
+  state.counters["colliding"] = colliding;
+  state.counters["chosen_colliding"] = chosen_colliding;
+  state.counters["at_no_part"] = at_no_part;
+  state.counters["plan_ms_per_frame"] = plan_ms / 12;
+}
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  keepFreedMemory();  // as binpick's own main: frames reuse memory (core/memory.hpp)
+  for (const auto& p : YAML::LoadFile(data("parts/parts.yaml"))["parts"]) {
+    const std::string part = p["name"].as<std::string>();
+    for (const bool localized : {false, true})
+      benchmark::RegisterBenchmark(
+          ("library/" + part + (localized ? "/localized" : "/truth")).c_str(),
+          [part, localized](benchmark::State& s) { librarySuite(s, part, localized); })
+          ->Unit(benchmark::kMillisecond)
+          ->Iterations(1);
+  }
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -108,19 +108,7 @@ SyntheticCellCamera::SyntheticCellCamera(Mesh part, const SyntheticCameraConfig&
     surface_.emplace_back(p.x, p.y, p.z);
     part_radius_mm_ = std::max(part_radius_mm_, surface_.back().norm());
   }
-  const BinGeometry& g = probe.bin;
-  const auto plane = [this](const Eigen::Vector3d& n, double d) {
-    BinPlane p;
-    p.normal = T_cam_world_.linear() * n;
-    p.d = d - p.normal.dot(T_cam_world_.translation());
-    return p;
-  };
-  bin_.floor = plane({0, 0, 1}, 0);
-  bin_.wall_1 = plane({-1, 0, 0}, g.inner_length_mm / 2);
-  bin_.wall_2 = plane({1, 0, 0}, g.inner_length_mm / 2);
-  bin_.wall_3 = plane({0, -1, 0}, g.inner_width_mm / 2);
-  bin_.wall_4 = plane({0, 1, 0}, g.inner_width_mm / 2);
-  bin_.wall_height_mm = g.wall_height_mm;
+  bin_ = truthBin(probe.bin, T_cam_world_);
 }
 
 Frame SyntheticCellCamera::capture() {

@@ -558,6 +558,23 @@ SynthScene synthesizeScene(const Mesh& part, const SynthConfig& config) {
 
 SynthScene renderEmptyBin(const SynthConfig& config) { return renderScene(Mesh{}, {}, config); }
 
+BinModel truthBin(const BinGeometry& g, const Eigen::Isometry3d& T_cam_world) {
+  const auto plane = [&](const Eigen::Vector3d& n, double d) {
+    BinPlane p;  // distance n . x_world + d, with x_world = R^T (x_cam - t)
+    p.normal = T_cam_world.linear() * n;
+    p.d = d - p.normal.dot(T_cam_world.translation());
+    return p;
+  };
+  BinModel b;
+  b.floor = plane({0, 0, 1}, 0);
+  b.wall_1 = plane({-1, 0, 0}, g.inner_length_mm / 2);
+  b.wall_2 = plane({1, 0, 0}, g.inner_length_mm / 2);
+  b.wall_3 = plane({0, -1, 0}, g.inner_width_mm / 2);
+  b.wall_4 = plane({0, 1, 0}, g.inner_width_mm / 2);
+  b.wall_height_mm = g.wall_height_mm;
+  return b;
+}
+
 void writeTruthJson(const SynthScene& scene, const std::filesystem::path& path) {
   nlohmann::json j;
   const Intrinsics& K = scene.intrinsics;

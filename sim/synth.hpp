@@ -6,6 +6,7 @@
 
 #include "cloud/types.hpp"
 #include "sim/sensor_model.hpp"
+#include "stages/bin.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -67,6 +68,11 @@ SynthScene synthesizeScene(const Mesh& part, const SynthConfig& config);
 /// The bin with no part in it (floor and walls only, config.count ignored): the capture
 /// `binpick teach --empty-bin` teaches the bin from (stages/bin.hpp).
 SynthScene renderEmptyBin(const SynthConfig& config);
+
+/// The bin's truth in the camera frame of a scene (T_cam_world): the floor and the four walls'
+/// inner faces, normals into the bin, and their height; no crop box. What a tool's collisions
+/// are checked against in the synthetic truth (toolCollision, stages/grasp.hpp).
+BinModel truthBin(const BinGeometry& bin, const Eigen::Isometry3d& T_cam_world);
 
 /// Writes the truth JSON: intrinsics, T_cam_world, and per instance T_cam_obj (4x4, row-major,
 /// mm), visible_fraction, visible_pixels.

@@ -4,6 +4,8 @@
 
 #include "stages/grasp.hpp"
 
+#include "stages/part_profile.hpp"
+
 #include <array>
 
 #include <tbb/parallel_for.h>
@@ -184,10 +186,45 @@ class Checker {
       const std::string why = pointsIn(s, target, T_cam_tcp);
       if (!why.empty()) return (s.role == 0 ? "covered: " : "collision: ") + why;
     }
+    if (g.kind == "vacuum" && c_.min_face_seen > 0) {
+      const double seen = faceSeen(g.cup_diameter_mm / 2, target, T_cam_tcp);
+      if (seen < c_.min_face_seen) return fmt("covered: face %.0f %% seen", 100 * seen);
+    }
     return "";
   }
 
  private:
+  /// The fraction of the cup's footprint (a disc of `radius` at the TCP, across the approach) on
+  /// which the camera sees the target's own surface: points of the disc a pixel apart, projected
+  /// into the image, seen where the pixel holds a point the target's pose explains. A pixel
+  /// without a return may hide a part over the face: the sensor loses a neighbour's edge (its
+  /// shadow, mixed pixels), so an edge over the cup's rim can be missing from the cloud.
+  double faceSeen(double radius, int target, const Eigen::Isometry3d& T_cam_tcp) const {
+    const Cloud& cloud = *w_.cloud;
+    if (!cloud.isOrganized() || cloud.empty()) return 1.0;
+    const Intrinsics& K = w_.intrinsics;
+    const double pixel_mm = std::max(T_cam_tcp.translation().z(), 1.0) / std::max(K.fx, 1.0);
+    const int n = std::max(1, static_cast<int>(std::ceil(radius / pixel_mm)));
+    int all = 0, seen = 0;
+    for (int i = -n; i <= n; ++i)
+      for (int j = -n; j <= n; ++j) {
+        const Eigen::Vector3d d(i * radius / n, j * radius / n, 0);
+        if (d.squaredNorm() > radius * radius) continue;
+        const Eigen::Vector3d q = T_cam_tcp * d;
+        if (q.z() <= 1e-6) continue;
+        ++all;
+        const long u = std::lround(K.fx * q.x() / q.z() + K.cx);
+        const long v = std::lround(K.fy * q.y() / q.z() + K.cy);
+        if (u < 0 || v < 0 || u >= static_cast<long>(cloud.width) ||
+            v >= static_cast<long>(cloud.height))
+          continue;
+        const Point& pt =
+            cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
+        if (std::isfinite(pt.z) && explains(target, Eigen::Vector3d(pt.x, pt.y, pt.z))) ++seen;
+      }
+    return all > 0 ? static_cast<double>(seen) / all : 1.0;
+  }
+
   /// "" when fewer than collision_points foreign points lie in the solid, else whose they are.
   std::string pointsIn(const Solid& s, int target, const Eigen::Isometry3d& T_cam_tcp) const {
     const Cloud& cloud = *w_.cloud;
@@ -218,35 +255,49 @@ class Checker {
     }
     u0 = std::max(u0, 0), v0 = std::max(v0, 0), u1 = std::min(u1, W - 1), v1 = std::min(v1, H - 1);
     if (u0 > u1 || v0 > v1) return "";
-    // A pixel step that still puts a point in every clearance-wide gap at the nearest depth.
+    // A body solid is scanned at a pixel step that still puts a point in every clearance-wide
+    // gap at the nearest depth: whatever the tool itself would hit reaches the clearance deep
+    // into the grown solid and is sampled at least once. collision_points counts pixels, not
+    // samples, so a coarse pass that finds some but fewer is repeated on every pixel. The solids
+    // that touch the part (the cup's column, the fingers) are scanned on every pixel: a
+    // neighbour's edge over the cup's rim loses its outer pixels to the sensor (shadow, mixed
+    // pixels) and what is left of it in the clearance can be narrower than the step.
     const double pixel_mm = std::max(zmin, 1.0) / std::max(K.fx, 1.0);
-    const int step = std::max(1, static_cast<int>(std::floor(std::max(c, 0.5) / pixel_mm)));
+    const int step = s.touches ? 1
+                               : std::max(1, static_cast<int>(std::floor(std::max(c, 0.5) / pixel_mm)));
     const Eigen::Isometry3d T_tcp_cam = T_cam_tcp.inverse();
-    int count = 0;
-    std::map<std::string, int> whose;
-    for (int v = v0; v <= v1; v += step)
-      for (int u = u0; u <= u1; u += step) {
-        const Point& pt =
-            cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
-        if (!std::isfinite(pt.z)) continue;
-        const Eigen::Vector3d p(pt.x, pt.y, pt.z);
-        const Eigen::Vector3d q = T_tcp_cam * p;
-        if (!inside(s, q, c)) continue;
-        if (explains(target, p)) {
-          // the tool may touch its part (the cup's lip, a finger's face), not enter it
-          if (!inside(s, q, 0) || (s.touches && !s.own_counts && q.z() > -own_)) continue;
-          ++whose["own part"];
-        } else {
-          ++whose[owner(target, p)];
+    const auto scan = [&](int stride, std::string& who) {
+      int count = 0;
+      std::map<std::string, int> whose;
+      for (int v = v0; v <= v1; v += stride)
+        for (int u = u0; u <= u1; u += stride) {
+          const Point& pt =
+              cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
+          if (!std::isfinite(pt.z)) continue;
+          const Eigen::Vector3d p(pt.x, pt.y, pt.z);
+          const Eigen::Vector3d q = T_tcp_cam * p;
+          if (!inside(s, q, c)) continue;
+          if (explains(target, p)) {
+            // the tool may touch its part (the cup's lip, a finger's face), not enter it
+            if (!inside(s, q, 0) || (s.touches && !s.own_counts && q.z() > -own_)) continue;
+            ++whose["own part"];
+          } else {
+            ++whose[owner(target, p)];
+          }
+          if (++count >= c_.collision_points) {
+            who = std::max_element(whose.begin(), whose.end(), [](const auto& a, const auto& b) {
+                    return a.second < b.second;
+                  })->first;
+            return count;
+          }
         }
-        if (++count >= c_.collision_points) {
-          const auto most =
-              std::max_element(whose.begin(), whose.end(),
-                               [](const auto& a, const auto& b) { return a.second < b.second; });
-          return most->first;
-        }
-      }
-    return "";
+      return count;
+    };
+    std::string who;
+    const int coarse = scan(step, who);
+    if (coarse == 0 || !who.empty() || step == 1) return who;
+    scan(1, who);
+    return who;
   }
 
   bool explains(int det, const Eigen::Vector3d& p) const {
@@ -378,6 +429,23 @@ std::vector<Eigen::Vector3d> ownSurface(const Mesh& mesh) {
 }
 
 }  // namespace
+
+GripperConfig cupSizedFor(const Mesh& mesh) {
+  const double diameter = measurePart(mesh).diameter_mm;
+  GripperConfig g;
+  g.name = "cup";
+  g.kind = "vacuum";
+  g.cup_height_mm = diameter * 3 / 4;
+  g.body = {ToolSolid{}};
+  g.body[0].radius_mm = diameter / 3;
+  g.body[0].z_min_mm = -4 * diameter;
+  g.body[0].z_max_mm = -g.cup_height_mm;
+  for (double cup = diameter / 4; cup >= diameter / 16; cup *= 0.8) {
+    g.cup_diameter_mm = cup;
+    if (!cupGrasps(mesh, g, 1).empty()) break;
+  }
+  return g;
+}
 
 std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
                                    std::size_t max_grasps) {

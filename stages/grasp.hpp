@@ -131,6 +131,7 @@ struct GraspPlanConfig {
   double max_wrist_turn_deg = 180;
   double clearance_mm = 3;
   int collision_points = 3;
+  double min_face_seen = 0.8;
   int turn_steps = 12;
   double own_tolerance_mm = 0;
   std::vector<GripperConfig> grippers{GripperConfig{}};
@@ -147,6 +148,11 @@ void describe(V& v, GraspPlanConfig& c) {
               "the tool keeps this far from the bin and from every point not the target's");
   BINPICK_KEY(v, c, collision_points, "", Range{1, 100000},
               "scene points inside the tool that make a collision (fewer: noise)");
+  // A cup seals on its whole footprint: where the camera has no return there, a neighbour's
+  // edge (lost to its shadow or mixed pixels) may lie over the face. Dropouts on the face pass.
+  BINPICK_KEY(v, c, min_face_seen, "", Range{0, 1},
+              "vacuum: the least fraction of the cup's footprint on which the camera sees the "
+              "grasp face (0: not checked)");
   BINPICK_KEY(v, c, turn_steps, "", Range{1, 360},
               "turns tried about the approach of a free-turn grasp or a continuous symmetry");
   BINPICK_KEY(v, c, own_tolerance_mm, "mm", Range{0, 100},
@@ -202,6 +208,15 @@ struct GraspPlan {
 std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp,
                           const Eigen::Isometry3d& T_cam_tcp, double approach_mm,
                           const std::vector<Eigen::Vector3d>& obstacles, const BinModel& bin);
+
+/// A vacuum tool sized from the part (measurePart), of the slim kind bin picking uses to reach
+/// between parts: a cup a quarter of the part's diameter (its bounding-box diagonal) across,
+/// smaller by steps of a fifth (down to a sixteenth of the diameter) until a flat face of the
+/// part takes it (cupGrasps); an extension (cup_height_mm) of three quarters of the diameter; a
+/// body of a third of the diameter in radius from there to four diameters behind the TCP. What
+/// `binpick demo`, the grasp benchmark and the tests give a part when no tool is configured; a
+/// cell configures its own.
+GripperConfig cupSizedFor(const Mesh& mesh);
 
 /// Cup grasps generated from the part's mesh: its flat faces (coplanar triangles, normals within
 /// 0.5 deg, offsets within 0.05 mm) on which the cup's whole footprint (its diameter) lies, the

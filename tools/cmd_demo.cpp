@@ -55,21 +55,6 @@ struct CellDemoArgs {
   bool grasps = true;
 };
 
-/// The demo's vacuum tool, sized from the part (a slim tool of the kind bin picking uses): a
-/// cup a quarter of the part's diameter across on an extension of three quarters of it, a body
-/// as wide as two thirds of the part above that.
-GripperConfig demoCup(double part_diameter_mm) {
-  GripperConfig g;
-  g.name = "cup";
-  g.cup_diameter_mm = part_diameter_mm / 4;
-  g.cup_height_mm = part_diameter_mm * 3 / 4;
-  g.body = {ToolSolid{}};
-  g.body[0].radius_mm = part_diameter_mm / 3;
-  g.body[0].z_min_mm = -4 * part_diameter_mm;
-  g.body[0].z_max_mm = -g.cup_height_mm;
-  return g;
-}
-
 /// The whole simulated cell: a synthetic bin, the simulated robot, the flow graph, until the
 /// bin is empty (or nothing more can be picked).
 int runCellDemo(const CellDemoArgs& a) {
@@ -84,7 +69,7 @@ int runCellDemo(const CellDemoArgs& a) {
   std::string tool = "the pick is the part's frame (no grasp planning)";
   if (a.grasps) {  // cup grasps on the part's flat faces, checked against the bin and the scene
     const Mesh mesh = loadMesh(cfg.part.model, toMillimetres(parseUnits(cfg.part.units)));
-    const GripperConfig cup = demoCup(measurePart(mesh).diameter_mm);
+    const GripperConfig cup = cupSizedFor(mesh);
     cfg.grasp.grippers = {cup};
     cfg.part.grasps = cupGrasps(mesh, cup, 8);
     char line[160];

@@ -8,6 +8,8 @@
 #include "support/truth_localizer.hpp"
 #include "cloud/mesh.hpp"
 #include "core/pose.hpp"
+#include "stages/grasp.hpp"
+#include "stages/part_profile.hpp"
 #include "robot_link/robot_link.hpp"
 #include "support/link_test_support.hpp"
 #include "support/run_process.hpp"
@@ -73,6 +75,15 @@ service:
   auto s = http.Get("/status");
   ASSERT_TRUE(s);
   EXPECT_NE(s->body.find("\"state\":\"running\""), std::string::npos) << s->body;
+  // the process's memory, read from /proc and malloc (core/memory.hpp)
+  const std::regex rss("\"rss_kb\":([0-9]+)");
+  std::smatch mm;
+  ASSERT_TRUE(std::regex_search(s->body, mm, rss)) << s->body;
+  EXPECT_GT(std::stoull(mm[1].str()), 1000u) << s->body;
+  auto metrics = http.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_NE(metrics->body.find("\nbinpick_resident_bytes "), std::string::npos) << metrics->body;
+  EXPECT_NE(metrics->body.find("\nbinpick_heap_in_use_bytes "), std::string::npos);
   // mid-cycle: the first frame has been localized (PCL) and its first pick sent, so the robot
   // is moving (and the next frame may be being localized)
   const std::regex dispatched("\"dispatched\":([0-9]+)");
@@ -280,19 +291,6 @@ TEST(CellRig, ARefillingSyntheticBinKeepsTheCellPicking) {
   EXPECT_EQ(rig->synthetic->misses(), 0u);
 }
 
-/// The demo's slim vacuum tool: a 20 mm cup on a 60 mm extension, a 25 mm radius body above.
-GripperConfig slimCup() {
-  GripperConfig g;
-  g.name = "cup";
-  g.cup_diameter_mm = 20;
-  g.cup_height_mm = 60;
-  g.body = {ToolSolid{}};
-  g.body[0].radius_mm = 25;
-  g.body[0].z_min_mm = -300;
-  g.body[0].z_max_mm = -60;
-  return g;
-}
-
 TEST(CellRig, GraspsChosenByThePlannerNeverCollideInTheTruth) {
   AppConfig cfg = loadAppConfig(configPath("cell_sim.yaml"));
   cfg.camera.synthetic.parts = 10;
@@ -302,8 +300,10 @@ TEST(CellRig, GraspsChosenByThePlannerNeverCollideInTheTruth) {
   cfg.robot.sim.fail_rate = 0;
   cfg.cell.empty_poll_ms = 20;
   cfg.cell.max_shakes = 0;
-  cfg.grasp.grippers = {slimCup()};
-  cfg.part.grasps = cupGrasps(loadMesh(cfg.part.model), slimCup(), 8);
+  const Mesh part = loadMesh(cfg.part.model);
+  const GripperConfig cup = cupSizedFor(part);
+  cfg.grasp.grippers = {cup};
+  cfg.part.grasps = cupGrasps(part, cup, 8);
   ASSERT_GE(cfg.part.grasps.size(), 2u);
   RigOptions opt;
   opt.log = quietLog();

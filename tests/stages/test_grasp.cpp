@@ -10,6 +10,7 @@
 #include "sim/synth.hpp"
 #include "stages/grasp.hpp"
 #include "stages/model.hpp"
+#include "stages/symmetry.hpp"
 #include "support/box_mesh.hpp"
 
 namespace {
@@ -32,14 +33,6 @@ Model model(const SymmetryGroup& symmetry = {}) {
 /// Lying flat at (x, y) on `below` mm of other parts, turned `yaw` about the vertical.
 Eigen::Isometry3d flat(double x, double y, double below = 0, double yaw = 0) {
   return Eigen::Translation3d(x, y, below + 10) * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
-}
-
-/// A world plane n . x + d = 0 in the camera frame.
-BinPlane inCamera(const Eigen::Isometry3d& T_cam_world, const Eigen::Vector3d& n, double d) {
-  BinPlane p;
-  p.normal = T_cam_world.linear() * n;
-  p.d = d - p.normal.dot(T_cam_world.translation());
-  return p;
 }
 
 struct Bin {
@@ -66,14 +59,8 @@ Bin render(const std::vector<Eigen::Isometry3d>& poses) {
   GraspWorld& w = b.world;
   w.cloud = b.scene.cloud;
   w.intrinsics = b.scene.intrinsics;
-  const Eigen::Isometry3d& T = b.scene.T_cam_world;
   const double hx = cfg.bin.inner_length_mm / 2, hy = cfg.bin.inner_width_mm / 2;
-  w.bin.floor = inCamera(T, {0, 0, 1}, 0);
-  w.bin.wall_1 = inCamera(T, {-1, 0, 0}, hx);
-  w.bin.wall_2 = inCamera(T, {1, 0, 0}, hx);
-  w.bin.wall_3 = inCamera(T, {0, -1, 0}, hy);
-  w.bin.wall_4 = inCamera(T, {0, 1, 0}, hy);
-  w.bin.wall_height_mm = cfg.bin.wall_height_mm;
+  w.bin = truthBin(cfg.bin, b.scene.T_cam_world);
   w.bin.inside_min = Eigen::Vector3d(-hx, -hy, 700);
   w.bin.inside_max = Eigen::Vector3d(hx, hy, 1005);
   w.T_rob_cam =
@@ -129,6 +116,70 @@ TEST(Grasp, APartUnderAnotherWaitsUntilTheTopOneIsGone) {
   const Bin after = render({flat(0, 0)});
   EXPECT_EQ(planGrasps(after.detections, m, grasps, GraspPlanConfig{}, after.world, 1.0).chosen(),
             0);
+}
+
+/// The pixel the point p_tcp of the TCP frame of `g` on detection 0 is seen at.
+std::pair<int, int> pixelOf(const Bin& b, const GraspConfig& g, const Eigen::Vector3d& p_tcp) {
+  const Eigen::Vector3d q = b.detections[0].T_cam_obj * graspFrame(g) * p_tcp;
+  const Intrinsics& K = b.world.intrinsics;
+  return {static_cast<int>(std::lround(K.fx * q.x() / q.z() + K.cx)),
+          static_cast<int>(std::lround(K.fy * q.y() / q.z() + K.cy))};
+}
+
+/// Pixel (u, v) of `cloud` (b's, copied) seeing `height` mm above the face of `g` along its ray
+/// (NaN: no return).
+void setPixel(const Bin& b, Cloud& cloud, const GraspConfig& g, int u, int v, double height) {
+  Point& pt = cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
+  if (std::isnan(height)) {
+    pt.x = pt.y = pt.z = std::numeric_limits<float>::quiet_NaN();
+    return;
+  }
+  const Intrinsics& K = b.world.intrinsics;
+  const double z = (b.detections[0].T_cam_obj * graspFrame(g)).translation().z() - height;
+  pt = Point(static_cast<float>((u - K.cx) / K.fx * z), static_cast<float>((v - K.cy) / K.fy * z),
+             static_cast<float>(z));
+}
+
+TEST(Grasp, EveryPixelOfANeighbourOverTheCupsRimCounts) {
+  // A neighbour's edge 10 mm over the face, just outside the cup's rim (radius 15 mm, inside
+  // the 3 mm clearance), as thin as the sensor leaves an edge: a run of pixels across the
+  // radius. collision_points (3) of them refuse the cup; fewer are noise.
+  const Model m = model();
+  const GraspConfig g = cup(0, 0);
+  for (const int run : {2, 3}) {
+    Bin b = render({flat(0, 0)});
+    const auto [u, v] = pixelOf(b, g, {16.5, 0, 0});
+    auto cloud = std::make_shared<Cloud>(*b.world.cloud);
+    for (int k = 0; k < run; ++k) setPixel(b, *cloud, g, u, v - 1 + k, 10.0);
+    b.world.cloud = cloud;
+    const GraspPlan plan = planGrasps(b.detections, m, {g}, GraspPlanConfig{}, b.world, 1.0);
+    if (run < 3)
+      EXPECT_EQ(plan.chosen(), 0) << find(plan, 0, 0).refusal;
+    else
+      EXPECT_EQ(find(plan, 0, 0).refusal, "covered: scene");
+  }
+}
+
+TEST(Grasp, ACupOverAFaceTheCameraDoesNotSeeIsRefused) {
+  // No return over a third of the cup's footprint: a neighbour's edge lost by the sensor may lie
+  // there. A few dropouts in it are the sensor's, not a part.
+  const Model m = model();
+  const GraspConfig g = cup(0, 0);
+  for (const double dark_from : {5.0, 13.0}) {  // mm from the cup's axis, along +x
+    Bin b = render({flat(0, 0)});
+    const auto [u0, v0] = pixelOf(b, g, {dark_from, -15, 0});
+    const auto [u1, v1] = pixelOf(b, g, {15, 15, 0});
+    auto cloud = std::make_shared<Cloud>(*b.world.cloud);
+    for (int u = std::min(u0, u1); u <= std::max(u0, u1); ++u)
+      for (int v = std::min(v0, v1); v <= std::max(v0, v1); ++v)
+        setPixel(b, *cloud, g, u, v, std::numeric_limits<double>::quiet_NaN());
+    b.world.cloud = cloud;
+    const GraspPlan plan = planGrasps(b.detections, m, {g}, GraspPlanConfig{}, b.world, 1.0);
+    if (dark_from > 10)
+      EXPECT_EQ(plan.chosen(), 0) << find(plan, 0, 0).refusal;
+    else
+      EXPECT_EQ(find(plan, 0, 0).refusal.rfind("covered: face ", 0), 0u) << find(plan, 0, 0).refusal;
+  }
 }
 
 TEST(Grasp, AnOnlyGraspFaceDownIsNotPicked) {
@@ -249,6 +300,71 @@ TEST(Grasp, JawGraspsComeFromOppositeFacesWithinTheOpening) {
   jaw.finger_width_mm = 90;  // a pad wider than any face
   jaw.opening_max_mm = 60;
   EXPECT_TRUE(jawGrasps(b, jaw, 8).empty());
+}
+
+std::string data(const std::string& f) { return std::string(BINPICK_TEST_DATA_DIR) + "/" + f; }
+
+TEST(GraspLibrary, PlannedGraspsNeverCollideInTheTruth) {
+  // Three parts of the library (tests/data/parts: a 6-fold nut, a 2-fold channel, a 4-fold
+  // plate), three bins each seen by the structured-light sensor model, the tool sized from the
+  // part; every part given where it lies. The best feasible grasp of each part, its tool swept
+  // along the approach, must hold none of the other parts' surfaces and stay inside the bin.
+  for (const std::string part : {"hex_nut", "u_channel", "square_plate"}) {
+    const Mesh mesh = loadMesh(data("parts/" + part + ".stl"));
+    Model m;
+    m.points = sampleSurface(mesh, 30000).points;
+    m.nearest = PointIndex(m.points, 2.0);
+    m.symmetry = findSymmetry(mesh).group;
+    const GripperConfig tool = cupSizedFor(mesh);
+    const std::vector<GraspConfig> grasps = cupGrasps(mesh, tool, 8);
+    ASSERT_FALSE(grasps.empty()) << part;
+    GraspPlanConfig config;
+    config.grippers = {tool};
+    const SurfaceSample sample = sampleSurface(mesh, 2000, 7);
+    int planned = 0;
+    for (const std::uint64_t seed : {801, 802, 803}) {
+      SynthConfig sc;
+      sc.count = 10;
+      sc.seed = seed;
+      sc.downscale = 2;
+      sc.sensor.kind = "structured_light";
+      const SynthScene scene = synthesizeScene(mesh, sc);
+      Bin b;
+      b.scene = scene;
+      for (const SynthInstance& in : scene.instances) {
+        Detection d;
+        d.T_cam_obj = in.T_cam_obj;
+        d.score = 0.5 + 0.5 * in.visible_fraction;
+        b.detections.push_back(d);
+      }
+      GraspWorld& w = b.world;
+      w.cloud = scene.cloud;
+      w.intrinsics = scene.intrinsics;
+      w.bin = truthBin(sc.bin, scene.T_cam_world);
+      w.T_rob_cam =
+          Eigen::Translation3d(800, 0, 600) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+      w.R_rob_ref = w.T_rob_cam.linear();
+      w.approach_mm = 100;
+      const GraspPlan plan = planGrasps(b.detections, m, grasps, config, w, 1.0);
+      std::vector<bool> done(b.detections.size(), false);
+      for (const GraspCandidate& c : plan.candidates) {
+        const auto k = static_cast<std::size_t>(c.detection);
+        if (!c.feasible() || done[k]) continue;
+        done[k] = true;
+        ++planned;
+        std::vector<Eigen::Vector3d> others;
+        for (std::size_t o = 0; o < scene.instances.size(); ++o)
+          if (o != k)
+            for (const Point& p : sample.points->points)
+              others.push_back(scene.instances[o].T_cam_obj * Eigen::Vector3d(p.x, p.y, p.z));
+        EXPECT_EQ(toolCollision(tool, grasps[static_cast<std::size_t>(c.grasp)], c.T_cam_tcp,
+                                w.approach_mm, others, w.bin),
+                  "")
+            << part << ", bin " << seed << ", part " << k << ", grasp " << c.grasp;
+      }
+    }
+    EXPECT_GT(planned, 6) << part;  // a third of the parts or so lie free
+  }
 }
 
 TEST(GraspConfigErrors, NameTheKey) {
