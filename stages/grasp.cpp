@@ -5,6 +5,7 @@
 #include "stages/grasp.hpp"
 
 #include "stages/part_profile.hpp"
+#include "stages/point_index.hpp"
 
 #include <array>
 
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 
 #include "cloud/mesh.hpp"
 #include "core/pose.hpp"
@@ -428,6 +430,86 @@ std::vector<Eigen::Vector3d> ownSurface(const Mesh& mesh) {
   return surface;
 }
 
+/// Whether the part's surface blocks a cup of radius r on (c, n): a point of it in the column
+/// above the face, from `lip` to cup_height along n.
+bool columnBlocked(const std::vector<Eigen::Vector3d>& surface, const Eigen::Vector3d& c,
+                   const Eigen::Vector3d& n, double r, double lip, double height) {
+  for (const Eigen::Vector3d& p : surface) {
+    const Eigen::Vector3d q = p - c;
+    const double up = q.dot(n);
+    if (up > lip && up < height && (q - up * n).norm() < r) return true;
+  }
+  return false;
+}
+
+/// The cup grasps on gently curved faces (cupGrasps), appended to `out` up to `max_grasps`.
+void curvedCupGrasps(const Mesh& mesh, const GripperConfig& cup, std::size_t max_grasps,
+                     const std::vector<Eigen::Vector3d>& surface, std::vector<GraspConfig>& out) {
+  const double t = cup.seal_tolerance_mm, r = cup.cup_diameter_mm / 2;
+  if (t <= 0 || out.size() >= max_grasps) return;
+  const SurfaceSample sample = sampleSurface(mesh, 20000, 5);
+  const Cloud& pts = *sample.points;
+  const NormalCloud& nrm = *sample.normals;
+  if (pts.empty() || nrm.size() != pts.size()) return;
+  // the sample's spacing: a point of the surface lies this close to every point of it
+  const double spacing = std::sqrt(measurePart(mesh).area_mm2 / static_cast<double>(pts.size()));
+  const PointIndex index(sample.points, std::max(t + 2 * spacing, 0.5));
+  const double reach2 = std::pow(t + 2 * spacing, 2);
+  struct Seat {
+    Eigen::Vector3d c, n;
+    double depth;
+  };
+  std::vector<Seat> seats;
+  const std::size_t stride = std::max<std::size_t>(1, pts.size() / 800);
+  for (std::size_t i = 0; i < pts.size(); i += stride) {
+    const Eigen::Vector3d c(pts[i].x, pts[i].y, pts[i].z);
+    Eigen::Vector3d n(nrm[i].normal_x, nrm[i].normal_y, nrm[i].normal_z);
+    if (!(n.squaredNorm() > 0.5)) continue;
+    n.normalize();
+    GraspConfig probe;
+    probe.approach = -n;
+    const Eigen::Isometry3d F = graspFrame(probe);
+    const Eigen::Vector3d ex = F.linear().col(0), ey = F.linear().col(1);
+    double depth = 0;
+    bool fits = true;
+    for (int ring = 1; fits && ring <= 3; ++ring)
+      for (int k = 0; fits && k < 16; ++k) {
+        const double a = 2 * kPi * k / 16, rr = r * ring / 3;
+        const Eigen::Vector3d x = c + rr * (std::cos(a) * ex + std::sin(a) * ey);
+        std::size_t j;
+        double d2;
+        if (!index.nearestWithin(x, reach2, j, d2)) {
+          fits = false;  // no surface under this point of the footprint: an edge or a hole
+          break;
+        }
+        const Eigen::Vector3d p(pts[j].x, pts[j].y, pts[j].z);
+        const Eigen::Vector3d m(nrm[j].normal_x, nrm[j].normal_y, nrm[j].normal_z);
+        const double off = std::abs(n.dot(p - c));
+        fits = off <= t && m.dot(n) > 0;  // within the depth, facing the cup (not a fold)
+        depth = std::max(depth, off);
+      }
+    // flat seats are the flat faces' (above); a curved one needs its column free above the lip
+    if (!fits || depth < std::min(0.1, t / 4)) continue;
+    if (columnBlocked(surface, c, n, r, t + 0.5, cup.cup_height_mm)) continue;
+    seats.push_back({c, n, depth});
+  }
+  std::stable_sort(seats.begin(), seats.end(),
+                   [](const Seat& a, const Seat& b) { return a.depth < b.depth; });
+  for (const Seat& s : seats) {
+    if (out.size() >= max_grasps) break;
+    bool apart = true;
+    for (const GraspConfig& g : out) apart = apart && (g.position_mm - s.c).norm() >= 2 * r;
+    if (!apart) continue;
+    GraspConfig g;
+    g.gripper = cup.name;
+    g.position_mm = s.c;
+    g.approach = -s.n;
+    g.free_turn = true;
+    g.priority = 0.5 * (1 - s.depth / t);
+    out.push_back(g);
+  }
+}
+
 }  // namespace
 
 GripperConfig cupSizedFor(const Mesh& mesh) {
@@ -440,10 +522,16 @@ GripperConfig cupSizedFor(const Mesh& mesh) {
   g.body[0].radius_mm = diameter / 3;
   g.body[0].z_min_mm = -4 * diameter;
   g.body[0].z_max_mm = -g.cup_height_mm;
-  for (double cup = diameter / 4; cup >= diameter / 16; cup *= 0.8) {
-    g.cup_diameter_mm = cup;
-    if (!cupGrasps(mesh, g, 1).empty()) break;
-  }
+  // a flat face first: the largest cup one takes; only a part without one gets a curved seat
+  for (const bool curved : {false, true})
+    for (double cup = diameter / 4; cup >= diameter / 16; cup *= 0.8) {
+      g.cup_diameter_mm = cup;
+      g.seal_tolerance_mm = curved ? cup / 10 : 0;
+      if (!cupGrasps(mesh, g, 1).empty()) {
+        g.seal_tolerance_mm = cup / 10;
+        return g;
+      }
+    }
   return g;
 }
 
@@ -480,21 +568,13 @@ std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
         }
       if (!fits) continue;
       // no surface of the part in the cup's column above the face
-      bool free = true;
-      for (const Eigen::Vector3d& p : surface) {
-        const Eigen::Vector3d q = p - c;
-        const double up = q.dot(f.n);
-        if (up > 0.5 && up < cup.cup_height_mm && (q - up * f.n).norm() < r) {
-          free = false;
-          break;
-        }
-      }
-      if (!free) continue;
+      if (columnBlocked(surface, c, f.n, r, 0.5, cup.cup_height_mm)) continue;
       g.position_mm = c;
       out.push_back(g);
       break;
     }
   }
+  curvedCupGrasps(mesh, cup, max_grasps, surface, out);
   return out;
 }
 
@@ -631,13 +711,16 @@ GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& mode
     struct Variant {
       Eigen::Isometry3d T_cam_tcp, T_rob_tcp;
       double tilt, wrist;
+      std::size_t e;  ///< the equivalent it turns
     };
     std::vector<Variant> variants;
     const Eigen::Isometry3d T_obj_grasp = graspFrame(g);
-    for (const Eigen::Isometry3d& E : equivalents)
+    for (std::size_t e = 0; e < equivalents.size(); ++e)
       for (int t = 0; t < turns; ++t) {
+        const Eigen::Isometry3d& E = equivalents[e];
         const double a = 2 * kPi * t / turns;
         Variant v;
+        v.e = e;
         v.T_cam_tcp =
             d.T_cam_obj * E * T_obj_grasp * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ());
         v.T_rob_tcp = world.T_rob_cam * v.T_cam_tcp;
@@ -649,13 +732,26 @@ GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& mode
       }
     std::stable_sort(variants.begin(), variants.end(),
                      [](const Variant& a, const Variant& b) { return a.wrist < b.wrist; });
+    // A cup whose body is round about the approach meets the same things at every turn of it:
+    // one check per equivalent (the turns differ in the wrist only).
+    const bool round =
+        gripper->kind == "vacuum" &&
+        std::all_of(gripper->body.begin(), gripper->body.end(), [](const ToolSolid& b) {
+          return b.shape == "cylinder" && b.x_mm == 0 && b.y_mm == 0;
+        });
+    std::vector<std::optional<std::string>> checked(equivalents.size());
     bool set = false;
     for (const Variant& v : variants) {
       // sorted by turn: past the limit, every later variant is too
-      const std::string why =
-          v.wrist > config.max_wrist_turn_deg + 1e-9
-              ? fmt("unreachable: wrist turn %.0f deg", v.wrist)
-              : checker.refusal(*gripper, g, di, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
+      std::string why;
+      if (v.wrist > config.max_wrist_turn_deg + 1e-9) {
+        why = fmt("unreachable: wrist turn %.0f deg", v.wrist);
+      } else if (round && checked[v.e]) {
+        why = *checked[v.e];
+      } else {
+        why = checker.refusal(*gripper, g, di, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
+        if (round) checked[v.e] = why;
+      }
       if (!set || why.empty()) {
         cand.T_cam_tcp = v.T_cam_tcp;
         cand.T_rob_tcp = v.T_rob_tcp;

@@ -63,6 +63,7 @@ struct GripperConfig {
   double cup_diameter_mm = 30;
   double cup_height_mm = 30;
   double max_seal_tilt_deg = 20;
+  double seal_tolerance_mm = 0;
   double opening_min_mm = 0;
   double opening_max_mm = 80;
   double finger_width_mm = 20;
@@ -82,6 +83,9 @@ void describe(V& v, GripperConfig& c) {
               "vacuum: lip to the cup's mount (bellows and stroke)");
   BINPICK_KEY(v, c, max_seal_tilt_deg, "deg", Range{0, 60},
               "vacuum: the largest angle between the cup's axis and the face it seals on");
+  BINPICK_KEY(v, c, seal_tolerance_mm, "mm", Range{0, 100},
+              "vacuum: the largest depth of a curved face under the cup's footprint that its lip "
+              "(a bellows) still seals on; grasp generation only (0: flat faces only)");
   BINPICK_KEY(v, c, opening_min_mm, "mm", Range{0, 1000}, "jaw: the narrowest opening");
   BINPICK_KEY(v, c, opening_max_mm, "mm", Range{0.1, 1000}, "jaw: the widest opening");
   BINPICK_KEY(v, c, finger_width_mm, "mm", Range{0.1, 500}, "jaw: a finger's size along y");
@@ -212,7 +216,8 @@ std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp
 /// A vacuum tool sized from the part (measurePart), of the slim kind bin picking uses to reach
 /// between parts: a cup a quarter of the part's diameter (its bounding-box diagonal) across,
 /// smaller by steps of a fifth (down to a sixteenth of the diameter) until a flat face of the
-/// part takes it (cupGrasps); an extension (cup_height_mm) of three quarters of the diameter; a
+/// part takes it (cupGrasps), or for a part with none, a curved one; a bellows cup that seals on
+/// a tenth of its diameter's depth (seal_tolerance_mm); an extension (cup_height_mm) of three quarters of the diameter; a
 /// body of a third of the diameter in radius from there to four diameters behind the TCP. What
 /// `binpick demo`, the grasp benchmark and the tests give a part when no tool is configured; a
 /// cell configures its own.
@@ -223,6 +228,11 @@ GripperConfig cupSizedFor(const Mesh& mesh);
 /// TCP at the point of the face nearest its centroid where it does, the approach against the
 /// face's normal, and no surface of the part itself in the cup's column (cup_height_mm above the
 /// face). At most `max_grasps`, the largest faces first; priority = face area / largest area.
+/// With the cup's seal_tolerance_mm, gently curved faces too, after the flat ones: points of a
+/// sample of the surface where the whole footprint (3 rings of 16 points) has the surface under
+/// it within the tolerance of the tangent plane and facing the cup, and no surface in the
+/// column; the flattest first, a cup diameter apart, priority 0.5 x (1 - depth / tolerance)
+/// (below every flat face half as large as the largest).
 std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
                                    std::size_t max_grasps);
 

@@ -31,7 +31,7 @@ Action addPart(CLI::App& app) {
       "Exit status: 0 written, 2 bad input (nothing written).");
   struct Args {
     std::string mesh, out, camera, units = "mm";
-    double cup_diameter_mm = 0, cup_height_mm = 30;
+    double cup_diameter_mm = 0, cup_height_mm = 30, seal_tolerance_mm = 0;
     std::vector<double> jaw_opening;  // min max, mm
     double finger_width_mm = 20, finger_thickness_mm = 10, finger_length_mm = 50;
     std::size_t grasps = 8;
@@ -50,6 +50,10 @@ Action addPart(CLI::App& app) {
   cmd->add_option("--cup-height", a->cup_height_mm,
                   "the cup's height: its column above a face must be free of the part (mm)")
       ->check(CLI::Range(1.0, 1000.0));
+  cmd->add_option("--seal-tolerance", a->seal_tolerance_mm,
+                  "cup grasps on curved faces too: the depth of a face under the cup's footprint "
+                  "its lip still seals on (mm; 0: flat faces only)")
+      ->check(CLI::Range(0.0, 100.0));
   cmd->add_option("--jaw-opening", a->jaw_opening,
                   "also write jaw grasps across the opposite flat faces this opening spans (MIN "
                   "MAX, mm), for the gripper named jaw (grasp.grippers)")
@@ -84,13 +88,22 @@ Action addPart(CLI::App& app) {
       cup.name = "cup";
       cup.cup_diameter_mm = a->cup_diameter_mm;
       cup.cup_height_mm = a->cup_height_mm;
+      cup.seal_tolerance_mm = a->seal_tolerance_mm;
       p.grasps = cupGrasps(mesh, cup, a->grasps);
       std::ostringstream rule;
-      rule << "cup grasps (binpick part --cup-diameter " << a->cup_diameter_mm
-           << "): the flat faces a cup of that diameter fits on, the largest first";
+      rule << "cup grasps (binpick part --cup-diameter " << a->cup_diameter_mm;
+      if (a->seal_tolerance_mm > 0)
+        rule << " --seal-tolerance " << a->seal_tolerance_mm
+             << "): the flat faces a cup of that diameter fits on, the largest first, then the "
+                "curved ones it seals on, the flattest first";
+      else
+        rule << "): the flat faces a cup of that diameter fits on, the largest first";
       p.grasp_rule = rule.str();
       if (p.grasps.empty())
-        std::cerr << "binpick part: warning: " << a->mesh << ": no flat face fits a "
+        std::cerr << "binpick part: warning: " << a->mesh << ": "
+                  << (a->seal_tolerance_mm > 0 ? "no face (flat, or curved within the seal "
+                                                 "tolerance) fits a "
+                                               : "no flat face fits a ")
                   << a->cup_diameter_mm << " mm cup: no grasp written\n";
     }
     if (!a->jaw_opening.empty()) {

@@ -367,6 +367,38 @@ TEST(GraspLibrary, PlannedGraspsNeverCollideInTheTruth) {
   }
 }
 
+TEST(Grasp, ABellowsCupSealsOnAPipesSide) {
+  // The library's pipe (tests/data/parts/pipe.stl): 40 mm across, no flat face a 14 mm cup fits
+  // on. Across the footprint its side falls 20 - sqrt(20^2 - 7^2) = 1.27 mm below the tangent
+  // plane: a cup that seals on 1.4 mm of depth takes it there, one that seals on 1 mm does not.
+  const Mesh pipe = loadMesh(data("parts/pipe.stl"));
+  const Eigen::AlignedBox3f box = meshBounds(pipe);
+  Eigen::Vector3d::Index longest;
+  box.sizes().cast<double>().maxCoeff(&longest);
+  const Eigen::Vector3d axis = Eigen::Vector3d::Unit(longest);
+  const Eigen::Vector3d centre = box.center().cast<double>();
+  GripperConfig cup;
+  cup.cup_diameter_mm = 14;
+  cup.cup_height_mm = 40;
+  EXPECT_TRUE(cupGrasps(pipe, cup, 8).empty());
+  cup.seal_tolerance_mm = 1.0;
+  EXPECT_TRUE(cupGrasps(pipe, cup, 8).empty());
+  cup.seal_tolerance_mm = 1.4;
+  const std::vector<GraspConfig> grasps = cupGrasps(pipe, cup, 8);
+  ASSERT_FALSE(grasps.empty());
+  for (const GraspConfig& g : grasps) {
+    Eigen::Vector3d radial = g.position_mm - centre;
+    radial -= radial.dot(axis) * axis;
+    EXPECT_NEAR(radial.norm(), 20.0, 0.5);              // on the outside of the wall
+    EXPECT_GT(-g.approach.dot(radial.normalized()), 0.98);  // into the pipe, across its axis
+    EXPECT_GT(g.priority, 0.0);
+    EXPECT_LE(g.priority, 0.5);
+  }
+  for (std::size_t i = 0; i < grasps.size(); ++i)
+    for (std::size_t j = i + 1; j < grasps.size(); ++j)
+      EXPECT_GE((grasps[i].position_mm - grasps[j].position_mm).norm(), 14.0 - 1e-9);
+}
+
 TEST(GraspConfigErrors, NameTheKey) {
   GraspPlanConfig c;
   BinModel bin;

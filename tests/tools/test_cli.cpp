@@ -374,6 +374,23 @@ TEST(PartCli, JawGraspsFromOppositeFaces) {
   EXPECT_FALSE(fs::exists(tmp("bad_jaw.yaml")));
 }
 
+TEST(PartCli, CupGraspsOnCurvedFacesWithASealTolerance) {
+  // the pipe (40 mm across): no flat face takes a 14 mm cup, its side does for a cup that seals
+  // on 1.4 mm of depth (the side falls 1.27 mm under the footprint)
+  const fs::path flat = tmp("pipe_flat.yaml"), curved = tmp("pipe_curved.yaml");
+  auto [rc, text] = run("part --mesh " + data("parts/pipe.stl") + " --out " + flat.string() +
+                        " --cup-diameter 14 --cup-height 40");
+  ASSERT_EQ(rc, 0) << text;
+  EXPECT_NE(text.find("no flat face fits a 14 mm cup"), std::string::npos) << text;
+  std::tie(rc, text) = run("part --mesh " + data("parts/pipe.stl") + " --out " + curved.string() +
+                           " --cup-diameter 14 --cup-height 40 --seal-tolerance 1.4");
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream in(curved);
+  const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(yaml.find("  grasps:\n    - {gripper: cup"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("then the curved ones it seals on"), std::string::npos) << yaml;
+}
+
 TEST(SynthCli, StructuredLightSensorAndBadSensorNames) {
   const fs::path ideal = tmp("sl_ideal.pcd"), sl = tmp("sl.pcd");
   auto [rc, text] = run("synth --model " + data("bracket.stl") +
