@@ -10,7 +10,7 @@
 #   6 the controller stopped (SIGTERM) and restarted
 # Every minute it records picks, failures, RSS, threads, descriptors and the heap in use of
 # `binpick run` into soak.csv, and plots them into soak.png (gnuplot). The heap is read with the
-# camera stalled for 1.5 s at the minute's end, when no frame is in flight: what is then still
+# camera stalled at the minute's end, when no frame is in flight: what is then still
 # allocated is what the process keeps, and a leak adds to it. The RSS is a high-water mark
 # (core/memory.hpp keeps freed memory for the next frame): it steps up when frames in flight
 # reach a new peak together, at any time, and only its size is bounded. It fails (exit 1, the
@@ -171,15 +171,21 @@ for m in $(seq 1 "$minutes"); do
   fault "$m"
   while [ $(( $(date +%s) - start )) -lt $(( m * 60 )) ]; do sleep 1; done
   kill -0 "$cell_pid" 2>/dev/null || { fail "binpick run died in minute $m"; break; }
-  # idle for the sample: the camera stalled (below camera.timeout_ms), the frames in flight done
-  touch "$stall"; sleep 1.5
+  # idle for the sample: the camera stalled for about 2 s (below camera.timeout_ms); the heap is the
+  # least of three reads from 1 s on, when the frames in flight are done even on a slow machine
+  touch "$stall"; sleep 1
   s=$(status) || { rm -f "$stall"; fail "minute $m: /status did not answer"; continue; }
+  heap=$(echo "$s" | field 'j["memory"]["heap_in_use_kb"]')
+  for _ in 1 2; do
+    sleep 0.4
+    h=$(status | field 'j["memory"]["heap_in_use_kb"]') || continue
+    if [ "$h" -lt "$heap" ]; then heap=$h; fi
+  done
   rm -f "$stall"
   picks=$(echo "$s" | field 'j["counters"]["picks"]')
   fails=$(echo "$s" | field 'j["counters"]["failures"]')
   refills=$(echo "$s" | field 'j["synthetic_bin"]["refills"]')
   state=$(echo "$s" | field 'j["state"]')
-  heap=$(echo "$s" | field 'j["memory"]["heap_in_use_kb"]')
   rss=$(awk '/^VmRSS/ {print $2}' "/proc/$cell_pid/status")
   threads=$(awk '/^Threads/ {print $2}' "/proc/$cell_pid/status")
   fds=$(ls "/proc/$cell_pid/fd" | wc -l)
