@@ -19,7 +19,6 @@
 #include "stages/grasp.hpp"
 #include "stages/localize.hpp"
 #include "stages/model.hpp"
-#include "stages/part_profile.hpp"
 #include "support/box_mesh.hpp"
 
 namespace {

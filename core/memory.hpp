@@ -27,8 +27,8 @@ struct MemoryUse {
   std::size_t heap_held_kb = 0;    ///< taken from the kernel by malloc, in use or kept
 };
 
-/// The figures now. mallinfo2(3) walks every arena's free lists under its lock: microseconds
-/// to a millisecond, for a status request, not for a frame. 0 where unknown (no glibc, no /proc).
+/// The figures now. mallinfo2(3) walks every arena's free lists under its lock: for a status
+/// request, not for every frame. 0 where unknown (no glibc, no /proc).
 MemoryUse memoryUse();
 
 }  // namespace binpick

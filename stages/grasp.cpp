@@ -452,7 +452,7 @@ void curvedCupGrasps(const Mesh& mesh, const GripperConfig& cup, std::size_t max
   const NormalCloud& nrm = *sample.normals;
   if (pts.empty() || nrm.size() != pts.size()) return;
   // the sample's spacing: a point of the surface lies this close to every point of it
-  const double spacing = std::sqrt(measurePart(mesh).area_mm2 / static_cast<double>(pts.size()));
+  const double spacing = std::sqrt(meshArea(mesh) / static_cast<double>(pts.size()));
   const PointIndex index(sample.points, std::max(t + 2 * spacing, 0.5));
   const double reach2 = std::pow(t + 2 * spacing, 2);
   struct Seat {

@@ -7,7 +7,6 @@
 #include "sim/synth.hpp"
 #include "cloud/mesh.hpp"
 #include "stages/grasp.hpp"
-#include "stages/part_profile.hpp"
 
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>

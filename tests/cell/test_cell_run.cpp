@@ -9,7 +9,6 @@
 #include "cloud/mesh.hpp"
 #include "core/pose.hpp"
 #include "stages/grasp.hpp"
-#include "stages/part_profile.hpp"
 #include "robot_link/robot_link.hpp"
 #include "support/link_test_support.hpp"
 #include "support/run_process.hpp"

@@ -4,6 +4,8 @@
 // config errors between grasps, grippers and the bin.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "cloud/mesh.hpp"
 #include "core/config_io.hpp"
 #include "core/pose.hpp"
@@ -41,18 +43,17 @@ struct Bin {
   GraspWorld world;
 };
 
-/// The bin with the parts at `poses`, every part detected exactly, the taught bin, the camera
-/// over robot x = 800 mm (the shipped cell's hand-eye).
-Bin render(const std::vector<Eigen::Isometry3d>& poses) {
-  SynthConfig cfg;
-  cfg.downscale = 2;
-  cfg.noise_mm = 0.1;
+/// Every part of `scene` (rendered with `cfg`) detected exactly, with `score` of its instance;
+/// the bin's truth as the taught bin, the camera over robot x = 800 mm (the shipped cell's
+/// hand-eye).
+Bin detectedBin(SynthScene scene, const SynthConfig& cfg,
+                const std::function<double(const SynthInstance&)>& score) {
   Bin b;
-  b.scene = renderScene(kPart, poses, cfg);
+  b.scene = std::move(scene);
   for (const SynthInstance& in : b.scene.instances) {
     Detection d;
     d.T_cam_obj = in.T_cam_obj;
-    d.score = 0.9;
+    d.score = score(in);
     d.accepted = true;
     b.detections.push_back(d);
   }
@@ -68,6 +69,14 @@ Bin render(const std::vector<Eigen::Isometry3d>& poses) {
   w.R_rob_ref = w.T_rob_cam.linear();
   w.approach_mm = 100;
   return b;
+}
+
+/// The bin with the boxes at `poses` at 960x600, each detected exactly (detectedBin).
+Bin render(const std::vector<Eigen::Isometry3d>& poses) {
+  SynthConfig cfg;
+  cfg.downscale = 2;
+  cfg.noise_mm = 0.1;
+  return detectedBin(renderScene(kPart, poses, cfg), cfg, [](const SynthInstance&) { return 0.9; });
 }
 
 GraspConfig cup(double x, double y, double priority = 1) {
@@ -328,23 +337,11 @@ TEST(GraspLibrary, PlannedGraspsNeverCollideInTheTruth) {
       sc.seed = seed;
       sc.downscale = 2;
       sc.sensor.kind = "structured_light";
-      const SynthScene scene = synthesizeScene(mesh, sc);
-      Bin b;
-      b.scene = scene;
-      for (const SynthInstance& in : scene.instances) {
-        Detection d;
-        d.T_cam_obj = in.T_cam_obj;
-        d.score = 0.5 + 0.5 * in.visible_fraction;
-        b.detections.push_back(d);
-      }
-      GraspWorld& w = b.world;
-      w.cloud = scene.cloud;
-      w.intrinsics = scene.intrinsics;
-      w.bin = truthBin(sc.bin, scene.T_cam_world);
-      w.T_rob_cam =
-          Eigen::Translation3d(800, 0, 600) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
-      w.R_rob_ref = w.T_rob_cam.linear();
-      w.approach_mm = 100;
+      const Bin b = detectedBin(synthesizeScene(mesh, sc), sc, [](const SynthInstance& in) {
+        return 0.5 + 0.5 * in.visible_fraction;
+      });
+      const SynthScene& scene = b.scene;
+      const GraspWorld& w = b.world;
       const GraspPlan plan = planGrasps(b.detections, m, grasps, config, w, 1.0);
       std::vector<bool> done(b.detections.size(), false);
       for (const GraspCandidate& c : plan.candidates) {
