@@ -461,8 +461,11 @@ int main(int argc, char** argv) {
     const CloudPtr points = cropBox(*sampled, c.config.crop_box);
     const auto K = estimateIntrinsics(*sampled);
     const CloudPtr rest =
-        removePlanes(*removeOutliers(*grid, c.config.outliers), c.config.plane).cloud;
+        removePlanes(*removeOutliers(*grid, c.config.outliers, c.config.mixed_pixels.max_incidence_deg),
+                     c.config.plane)
+            .cloud;
     const OutlierConfig outliers = c.config.outliers;
+    const double grazing = c.config.mixed_pixels.max_incidence_deg;
     const ClusterConfig clusters = c.config.clusters;
     const auto stage = [](const std::string& n, auto f) {
       benchmark::RegisterBenchmark(n.c_str(),
@@ -473,9 +476,10 @@ int main(int argc, char** argv) {
           ->Iterations(5);
     };
     const std::string n = name;
-    stage("stage/outliers_grid/" + n, [grid, outliers] { return removeOutliers(*grid, outliers); });
+    stage("stage/outliers_grid/" + n,
+          [grid, outliers, grazing] { return removeOutliers(*grid, outliers, grazing); });
     stage("stage/outliers_tree/" + n,
-          [points, outliers] { return removeOutliers(*points, outliers); });
+          [points, outliers, grazing] { return removeOutliers(*points, outliers, grazing); });
     stage("stage/clusters_grid/" + n,
           [rest, clusters, K] { return clusterEuclidean(*rest, clusters, K); });
     stage("stage/clusters_tree/" + n,

@@ -57,7 +57,7 @@ TeachExtraction extractPart(const Cloud& capture, const LocalizeConfig& cfg) {
     throw std::runtime_error(
         "teach: no point of the capture lies inside the crop box "
         "(localize.crop_box) - wrong unit or wrong box?");
-  const CloudPtr sor = removeOutliers(*cropped, cfg.outliers);
+  const CloudPtr sor = removeOutliers(*cropped, cfg.outliers, cfg.mixed_pixels.max_incidence_deg);
   t.after_outliers = sor->size();
   const PlaneRemovalResult planes =
       taught ? removeBinFloor(*sor, cfg.bin, cfg.plane) : removePlanes(*sor, cfg.plane);

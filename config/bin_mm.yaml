@@ -19,6 +19,8 @@ localize:
     enabled: true
     mean_k: 15                       # thesis
     stddev_mult: 1.0                 # thesis
+    threshold: statistic             # thesis; grazing keeps the faces seen obliquely, but more wrong
+                                     # poses pass with them (measured: bench/RESULTS.md)
   plane:
     enabled: true
     distance_mm: 2.0                 # thesis: 2 mm
@@ -92,6 +94,10 @@ localize:
     polish_unfiltered_final: true    # ... and its final pass with what the outlier filter drops: a face seen
                                      # obliquely is sampled sparsely, and the filter drops most of it
                                      # (measured: bench/RESULTS.md)
+    axis_sweep: true                 # each pose also verified turned about its part's axis (slid along
+                                     # a continuous one): a flange's turn rests on its holes alone, a
+                                     # pipe's place on its ends, and ICP stops short (measured:
+                                     # bench/RESULTS.md)
     coarse_distance_mm: 5.0
     coarse_scene_spacing_mm: 1.4     # coarse pass on every 2nd pixel at 0.7 mm: its 5 mm pairs need no
                                      # denser surface, and it scans four times fewer points

@@ -76,7 +76,8 @@ PreparedScene prepareScene(const CloudConstPtr& scene, const LocalizeConfig& con
                             config.icp.final_distance_mm > 0 && config.outliers.enabled;
   Cloud dropped;
   auto filtered = timings.run("outliers", [&] {
-    return removeOutliers(*reduced, config.outliers, keep_dropped ? &dropped : nullptr);
+    return removeOutliers(*reduced, config.outliers, config.mixed_pixels.max_incidence_deg,
+                          keep_dropped ? &dropped : nullptr);
   });
   auto planes = timings.run("plane", [&] {
     return taught ? removeBinFloor(*filtered, config.bin, config.plane)

@@ -8,6 +8,8 @@
 #include <limits>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "stages/pixel_grid.hpp"
@@ -217,7 +219,29 @@ std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, 
   return mean_distance;
 }
 
-CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rejected) {
+double grazingMeanDistance(std::size_t others, double incidence_deg) {
+  // The lattice points (i, j / cos) nearest the origin: |i| and |j| up to `others` hold every one
+  // of them (a row alone already has `others` points within others / 2 + 1).
+  const double stretch = 1.0 / std::cos(incidence_deg * 3.14159265358979323846 / 180.0);
+  const auto reach = static_cast<long>(others);
+  std::vector<double> d;
+  for (long i = -reach; i <= reach; ++i)
+    for (long j = -reach; j <= reach; ++j)
+      if (i != 0 || j != 0)
+        d.push_back(std::hypot(static_cast<double>(i), static_cast<double>(j) * stretch));
+  const std::size_t n = std::min(others, d.size());
+  std::partial_sort(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(n), d.end());
+  double sum = 0;
+  for (std::size_t j = 0; j < n; ++j) sum += d[j];
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
+CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, double grazing_limit_deg,
+                        Cloud* rejected) {
+  const bool grazing = config.threshold == "grazing";
+  if (grazing && !(grazing_limit_deg > 0 && grazing_limit_deg < 90))
+    throw std::invalid_argument("outliers.threshold: grazing needs the camera's grazing limit in "
+                                "(0, 90) deg, not " + std::to_string(grazing_limit_deg));
   std::size_t finite = 0;
   for (const Point& p : in) finite += pcl::isFinite(p) ? 1 : 0;
   const auto finite_points = [&] {
@@ -250,9 +274,18 @@ CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rej
   const double variance =
       (sq_sum - sum * sum / static_cast<double>(valid)) / static_cast<double>(valid - 1);
   const double threshold = mean + config.stddev_mult * std::sqrt(std::max(variance, 0.0));
+  // threshold: grazing, per point: the grazing surface's mean distance at the point's depth,
+  // in the grid's pixel spacing there (z / f of the grid, subsampled and cropped as it is).
+  const std::optional<Intrinsics> K =
+      grazing && in.isOrganized() ? estimateIntrinsics(in) : std::nullopt;
+  const double per_mm_depth =
+      K ? grazingMeanDistance(k - 1, grazing_limit_deg) / std::sqrt(K->fx * K->fy) : 0.0;
+  const auto limit = [&](std::size_t i) {
+    return K ? per_mm_depth * static_cast<double>(in[i].z) : threshold;
+  };
   out->reserve(valid);
   for (std::size_t i = 0; i < in.size(); ++i)
-    if (mean_distance[i] >= 0 && mean_distance[i] <= threshold)
+    if (mean_distance[i] >= 0 && mean_distance[i] <= limit(i))
       out->push_back(in[i]);
     else if (rejected && pcl::isFinite(in[i]))
       rejected->push_back(in[i]);

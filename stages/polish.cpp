@@ -61,6 +61,10 @@ class Polish {
     twins(whole);
     if (!model.twin_turns.empty())
       timings.add("twins", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    const auto s0 = Clock::now();
+    if (axisSweep(whole))
+      timings.add("axis_sweep",
+                  std::chrono::duration<double, std::milli>(Clock::now() - s0).count());
   }
 
  private:
@@ -335,7 +339,7 @@ class Polish {
           second = std::max(second, n);
         }
       }
-      const int margin = std::max(5, static_cast<int>(0.01 * own.judged));
+      const int margin = ambiguityMargin(own);
       if (best - second < margin) {
         char b[160];
         std::snprintf(b, sizeof b,
@@ -351,6 +355,123 @@ class Polish {
                  "verification there";
       }
     });
+    rejectFlagged(why);
+  }
+
+  /// The axis sweep (icp.axis_sweep). With an n-fold axis (n >= 2) each accepted detection is
+  /// verified turned about that axis by every step in (0, 2 pi / n), a step moving the model's
+  /// outermost point (from the axis) by half of model.verify_spacing_mm; with a continuous axis
+  /// (a pipe, a rod), slid along it by every step of that spacing up to half the part's length
+  /// either way (what tells a slide is where the part ends, a row of points a step). When the
+  /// best of these explains the scene better (supported minus violated points) by the twins'
+  /// margin, it is polished, and taken when it passes and still does. Then the moves more than 1.5 steps from the pose (turns modulo 2 pi / n) are its
+  /// rivals: when the best of them, polished, explains the scene as well as the pose, within the
+  /// margin, and does not slide back to it, the part is ambiguous. False when the part has no
+  /// axis.
+  bool axisSweep(const ScenePatch& whole) {
+    const SymmetryGroup& g = model.symmetry;
+    if (!config.icp.axis_sweep || g.order == 1 || accepted.empty()) return false;
+    const bool slide = g.order == 0;
+    double radius = 0, low = 0, high = 0;
+    for (const auto& p : model.verify_points->points) {
+      const Eigen::Vector3d q = p.getVector3fMap().cast<double>() - g.center;
+      radius = std::max(radius, (q - q.dot(g.axis) * g.axis).norm());
+      low = std::min(low, q.dot(g.axis));
+      high = std::max(high, q.dot(g.axis));
+    }
+    const double half_spacing = 0.5 * config.model.verify_spacing_mm;
+    // The moves: turns in (0, period), or slides in [-reach, reach], `step` apart.
+    const double period = slide ? 0.0 : 2 * kPi / g.order;
+    const double reach = 0.5 * (high - low);
+    if (slide ? !(reach > 2 * half_spacing) : !(radius > 0)) return false;
+    const double step = slide ? 2 * half_spacing : std::min(period / 4, half_spacing / radius);
+    std::vector<double> moves;
+    if (slide)
+      for (double x = step; x <= reach; x += step) moves.insert(moves.end(), {x, -x});
+    else
+      for (double x = step; x < period - 0.5 * step; x += step) moves.push_back(x);
+    const auto motion = [&](double x) -> Eigen::Isometry3d {
+      if (slide) return Eigen::Isometry3d(Eigen::Translation3d(x * g.axis));
+      return Eigen::Translation3d(g.center) * Eigen::AngleAxisd(x, g.axis) *
+             Eigen::Translation3d(-g.center);
+    };
+    // How far a move lies from the pose, in steps (a turn modulo the period).
+    const auto apart = [&](double x) {
+      if (slide) return std::abs(x) / step;
+      const double r = std::fmod(std::fmod(x, period) + period, period);
+      return std::min(r, period - r) / step;
+    };
+    const auto net = [](const Verification& v) { return v.supported - v.violated; };
+    std::vector<std::string> why(accepted.size());
+    tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t k) {
+      Detection& d = accepted[k];
+      const ScenePatch* patch = whole.cloud ? &whole : patch_of[static_cast<std::size_t>(d.cluster)];
+      if (!patch) return;
+      Verification own = verifyHypothesis(model, d.T_cam_obj, scene.view, config.verify);
+      std::vector<std::pair<int, double>> tried;  // (net, move)
+      for (const double x : moves)
+        tried.emplace_back(
+            net(verifyHypothesis(model, d.T_cam_obj * motion(x), scene.view, config.verify)), x);
+      const auto best = std::max_element(tried.begin(), tried.end());
+      if (best == tried.end()) return;
+      if (best->first >= net(own) + ambiguityMargin(own)) {  // better: polished, taken if it holds
+        auto icp = polishIcp(model, *patch, d.T_cam_obj * motion(best->second), config.icp);
+        if (icp.converged) {
+          const Verification ver = verifyHypothesis(model, icp.T, scene.view, config.verify);
+          if (ver.accepted && net(ver) >= net(own) + ambiguityMargin(own)) {
+            // The moves were measured from the old pose: the rivals below are measured from the
+            // new one (about or along the same axis).
+            const Eigen::Isometry3d moved = d.T_cam_obj.inverse() * icp.T;
+            double by = moved.translation().dot(g.axis);
+            if (!slide) {
+              const Eigen::AngleAxisd aa(moved.linear());
+              by = aa.axis().dot(g.axis) >= 0 ? aa.angle() : -aa.angle();
+            }
+            icp.T_icp = icp.T * d.T_init.inverse();  // eq. 18
+            setRefined(d, icp, ver);
+            own = ver;
+            for (auto& t : tried) t.second -= by;
+          }
+        }
+      }
+      int rival = -(1 << 30);
+      double rival_move = 0;
+      for (const auto& [n, x] : tried)
+        if (apart(x) > 1.5 && n > rival) {
+          rival = n;
+          rival_move = x;
+        }
+      if (rival < net(own) - ambiguityMargin(own)) return;  // no other move comes close
+      const auto icp = polishIcp(model, *patch, d.T_cam_obj * motion(rival_move), config.icp);
+      int polished = rival;
+      if (icp.converged) {
+        const Eigen::Isometry3d back = d.T_cam_obj.inverse() * icp.T;
+        const double left = slide ? std::abs(back.translation().dot(g.axis)) / step
+                                  : poseError(model, icp.T, d.T_cam_obj).second / step;
+        if (left <= 1.5) return;  // it slid back: the pose's own basin after all
+        polished = net(verifyHypothesis(model, icp.T, scene.view, config.verify));
+        if (polished < net(own) - ambiguityMargin(own)) return;  // polished, it falls behind
+      }
+      char b[200];
+      if (slide)
+        std::snprintf(b, sizeof b,
+                      "ambiguous: slid %.0f mm along its axis it explains the scene as well "
+                      "(%d against %d supported minus violated points)",
+                      rival_move, polished, net(own));
+      else
+        std::snprintf(b, sizeof b,
+                      "ambiguous: turned %.0f deg about its axis it explains the scene as well "
+                      "(%d against %d supported minus violated points)",
+                      rad2deg(rival_move), polished, net(own));
+      why[k] = b;
+    });
+    rejectFlagged(why);
+    return true;
+  }
+
+  /// Each accepted detection with a reason in `why` (one per detection) goes to `rejected` with
+  /// it; the others are sorted by score again.
+  void rejectFlagged(const std::vector<std::string>& why) {
     for (std::size_t i = accepted.size(); i-- > 0;) {
       if (why[i].empty()) continue;
       accepted[i].accepted = false;
@@ -360,6 +481,12 @@ class Polish {
     }
     std::stable_sort(accepted.begin(), accepted.end(),
                      [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  }
+
+  /// How much better one pose must explain the scene than another (supported minus violated
+  /// points) to be told from it: 1 % of the points judged, at least 5.
+  static int ambiguityMargin(const Verification& v) {
+    return std::max(5, static_cast<int>(0.01 * v.judged));
   }
 
   const PreparedScene& scene;

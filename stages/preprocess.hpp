@@ -7,6 +7,7 @@
 #include "cloud/types.hpp"
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/describe.hpp"
@@ -87,12 +88,19 @@ inline void check(const CropBoxConfig& c) { checkBelow(c.min, c.max, "min", "max
 /// outlier filter then searches pixel windows instead of a k-d tree.
 CloudPtr cropBox(const Cloud& in, const CropBoxConfig& config, bool keep_organized = false);
 
-/// Step 4: statistical outlier removal (Rusu et al. 2008): a point whose mean distance to its
-/// k nearest neighbours exceeds mean + stddev_mult * sigma over the cloud is removed.
+/// Step 4: outlier removal on each point's mean distance to its k nearest neighbours (Rusu et
+/// al. 2008). `threshold: statistic` (the thesis): a point whose mean exceeds mean +
+/// stddev_mult * sigma over the cloud is removed. That threshold is set by the faces seen head
+/// on (the bin floor holds most points), so a face seen obliquely, whose grid points lie 1 /
+/// cos(incidence) farther apart along its slope, is stripped although nothing on it is an
+/// outlier. `threshold: grazing`: a point is removed when its mean exceeds what a surface at
+/// the camera's grazing limit gives at its depth (grazingMeanDistance): no surface the camera
+/// can see is thinned, and a point with no surface around it still goes.
 struct OutlierConfig {
   bool enabled = true;
   int mean_k = 15;            // thesis value
   double stddev_mult = 1.0;   // thesis value
+  std::string threshold = "statistic";  // thesis
 };
 template <class V>
 void describe(V& v, OutlierConfig& c) {
@@ -100,13 +108,26 @@ void describe(V& v, OutlierConfig& c) {
   BINPICK_KEY(v, c, mean_k, "", Range{2, 200},
               "neighbours for each point's mean distance (thesis: 15)");
   BINPICK_KEY(v, c, stddev_mult, "sigma", Range{0, 10},
-              "threshold above the mean distance (thesis: 1.0)");
+              "threshold: statistic: the limit above the mean distance (thesis: 1.0)");
+  BINPICK_KEY(v, c, threshold, "", OneOf{"statistic", "grazing"},
+              "statistic: mean + stddev_mult sigma over the cloud (thesis); grazing: per point, "
+              "the mean distance of a surface at the camera's grazing limit "
+              "(mixed_pixels.max_incidence_deg) at the point's depth, on an organized cloud "
+              "(an unorganized one has no pixel spacing and gets the statistic)");
 }
 /// The finite points of `in` that pass the filter, unorganized, in the order of `in` (all of
 /// them when disabled). An organized `in` is searched on its grid (meanNeighbourDistancesOnGrid:
 /// the same statistic, exactly), anything else with k-d trees. `rejected`, when given, gets the
-/// finite points the filter drops appended, in the order of `in`.
-CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, Cloud* rejected = nullptr);
+/// finite points the filter drops appended, in the order of `in`. `grazing_limit_deg` is the
+/// camera's grazing limit (mixed_pixels.max_incidence_deg), which `threshold: grazing` takes;
+/// that threshold with a limit outside (0, 90) is an std::invalid_argument.
+CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, double grazing_limit_deg,
+                        Cloud* rejected = nullptr);
+/// The mean distance from a point of a square grid of unit spacing to its `others` nearest
+/// other points when the grid is stretched by 1 / cos(incidence) along one axis: what a plane
+/// seen at that incidence gives, in units of the pixel spacing at its depth (the camera's grid
+/// projected onto the plane). 1.62 head on for 15 others, 4.27 at 85 deg.
+double grazingMeanDistance(std::size_t others, double incidence_deg);
 /// The statistic behind removeOutliers: each point's mean distance to its k - 1 nearest other
 /// points (k counts the point itself; -1 for a point that is not finite). Above `split_above`
 /// finite points the search uses two k-d trees built in parallel, with the same distances.

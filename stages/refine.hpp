@@ -30,6 +30,7 @@ struct IcpConfig {
   bool near_miss_rivals = true;
   bool polish_on_scene = true;
   bool polish_unfiltered_final = true;
+  bool axis_sweep = false;
   double visibility_cell_mm = 3.0;
   double visibility_pixel_mm = 0.35;
   double observed_fraction = 0.1;
@@ -107,6 +108,16 @@ void describe(V& v, IcpConfig& c) {
       "touching it, as any scene point there); the point-to-point passes keep the filtered points, "
       "whose outlines the filter erodes evenly. No effect with outliers disabled or "
       "final_distance_mm 0");
+  BINPICK_KEY(
+      v, c, axis_sweep, "", Any{},
+      "a part with an n-fold axis (n >= 2): each accepted pose is also verified turned about that "
+      "axis over one n-th of a turn, in steps that move its outermost point by half of "
+      "model.verify_spacing_mm; with a continuous axis, slid along it up to half its length "
+      "either way, in steps of model.verify_spacing_mm. A round part whose turn only its holes "
+      "tell (a flange), a flat part whose turn only its outline tells, or a pipe whose place "
+      "along its axis only its ends tell, fits the scene almost as well moved, and ICP stops "
+      "where the pull of those few points fades. A move that explains the scene better is "
+      "polished and taken; one as good, away from the pose, leaves the part ambiguous: no pick");
   BINPICK_KEY(
       v, c, visibility_cell_mm, "mm", Range{0.01, 100},
       "cloud models (and mesh models with visibility_pixel_mm 0): z-buffer cell of the model's "

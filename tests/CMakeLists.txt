@@ -43,7 +43,8 @@ binpick_test(test_mesh SOURCES cloud/test_mesh.cpp cloud/test_parts.cpp sim/test
 binpick_test(test_cloud_formats SOURCES cloud/test_cloud_formats.cpp LINK binpick_app)
 binpick_test(test_stages SOURCES stages/test_stages.cpp stages/test_point_index.cpp
   stages/test_symmetry.cpp LINK binpick_app)
-binpick_test(test_localize SOURCES stages/test_localize.cpp LINK binpick_app)
+binpick_test(test_localize SOURCES stages/test_localize.cpp stages/test_axis_sweep.cpp
+  LINK binpick_app)
 binpick_test(test_grasp SOURCES stages/test_grasp.cpp LINK binpick_sim binpick_stages)
 binpick_test(test_bad_input SOURCES app/test_bad_input.cpp LINK binpick_app)
 binpick_test(test_model_cache SOURCES app/test_model_cache.cpp LINK binpick_app)

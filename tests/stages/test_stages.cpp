@@ -162,7 +162,7 @@ TEST(OutlierRemoval, RemovesIsolatedPoints) {
   for (int i = 0; i < 10; ++i) c->push_back(Point(100.f + 30.f * i, 50, 50));
   c->push_back(Point(NAN, 0, 0));
   Cloud dropped;
-  auto out = removeOutliers(*c, OutlierConfig{}, &dropped);
+  auto out = removeOutliers(*c, OutlierConfig{}, MixedPixelConfig{}.max_incidence_deg, &dropped);
   for (const auto& p : *out) EXPECT_LT(p.getVector3fMap().norm(), 50.f);
   EXPECT_GT(out->size(), 1700u);  // the blob itself mostly stays
   // What it drops: every other finite point, the isolated ones among them, in order.
@@ -174,8 +174,72 @@ TEST(OutlierRemoval, RemovesIsolatedPoints) {
   Cloud none;
   OutlierConfig off;
   off.enabled = false;
-  EXPECT_EQ(removeOutliers(*c, off, &none)->size(), c->size() - 1);
+  EXPECT_EQ(removeOutliers(*c, off, MixedPixelConfig{}.max_incidence_deg, &none)->size(), c->size() - 1);
   EXPECT_TRUE(none.empty());
+}
+
+// The grazing threshold's unit: the mean distance to the 15 nearest of a unit grid, head on
+// (4 at 1, 4 at sqrt 2, 4 at 2, 3 at sqrt 5) and stretched by 1 / cos 85 deg = 11.5 along one
+// axis (the row alone: 1, 1, 2, 2, ..., 7, 7, 8).
+TEST(OutlierRemoval, GrazingMeanDistanceIsThatOfAStretchedGrid) {
+  EXPECT_NEAR(grazingMeanDistance(15, 0), (4 + 4 * std::sqrt(2.0) + 8 + 3 * std::sqrt(5.0)) / 15,
+              1e-9);
+  EXPECT_NEAR(grazingMeanDistance(15, 85), 64.0 / 15, 1e-9);
+  EXPECT_LT(grazingMeanDistance(15, 60), grazingMeanDistance(15, 75));
+}
+
+// A camera grid over a floor at 1 m seen head on, with a face seen at 65 deg in the middle and
+// five flying pixels 100 mm in front of the floor. The thesis' statistic, set by the floor,
+// strips most of the oblique face; the grazing threshold keeps all of it, and both drop the
+// flying pixels. An unorganized copy has no pixel spacing and gets the statistic.
+TEST(OutlierRemoval, TheGrazingThresholdKeepsAFaceSeenObliquely) {
+  const double f = 1380, cx = 480, cy = 300;
+  const int w = 960, h = 600;
+  Cloud grid(w, h, Point(NAN, NAN, NAN));
+  const Eigen::Vector3d n(std::sin(deg2rad(65)), 0, -std::cos(deg2rad(65)));  // towards the camera
+  const Eigen::Vector3d p0(0, 0, 900);
+  std::size_t oblique = 0;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const Eigen::Vector3d ray((u - cx) / f, (v - cy) / f, 1);
+      const bool face = std::abs(u - cx) < 60 && std::abs(v - cy) < 60;
+      const double z = face ? n.dot(p0) / n.dot(ray) : 1000.0;
+      const Eigen::Vector3d q = ray * z;
+      grid.at(u, v) = Point(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                            static_cast<float>(q.z()));
+      oblique += face ? 1 : 0;
+    }
+  for (int k = 0; k < 5; ++k) {
+    const int u = 100 + 150 * k, v = 100;
+    const Eigen::Vector3d q = Eigen::Vector3d((u - cx) / f, (v - cy) / f, 1) * 900.0;
+    grid.at(u, v) = Point(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                          static_cast<float>(q.z()));
+  }
+  const auto count = [&](const Cloud& c) {
+    std::size_t face = 0, flying = 0;
+    for (const auto& p : c) {
+      const double u = f * p.x / p.z + cx, v = f * p.y / p.z + cy;
+      if (std::abs(p.z - 900.f) < 1.f && std::abs(v - 100) < 0.5) ++flying;
+      else if (std::abs(u - cx) < 59.5 && std::abs(v - cy) < 59.5) ++face;
+    }
+    return std::make_pair(face, flying);
+  };
+  OutlierConfig statistic;
+  const auto [thesis_face, thesis_flying] = count(*removeOutliers(grid, statistic, 85));
+  EXPECT_EQ(thesis_flying, 0u);
+  EXPECT_LT(thesis_face, oblique / 2) << "the statistic keeps the oblique face: nothing staged";
+  OutlierConfig grazing;
+  grazing.threshold = "grazing";
+  const auto [kept_face, kept_flying] = count(*removeOutliers(grid, grazing, 85));
+  EXPECT_EQ(kept_flying, 0u);
+  EXPECT_GE(kept_face, oblique - 2 * 120) << "at most its rim goes";
+  Cloud unorganized;
+  for (const auto& p : grid)
+    if (pcl::isFinite(p)) unorganized.push_back(p);
+  EXPECT_EQ(removeOutliers(unorganized, grazing, 85)->size(),
+            removeOutliers(unorganized, statistic, 85)->size());
+  EXPECT_THROW(removeOutliers(grid, grazing, 0), std::invalid_argument) << "no grazing limit";
+  EXPECT_THROW(removeOutliers(grid, grazing, 90), std::invalid_argument);
 }
 
 TEST(OutlierRemoval, TwoTreesGiveTheDistancesOfOneEvenAcrossTheSplit) {
