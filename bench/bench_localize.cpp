@@ -460,10 +460,10 @@ int main(int argc, char** argv) {
     const CloudPtr grid = cropBox(*sampled, c.config.crop_box, true);
     const CloudPtr points = cropBox(*sampled, c.config.crop_box);
     const auto K = estimateIntrinsics(*sampled);
-    const CloudPtr rest =
-        removePlanes(*removeOutliers(*grid, c.config.outliers, c.config.mixed_pixels.max_incidence_deg),
-                     c.config.plane)
-            .cloud;
+    const CloudPtr rest = removePlanes(*removeOutliers(*grid, c.config.outliers,
+                                                       c.config.mixed_pixels.max_incidence_deg),
+                                       c.config.plane)
+                              .cloud;
     const OutlierConfig outliers = c.config.outliers;
     const double grazing = c.config.mixed_pixels.max_incidence_deg;
     const ClusterConfig clusters = c.config.clusters;

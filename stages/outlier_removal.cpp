@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/pose.hpp"
 #include "stages/pixel_grid.hpp"
 #include "stages/point_index.hpp"
 #include "stages/preprocess.hpp"
@@ -222,7 +223,7 @@ std::vector<float> meanNeighbourDistancesOnGrid(const Cloud& in, std::size_t k, 
 double grazingMeanDistance(std::size_t others, double incidence_deg) {
   // The lattice points (i, j / cos) nearest the origin: |i| and |j| up to `others` hold every one
   // of them (a row alone already has `others` points within others / 2 + 1).
-  const double stretch = 1.0 / std::cos(incidence_deg * 3.14159265358979323846 / 180.0);
+  const double stretch = 1.0 / std::cos(deg2rad(incidence_deg));
   const auto reach = static_cast<long>(others);
   std::vector<double> d;
   for (long i = -reach; i <= reach; ++i)
@@ -240,8 +241,10 @@ CloudPtr removeOutliers(const Cloud& in, const OutlierConfig& config, double gra
                         Cloud* rejected) {
   const bool grazing = config.threshold == "grazing";
   if (grazing && !(grazing_limit_deg > 0 && grazing_limit_deg < 90))
-    throw std::invalid_argument("outliers.threshold: grazing needs the camera's grazing limit in "
-                                "(0, 90) deg, not " + std::to_string(grazing_limit_deg));
+    throw std::invalid_argument(
+        "outliers.threshold: grazing needs the camera's grazing limit in "
+        "(0, 90) deg, not " +
+        std::to_string(grazing_limit_deg));
   std::size_t finite = 0;
   for (const Point& p : in) finite += pcl::isFinite(p) ? 1 : 0;
   const auto finite_points = [&] {

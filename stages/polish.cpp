@@ -364,10 +364,10 @@ class Polish {
   /// (a pipe, a rod), slid along it by every step of that spacing up to half the part's length
   /// either way (what tells a slide is where the part ends, a row of points a step). When the
   /// best of these explains the scene better (supported minus violated points) by the twins'
-  /// margin, it is polished, and taken when it passes and still does. Then the moves more than 1.5 steps from the pose (turns modulo 2 pi / n) are its
-  /// rivals: when the best of them, polished, explains the scene as well as the pose, within the
-  /// margin, and does not slide back to it, the part is ambiguous. False when the part has no
-  /// axis.
+  /// margin, it is polished, and taken when it passes and still does. Then the moves more than 1.5
+  /// steps from the pose (turns modulo 2 pi / n) are its rivals: when the best of them, polished,
+  /// explains the scene as well as the pose, within the margin, and does not slide back to it, the
+  /// part is ambiguous. False when the part has no axis.
   bool axisSweep(const ScenePatch& whole) {
     const SymmetryGroup& g = model.symmetry;
     if (!config.icp.axis_sweep || g.order == 1 || accepted.empty()) return false;
@@ -405,7 +405,8 @@ class Polish {
     std::vector<std::string> why(accepted.size());
     tbb::parallel_for(std::size_t{0}, accepted.size(), [&](std::size_t k) {
       Detection& d = accepted[k];
-      const ScenePatch* patch = whole.cloud ? &whole : patch_of[static_cast<std::size_t>(d.cluster)];
+      const ScenePatch* patch =
+          whole.cloud ? &whole : patch_of[static_cast<std::size_t>(d.cluster)];
       if (!patch) return;
       Verification own = verifyHypothesis(model, d.T_cam_obj, scene.view, config.verify);
       std::vector<std::pair<int, double>> tried;  // (net, move)

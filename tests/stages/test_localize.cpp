@@ -970,9 +970,10 @@ TEST(OutlierRemoval, GridWindowsGiveTheTreeDistancesExactly) {
   Cloud unorganized;
   for (const Point& p : *grid)
     if (pcl::isFinite(p)) unorganized.push_back(p);
-  const auto kept_grid = removeOutliers(*grid, cfg.localize.outliers, cfg.localize.mixed_pixels.max_incidence_deg);
+  const auto kept_grid =
+      removeOutliers(*grid, cfg.localize.outliers, cfg.localize.mixed_pixels.max_incidence_deg);
   const auto kept_tree = removeOutliers(unorganized, cfg.localize.outliers,
-                                           cfg.localize.mixed_pixels.max_incidence_deg);
+                                        cfg.localize.mixed_pixels.max_incidence_deg);
   ASSERT_EQ(kept_grid->size(), kept_tree->size());
   for (std::size_t i = 0; i < kept_grid->size(); ++i)
     ASSERT_EQ((*kept_grid)[i].getVector3fMap(), (*kept_tree)[i].getVector3fMap()) << i;
@@ -1020,7 +1021,9 @@ std::vector<GridCase> gridCases() {
     c.K = estimateIntrinsics(*grid);
     const auto cropped = cropBox(*grid, c.config.crop_box);
     c.rest = removePlanes(*removeOutliers(*cropped, c.config.outliers,
-                                            c.config.mixed_pixels.max_incidence_deg), c.config.plane).cloud;
+                                          c.config.mixed_pixels.max_incidence_deg),
+                          c.config.plane)
+                 .cloud;
     cases.push_back(c);
   }
   return cases;

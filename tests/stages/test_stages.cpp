@@ -174,7 +174,8 @@ TEST(OutlierRemoval, RemovesIsolatedPoints) {
   Cloud none;
   OutlierConfig off;
   off.enabled = false;
-  EXPECT_EQ(removeOutliers(*c, off, MixedPixelConfig{}.max_incidence_deg, &none)->size(), c->size() - 1);
+  EXPECT_EQ(removeOutliers(*c, off, MixedPixelConfig{}.max_incidence_deg, &none)->size(),
+            c->size() - 1);
   EXPECT_TRUE(none.empty());
 }
 
@@ -205,22 +206,24 @@ TEST(OutlierRemoval, TheGrazingThresholdKeepsAFaceSeenObliquely) {
       const bool face = std::abs(u - cx) < 60 && std::abs(v - cy) < 60;
       const double z = face ? n.dot(p0) / n.dot(ray) : 1000.0;
       const Eigen::Vector3d q = ray * z;
-      grid.at(u, v) = Point(static_cast<float>(q.x()), static_cast<float>(q.y()),
-                            static_cast<float>(q.z()));
+      grid.at(u, v) =
+          Point(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()));
       oblique += face ? 1 : 0;
     }
   for (int k = 0; k < 5; ++k) {
     const int u = 100 + 150 * k, v = 100;
     const Eigen::Vector3d q = Eigen::Vector3d((u - cx) / f, (v - cy) / f, 1) * 900.0;
-    grid.at(u, v) = Point(static_cast<float>(q.x()), static_cast<float>(q.y()),
-                          static_cast<float>(q.z()));
+    grid.at(u, v) =
+        Point(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()));
   }
   const auto count = [&](const Cloud& c) {
     std::size_t face = 0, flying = 0;
     for (const auto& p : c) {
       const double u = f * p.x / p.z + cx, v = f * p.y / p.z + cy;
-      if (std::abs(p.z - 900.f) < 1.f && std::abs(v - 100) < 0.5) ++flying;
-      else if (std::abs(u - cx) < 59.5 && std::abs(v - cy) < 59.5) ++face;
+      if (std::abs(p.z - 900.f) < 1.f && std::abs(v - 100) < 0.5)
+        ++flying;
+      else if (std::abs(u - cx) < 59.5 && std::abs(v - cy) < 59.5)
+        ++face;
     }
     return std::make_pair(face, flying);
   };
