@@ -1,11 +1,15 @@
 #include "app/part_profile_io.hpp"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cstdio>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <stdexcept>
 
 #include "cloud/mesh.hpp"
-#include <map>
-#include <sstream>
 
 namespace binpick {
 
@@ -78,10 +82,7 @@ std::string partProfileYaml(const PartProfile& p) {
     << line("  units: " + p.units, "unit of the mesh file");
   if (!p.grasps.empty()) {
     o << "  # " << p.grasp_rule << "\n  grasps:\n";
-    for (const GraspConfig& g : p.grasps)
-      o << "    - {gripper: " << g.gripper << ", position_mm: " << vec(g.position_mm)
-        << ", approach: " << vec(g.approach) << ", free_turn: " << (g.free_turn ? "true" : "false")
-        << ", priority: " << num(g.priority) << "}\n";
+    for (const GraspConfig& g : p.grasps) o << "    - " << graspYaml(g) << "\n";
   }
   // The derived keys, grouped by section, in the order they were derived.
   std::vector<std::string> order;
@@ -117,6 +118,135 @@ std::string partProfileYaml(const PartProfile& p) {
     }
   }
   return o.str();
+}
+
+std::string graspYaml(const GraspConfig& g) {
+  const auto list = [](const Eigen::Vector3d& v) {
+    return std::vector<std::string>{num(v.x()), num(v.y()), num(v.z())};
+  };
+  YAML::Emitter e;
+  e << YAML::Flow << YAML::BeginMap << YAML::Key << "gripper" << YAML::Value << g.gripper
+    << YAML::Key << "position_mm" << YAML::Value << list(g.position_mm) << YAML::Key << "approach"
+    << YAML::Value << list(g.approach) << YAML::Key << "closing" << YAML::Value << list(g.closing)
+    << YAML::Key << "width_mm" << YAML::Value << num(g.width_mm) << YAML::Key << "free_turn"
+    << YAML::Value << (g.free_turn ? "true" : "false") << YAML::Key << "priority" << YAML::Value
+    << num(g.priority) << YAML::EndMap;
+  return e.c_str();
+}
+
+namespace {
+
+std::size_t indentOf(const std::string& line) {
+  const std::size_t i = line.find_first_not_of(' ');
+  return i == std::string::npos ? line.size() : i;
+}
+bool blankOrComment(const std::string& line) {
+  const std::size_t i = line.find_first_not_of(' ');
+  return i == std::string::npos || line[i] == '#';
+}
+std::string dumped(const YAML::Node& n) {
+  YAML::Emitter e;
+  e << n;
+  return e.c_str();
+}
+
+}  // namespace
+
+std::string withGraspAdded(const std::string& text, const std::string& file,
+                           const GraspConfig& grasp, const std::string& comment) {
+  const std::string item = graspYaml(grasp);
+  const std::string note = comment.empty() ? "" : "  # " + comment;
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(text);
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  // the top-level `part:` section: its line and the lines up to the next top-level key
+  const std::regex part_key(R"(^part:\s*(#.*)?$)"), grasps_key(R"(^(\s+)grasps:\s*(#.*)?$)");
+  std::size_t part = lines.size();
+  for (std::size_t i = 0; i < lines.size() && part == lines.size(); ++i)
+    if (std::regex_match(lines[i], part_key)) part = i;
+  if (part == lines.size()) {
+    if (!lines.empty() && lines.back().empty()) lines.pop_back();
+    lines.push_back("part:");
+    lines.push_back("  grasps:");
+    lines.push_back("    - " + item + note);
+  } else {
+    std::size_t end = part + 1, last = part;  // past the section; its last line with content
+    for (; end < lines.size(); ++end) {
+      if (blankOrComment(lines[end])) continue;
+      if (indentOf(lines[end]) == 0) break;
+      last = end;
+    }
+    std::size_t child = 2;  // the section's key indentation
+    for (std::size_t i = part + 1; i < end; ++i)
+      if (!blankOrComment(lines[i])) {
+        child = indentOf(lines[i]);
+        break;
+      }
+    const std::regex inline_list(R"(^\s+grasps:\s*[^\s#].*$)");
+    for (std::size_t i = part + 1; i < end; ++i)
+      if (indentOf(lines[i]) == child && std::regex_match(lines[i], inline_list))
+        throw std::runtime_error(file +
+                                 ": part.grasps is written in flow style; add this item "
+                                 "to it by hand: " +
+                                 item);
+    std::size_t key = end;
+    std::smatch m;
+    for (std::size_t i = part + 1; i < end && key == end; ++i)
+      if (std::regex_match(lines[i], m, grasps_key) && m[1].length() == static_cast<long>(child))
+        key = i;
+    if (key == end) {
+      lines.insert(
+          lines.begin() + static_cast<long>(last) + 1,
+          {std::string(child, ' ') + "grasps:", std::string(child + 2, ' ') + "- " + item + note});
+    } else {
+      // the list's items: deeper lines, or dashes at the key's own indentation
+      std::size_t at = key, dash = child + 2;
+      bool first = true;
+      for (std::size_t i = key + 1; i < end; ++i) {
+        if (blankOrComment(lines[i])) continue;
+        const std::size_t ind = indentOf(lines[i]);
+        const bool item_line = lines[i].compare(ind, 1, "-") == 0;
+        if (ind < child || (ind == child && !item_line)) break;
+        if (item_line && first) dash = ind, first = false;
+        at = i;
+      }
+      lines.insert(lines.begin() + static_cast<long>(at) + 1,
+                   std::string(dash, ' ') + "- " + item + note);
+    }
+  }
+  std::string out;
+  for (const std::string& l : lines) out += l + "\n";
+  // the result must be the old file's keys and values plus the one grasp
+  const std::string by_hand =
+      file +
+      ": cannot add the grasp to part.grasps without changing the rest of the file; add "
+      "this item to part.grasps by hand: " +
+      item;
+  try {
+    YAML::Node expected = text.find_first_not_of(" \n\t") == std::string::npos
+                              ? YAML::Node(YAML::NodeType::Map)
+                              : YAML::Clone(YAML::Load(text));
+    if (!expected.IsMap()) throw std::runtime_error(file + ": not a YAML map");
+    YAML::Node part_node = expected["part"];
+    if (!part_node) {
+      expected["part"] = YAML::Node(YAML::NodeType::Map);
+      part_node = expected["part"];
+    }
+    if (!part_node.IsMap()) throw std::runtime_error(by_hand);
+    YAML::Node list = part_node["grasps"];
+    if (!list || list.IsNull()) {
+      part_node["grasps"] = YAML::Node(YAML::NodeType::Sequence);
+      list = part_node["grasps"];
+    }
+    if (!list.IsSequence()) throw std::runtime_error(by_hand);
+    list.push_back(YAML::Load(item));
+    if (dumped(expected) != dumped(YAML::Load(out))) throw std::runtime_error(by_hand);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(file + ": " + e.what());
+  }
+  return out;
 }
 
 }  // namespace binpick

@@ -34,4 +34,18 @@ PartProfile makePartProfile(const Mesh& mesh, const std::string& units, Localize
 /// The profile's YAML text (a config layer: part.model, part.units and localize keys).
 std::string partProfileYaml(const PartProfile& p);
 
+/// `grasp` as one YAML flow map, `{gripper: cup, position_mm: [...], ...}`, as part.grasps
+/// holds it.
+std::string graspYaml(const GraspConfig& grasp);
+
+/// The text of a part profile (or any config layer) `text`, read from `file`, with `grasp`
+/// appended to part.grasps, the rest kept as written (its comments and its edits): the grasp
+/// goes in as one flow-map line, with `comment`, after the list's last item, or as a new
+/// `grasps:` list at the end of the `part:` section (a new `part:` section when there is none).
+/// The result is read back and must hold the same keys and values as `text` plus the grasp;
+/// when it does not (a part section or a grasps list in flow style), std::runtime_error names
+/// the file and the line to add by hand.
+std::string withGraspAdded(const std::string& text, const std::string& file,
+                           const GraspConfig& grasp, const std::string& comment);
+
 }  // namespace binpick

@@ -98,7 +98,7 @@ class LabelLayout {
   std::vector<cv::Rect> placed_;
 };
 
-/// The chosen grasp (the cup's rim, or the two fingers' feet) and, at each detection with no
+/// The chosen grasp (the cups' rims, or the two fingers' feet) and, at each detection with no
 /// feasible grasp, a cross and its reason.
 void drawGrasps(cv::Mat& img, LabelLayout& labels, const Projector& project, const Model& model,
                 const LocalizeResult& result, const PictureOptions& o) {
@@ -122,12 +122,14 @@ void drawGrasps(cv::Mat& img, LabelLayout& labels, const Projector& project, con
       if (t.name == g.gripper) tool = &t;
     std::vector<std::vector<Eigen::Vector3d>> outlines;
     if (tool && tool->kind == "vacuum") {
-      std::vector<Eigen::Vector3d> rim;
-      for (int k = 0; k <= 32; ++k) {
-        const double a = 2 * kPi * k / 32, r = tool->cup_diameter_mm / 2;
-        rim.emplace_back(r * std::cos(a), r * std::sin(a), 0);
+      for (const Eigen::Vector2d& at : cupCentres(*tool)) {  // each cup's rim
+        std::vector<Eigen::Vector3d> rim;
+        for (int k = 0; k <= 32; ++k) {
+          const double a = 2 * kPi * k / 32, r = tool->cup_diameter_mm / 2;
+          rim.emplace_back(at.x() + r * std::cos(a), at.y() + r * std::sin(a), 0);
+        }
+        outlines.push_back(rim);
       }
-      outlines.push_back(rim);
     } else if (tool) {
       const double at = g.width_mm / 2 + tool->finger_thickness_mm / 2, hx = tool->finger_thickness_mm / 2,
                    hy = tool->finger_width_mm / 2;

@@ -124,15 +124,18 @@ nlohmann::json graspPlanJson(const GraspPlan& plan) {
     const GraspCandidate& c = plan.candidates[i];
     const Eigen::Vector3d t = c.T_rob_tcp.translation();
     const PVar p = poseToPVar(c.T_rob_tcp);
-    out.push_back({{"rank", c.detection + 1},
-                   {"grasp", c.grasp},
-                   {"status", c.feasible() ? (static_cast<int>(i) == plan.chosen() ? "chosen" : "feasible")
-                                           : c.refusal},
-                   {"tcp_rob_mm", {t.x(), t.y(), t.z()}},
-                   {"pvar", {p.x, p.y, p.z, p.rx, p.ry, p.rz}},
-                   {"tilt_deg", c.tilt_deg},
-                   {"wrist_turn_deg", c.wrist_turn_deg},
-                   {"score", c.score}});
+    out.push_back(
+        {{"rank", c.detection + 1},
+         {"grasp", c.grasp},
+         {"status", c.feasible() ? (static_cast<int>(i) == plan.chosen() ? "chosen" : "feasible")
+                                 : c.refusal},
+         {"tcp_rob_mm", {t.x(), t.y(), t.z()}},
+         {"pvar", {p.x, p.y, p.z, p.rx, p.ry, p.rz}},
+         {"tilt_deg", c.tilt_deg},
+         {"wrist_turn_deg", c.wrist_turn_deg},
+         {"room_mm", c.feasible() ? nlohmann::json(c.room_mm) : nlohmann::json()},
+         {"height_mm", c.height_mm},
+         {"score", c.score}});
   }
   return out;
 }
@@ -145,9 +148,10 @@ std::string formatGraspPlan(const GraspPlan& plan) {
   } else {
     const GraspCandidate& c = plan.candidates.front();
     const Eigen::Vector3d t = c.T_rob_tcp.translation();
-    o << "grasp: #" << c.detection + 1 << " with part.grasps[" << c.grasp << "], TCP (" << t.x() << ", "
-      << t.y() << ", " << t.z() << ") mm in the robot base, tilt " << c.tilt_deg << " deg, wrist "
-      << c.wrist_turn_deg << " deg\n";
+    o << "grasp: #" << c.detection + 1 << " with part.grasps[" << c.grasp << "], TCP (" << t.x()
+      << ", " << t.y() << ", " << t.z() << ") mm in the robot base, tilt " << c.tilt_deg
+      << " deg, wrist " << c.wrist_turn_deg << " deg, room " << c.room_mm << " mm, score "
+      << std::setprecision(3) << c.score << std::setprecision(1) << "\n";
   }
   std::vector<bool> shown;
   for (const GraspCandidate& c : plan.candidates) {

@@ -4,15 +4,14 @@
 
 #include "stages/grasp.hpp"
 
-#include "stages/part_profile.hpp"
-#include "stages/point_index.hpp"
-
-#include <array>
-
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <optional>
@@ -20,6 +19,8 @@
 #include "cloud/mesh.hpp"
 #include "core/pose.hpp"
 #include "stages/model.hpp"
+#include "stages/part_profile.hpp"
+#include "stages/point_index.hpp"
 
 namespace binpick {
 
@@ -47,13 +48,17 @@ std::vector<Solid> toolSolids(const GripperConfig& g, const GraspConfig& grasp, 
                               double approach_mm) {
   std::vector<Solid> out;
   if (g.kind == "vacuum") {
-    Solid cup;
-    cup.r = g.cup_diameter_mm / 2;
-    cup.z0 = -g.cup_height_mm;
-    cup.z1 = 0;
-    cup.role = 0;
-    cup.touches = true;
-    out.push_back(cup);
+    for (const Eigen::Vector2d& at : cupCentres(g)) {
+      Solid cup;
+      cup.r = g.cup_diameter_mm / 2;
+      cup.x = at.x();
+      cup.y = at.y();
+      cup.z0 = -g.cup_height_mm;
+      cup.z1 = 0;
+      cup.role = 0;
+      cup.touches = true;
+      out.push_back(cup);
+    }
   } else {
     const double at = grasp.width_mm / 2 + clearance + g.finger_thickness_mm / 2;
     for (const double side : {-1.0, 1.0}) {
@@ -96,36 +101,59 @@ std::array<Eigen::Vector3d, 8> corners(const Solid& s) {
   return c;
 }
 
-/// Points of the solid's surface, TCP frame, dense enough (every `step_mm` along z, its rim or
-/// corners at each level) that the least distance to a plane is found within a few tenths of a
-/// millimetre for a tool a few hundred millimetres long.
-std::vector<Eigen::Vector3d> outline(const Solid& s, double step_mm) {
-  std::vector<Eigen::Vector3d> out;
-  const int levels = std::max(2, static_cast<int>(std::ceil((s.z1 - s.z0) / step_mm)) + 1);
-  const int rim = s.box ? 4 : 24;
-  for (int l = 0; l < levels; ++l) {
-    const double z = s.z0 + (s.z1 - s.z0) * l / (levels - 1);
-    for (int k = 0; k < rim; ++k) {
-      if (s.box) {
-        const double dx = (k & 1) ? s.sx / 2 : -s.sx / 2, dy = (k & 2) ? s.sy / 2 : -s.sy / 2;
-        out.emplace_back(s.x + dx, s.y + dy, z);
-      } else {
-        const double a = 2 * kPi * k / rim;
-        out.emplace_back(s.x + s.r * std::cos(a), s.y + s.r * std::sin(a), z);
-      }
-    }
-  }
+/// The offsets from the solid's axis of its rim (a cylinder's, 24 points) or of its corners (a
+/// box's), across z.
+std::vector<Eigen::Vector2d> rim(const Solid& s) {
+  std::vector<Eigen::Vector2d> out;
+  if (s.box)
+    for (int k = 0; k < 4; ++k)
+      out.emplace_back((k & 1) ? s.sx / 2 : -s.sx / 2, (k & 2) ? s.sy / 2 : -s.sy / 2);
+  else
+    for (int k = 0; k < 24; ++k)
+      out.emplace_back(s.r * std::cos(2 * kPi * k / 24), s.r * std::sin(2 * kPi * k / 24));
   return out;
 }
 
-/// The least signed distance to `plane` of the solid's points (posed by T_cam_tcp) that lie
-/// below `top` above the floor (a wall ends at its height; top <= 0: no limit).
-double leastDistance(const std::vector<Eigen::Vector3d>& outline_cam, const BinPlane& plane,
+/// The least signed distance to `plane` of the solid (posed by T_cam_tcp) where it lies at most
+/// `top` above the floor (a wall ends at its height; top <= 0: no limit). The solid is its rim's
+/// lines along z (`rim`); along each, both distances are linear in z, so the least is at an end
+/// of the part of the line below the top.
+double leastDistance(const Solid& s, const std::vector<Eigen::Vector2d>& rim,
+                     const Eigen::Isometry3d& T_cam_tcp, const BinPlane& plane,
                      const BinPlane& floor, double top) {
+  const Eigen::Vector3d b = T_cam_tcp.linear().col(2);
+  const double hb = floor.normal.dot(b), wb = plane.normal.dot(b);
   double best = 1e18;
-  for (const Eigen::Vector3d& p : outline_cam)
-    if (top <= 0 || floor.distance(p) <= top) best = std::min(best, plane.distance(p));
+  for (const Eigen::Vector2d& d : rim) {
+    const Eigen::Vector3d a = T_cam_tcp * Eigen::Vector3d(s.x + d.x(), s.y + d.y(), 0);
+    double lo = s.z0, hi = s.z1;
+    if (top > 0) {  // h(z) = h0 + z hb <= top
+      const double h0 = floor.distance(a);
+      if (std::abs(hb) < 1e-12) {
+        if (h0 > top) continue;
+      } else if (hb > 0) {
+        hi = std::min(hi, (top - h0) / hb);
+      } else {
+        lo = std::max(lo, (top - h0) / hb);
+      }
+      if (lo > hi) continue;
+    }
+    const double w0 = plane.distance(a);
+    best = std::min({best, w0 + lo * wb, w0 + hi * wb});
+  }
   return best;
+}
+
+/// The distance of q (TCP frame) from the solid, 0 inside it; beyond a touching solid's lip
+/// (the part's side of it) infinite: what lies there is the grasp face's level, not room.
+double outside(const Solid& s, const Eigen::Vector3d& q) {
+  if (s.touches && q.z() > s.z1) return 1e18;
+  const double dz = std::max({s.z0 - q.z(), q.z() - s.z1, 0.0});
+  const double dx = q.x() - s.x, dy = q.y() - s.y;
+  const double dxy = s.box ? std::hypot(std::max(std::abs(dx) - s.sx / 2, 0.0),
+                                        std::max(std::abs(dy) - s.sy / 2, 0.0))
+                           : std::max(std::hypot(dx, dy) - s.r, 0.0);
+  return std::hypot(dxy, dz);
 }
 
 bool inside(const Solid& s, const Eigen::Vector3d& q, double c) {
@@ -136,10 +164,45 @@ bool inside(const Solid& s, const Eigen::Vector3d& q, double c) {
   return dx * dx + dy * dy <= (s.r + c) * (s.r + c);
 }
 
-/// What the planner knows of every detection for the attribution of scene points.
+/// A box of pixels, inclusive; empty when u0 > u1.
+struct PixelBox {
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
+  bool contains(int u, int v) const { return u >= u0 && u <= u1 && v >= v0 && v <= v1; }
+};
+
+/// What the planner knows of every detection for the attribution of scene points: its pose, its
+/// depth, and the box of pixels its points can be seen in (the model's bounding box grown by
+/// the own tolerance, projected): a pixel outside it is no point of that part.
 struct Posed {
   Eigen::Isometry3d T_obj_cam;
   double z;  ///< its origin's depth (the higher part has the smaller)
+  PixelBox box;
+};
+
+/// Whether one detection explains each pixel's point, as asked so far, over that detection's
+/// pixel box: 0 not asked, 1 yes, 2 no. One per detection and task: the grasps and turns of one
+/// part ask about the same pixels again and again (the cup's footprint, its column).
+struct Memo {
+  int target = -1;
+  PixelBox box;
+  std::vector<std::uint8_t> state;
+};
+
+/// A gripper's solids for one grasp, swept along the approach and grown by the clearance, and
+/// their rims (TCP frame): the same for every pose of the grasp, made once.
+struct Tool {
+  std::vector<Solid> solids;
+  std::vector<std::vector<Eigen::Vector2d>> rims;
+  Tool(const GripperConfig& g, const GraspConfig& grasp, double clearance, double approach_mm)
+      : solids(toolSolids(g, grasp, clearance, approach_mm)) {
+    for (const Solid& s : solids) rims.push_back(rim(s));
+  }
+};
+
+/// What a check of one tool pose found: "" or why not, and the room it left.
+struct Verdict {
+  std::string why;
+  double room = 1e18;  ///< least distance to a foreign point or a wall, up to the band scanned
 };
 
 class Checker {
@@ -147,116 +210,263 @@ class Checker {
   Checker(const std::vector<Detection>& dets, const Model& model, const GraspPlanConfig& c,
           const GraspWorld& w, double own_tol)
       : model_(model), c_(c), w_(w), own_(own_tol), own2_(own_tol * own_tol) {
-    for (const Detection& d : dets)
-      posed_.push_back({d.T_cam_obj.inverse(), d.T_cam_obj.translation().z()});
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e18), hi = -lo;
+    if (model.points)
+      for (const Point& p : model.points->points)
+        if (std::isfinite(p.x)) {
+          lo = lo.cwiseMin(Eigen::Vector3d(p.x, p.y, p.z));
+          hi = hi.cwiseMax(Eigen::Vector3d(p.x, p.y, p.z));
+        }
+    const bool known = (lo.array() <= hi.array()).all();
+    if (w.cloud && !w.cloud->empty())
+      nearest_depth_ = tbb::parallel_reduce(
+          tbb::blocked_range<std::size_t>(0, w.cloud->size(), 65536), 1e18,
+          [&](const tbb::blocked_range<std::size_t>& r, double least) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i) {
+              const float z = w.cloud->points[i].z;
+              if (z < least) least = z;  // false for NaN
+            }
+            return least;
+          },
+          [](double a, double b) { return std::min(a, b); });
+    lo.array() -= own_tol;
+    hi.array() += own_tol;
+    for (const Detection& d : dets) {
+      Posed p{d.T_cam_obj.inverse(), d.T_cam_obj.translation().z(), whole()};
+      if (known && w.cloud && w.cloud->isOrganized()) {
+        std::array<Eigen::Vector3d, 8> c;
+        for (int k = 0; k < 8; ++k)
+          c[static_cast<std::size_t>(k)] = {(k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(),
+                                            (k & 4) ? hi.z() : lo.z()};
+        p.box = project(c, d.T_cam_obj);
+      }
+      posed_.push_back(p);
+    }
   }
 
-  /// "" or why the tool posed at T_cam_tcp cannot take detection `target`.
-  std::string refusal(const GripperConfig& g, const GraspConfig& grasp, int target,
-                      const Eigen::Isometry3d& T_cam_tcp, const Eigen::Isometry3d& T_rob_tcp,
-                      double tilt) const {
-    if (tilt > c_.max_tilt_deg) return fmt("unreachable: tilt %.0f deg", tilt);
+  /// A memo for checks on detection `target` (one task's).
+  Memo memo(int target) const {
+    Memo m;
+    m.target = target;
+    m.box = posed_[static_cast<std::size_t>(target)].box;
+    if (m.box.u0 <= m.box.u1 && m.box.v0 <= m.box.v1)
+      m.state.assign(static_cast<std::size_t>(m.box.u1 - m.box.u0 + 1) *
+                         static_cast<std::size_t>(m.box.v1 - m.box.v0 + 1),
+                     0);
+    return m;
+  }
+
+  /// Why the tool posed at T_cam_tcp cannot take the memo's detection ("" when it can), and the
+  /// room it leaves.
+  Verdict check(const GripperConfig& g, const GraspConfig& grasp, const Tool& tool, Memo& memo,
+                const Eigen::Isometry3d& T_cam_tcp, const Eigen::Isometry3d& T_rob_tcp,
+                double tilt) const {
+    Verdict out;
+    const auto refuse = [&](std::string why) {
+      out.why = std::move(why);
+      return out;
+    };
+    if (tilt > c_.max_tilt_deg) return refuse(fmt("unreachable: tilt %.0f deg", tilt));
     const Eigen::Vector3d p = T_rob_tcp.translation();
     const Eigen::Vector3d start = p - w_.approach_mm * T_rob_tcp.linear().col(2);
     for (const Eigen::Vector3d& q : {p, start})
       if ((q.array() < w_.workspace_min.array()).any() ||
           (q.array() > w_.workspace_max.array()).any())
-        return "unreachable: workspace";
+        return refuse("unreachable: workspace");
     if (g.kind == "jaw") {
       const double need = grasp.width_mm + 2 * c_.clearance_mm;
       if (need > g.opening_max_mm || grasp.width_mm < g.opening_min_mm)
-        return fmt("unreachable: opening %.0f mm", need);
+        return refuse(fmt("unreachable: opening %.0f mm", need));
     }
-    const std::vector<Solid> solids = toolSolids(g, grasp, c_.clearance_mm, w_.approach_mm);
+    const std::vector<Solid>& solids = tool.solids;
     if (w_.bin.taught()) {
       const BinPlane& floor = w_.bin.floor;
       const double top = w_.bin.wall_height_mm > 0 ? w_.bin.wall_height_mm + c_.clearance_mm : 0;
-      for (const Solid& s : solids) {
-        std::vector<Eigen::Vector3d> pts = outline(s, 5.0);
-        for (Eigen::Vector3d& p : pts) p = T_cam_tcp * p;
-        if (leastDistance(pts, floor, floor, 0) < (s.touches ? 0.0 : c_.clearance_mm))
-          return "collision: floor";
+      for (std::size_t i = 0; i < solids.size(); ++i) {
+        const Solid& s = solids[i];
+        const auto& r = tool.rims[i];
+        if (leastDistance(s, r, T_cam_tcp, floor, floor, 0) < (s.touches ? 0.0 : c_.clearance_mm))
+          return refuse("collision: floor");
         int k = 1;
         for (const BinPlane* wall : w_.bin.walls()) {
-          if (leastDistance(pts, *wall, floor, top) < c_.clearance_mm)
-            return "collision: wall " + std::to_string(k);
+          const double d = leastDistance(s, r, T_cam_tcp, *wall, floor, top);
+          if (d < c_.clearance_mm) return refuse("collision: wall " + std::to_string(k));
+          out.room = std::min(out.room, d);
           ++k;
         }
       }
     }
     for (const Solid& s : solids) {
-      const std::string why = pointsIn(s, target, T_cam_tcp);
-      if (!why.empty()) return (s.role == 0 ? "covered: " : "collision: ") + why;
+      const std::string why = pointsIn(s, memo, T_cam_tcp, out.room);
+      if (!why.empty()) return refuse((s.role == 0 ? "covered: " : "collision: ") + why);
     }
-    if (g.kind == "vacuum" && c_.min_face_seen > 0) {
-      const double seen = faceSeen(g.cup_diameter_mm / 2, target, T_cam_tcp);
-      if (seen < c_.min_face_seen) return fmt("covered: face %.0f %% seen", 100 * seen);
-    }
-    return "";
+    if (g.kind == "vacuum")
+      for (const Eigen::Vector2d& at : cupCentres(g)) {
+        const Eigen::Isometry3d T_cam_cup = T_cam_tcp * Eigen::Translation3d(at.x(), at.y(), 0);
+        double tilt = 0;
+        const double seen = faceSeen(g.cup_diameter_mm / 2, memo, T_cam_cup, &tilt);
+        if (seen < c_.min_face_seen) return refuse(fmt("covered: face %.0f %% seen", 100 * seen));
+        if (tilt > g.max_seal_tilt_deg) return refuse(fmt("unreachable: seal tilt %.0f deg", tilt));
+      }
+    return out;
   }
 
  private:
-  /// The fraction of the cup's footprint (a disc of `radius` at the TCP, across the approach) on
-  /// which the camera sees the target's own surface: points of the disc a pixel apart, projected
-  /// into the image, seen where the pixel holds a point the target's pose explains. A pixel
-  /// without a return may hide a part over the face: the sensor loses a neighbour's edge (its
-  /// shadow, mixed pixels), so an edge over the cup's rim can be missing from the cloud.
-  double faceSeen(double radius, int target, const Eigen::Isometry3d& T_cam_tcp) const {
+  PixelBox whole() const {
+    if (!w_.cloud) return {};
+    return {0, 0, static_cast<int>(w_.cloud->width) - 1, static_cast<int>(w_.cloud->height) - 1};
+  }
+
+  /// The pixel box of `corners` posed by T (clipped to the image; a corner behind the camera:
+  /// the whole image), and the least depth of them.
+  template <std::size_t N>
+  PixelBox project(const std::array<Eigen::Vector3d, N>& corners, const Eigen::Isometry3d& T,
+                   double* zmin = nullptr) const {
+    const Intrinsics& K = w_.intrinsics;
+    const PixelBox all = whole();
+    PixelBox b{all.u1 + 1, all.v1 + 1, -1, -1};
+    double z_least = 1e18;
+    for (const auto& corner : corners) {
+      const Eigen::Vector3d q = T * corner;
+      if (q.z() <= 1e-6) {  // behind the camera: every pixel may see into it
+        b = all;
+        z_least = std::min(z_least, 1.0);
+        continue;
+      }
+      z_least = std::min(z_least, q.z());
+      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
+      b.u0 = std::min(b.u0, static_cast<int>(std::floor(u)));
+      b.u1 = std::max(b.u1, static_cast<int>(std::ceil(u)));
+      b.v0 = std::min(b.v0, static_cast<int>(std::floor(v)));
+      b.v1 = std::max(b.v1, static_cast<int>(std::ceil(v)));
+    }
+    b.u0 = std::max(b.u0, all.u0), b.v0 = std::max(b.v0, all.v0);
+    b.u1 = std::min(b.u1, all.u1), b.v1 = std::min(b.v1, all.v1);
+    if (zmin) *zmin = z_least;
+    return b;
+  }
+
+  /// The point at pixel (u, v), or nothing where the camera has no return.
+  std::optional<Eigen::Vector3d> pointAt(int u, int v) const {
+    const Cloud& cloud = *w_.cloud;
+    const Point& pt =
+        cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
+    if (!std::isfinite(pt.z)) return std::nullopt;
+    return Eigen::Vector3d(pt.x, pt.y, pt.z);
+  }
+
+  /// The fraction of a cup's footprint (a disc of `radius` at the cup's centre T_cam_cup,
+  /// across the approach) on which the camera sees the target's own surface: points of the disc
+  /// a pixel apart, projected into the image, seen where the pixel holds a point the target's
+  /// pose explains. A pixel without a return may hide a part over the face, since the sensor
+  /// loses a neighbour's edge (its shadow, mixed pixels): it counts as unseen when a point that
+  /// is not the target's lies over the face's plane (towards the tool) within a cup's radius of
+  /// the footprint's rim; else, with only the target and what lies below the face around, the
+  /// dark pixel is a dropout or the part's own shadow (a channel's flanges over its base).
+  ///
+  /// `tilt_deg` takes the angle between the cup's axis and the face as the camera sees it under
+  /// the footprint (the normal of the plane through the seen points; 0 with fewer than 6).
+  double faceSeen(double radius, Memo& memo, const Eigen::Isometry3d& T_cam_cup,
+                  double* tilt_deg) const {
     const Cloud& cloud = *w_.cloud;
     if (!cloud.isOrganized() || cloud.empty()) return 1.0;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
     const Intrinsics& K = w_.intrinsics;
-    const double pixel_mm = std::max(T_cam_tcp.translation().z(), 1.0) / std::max(K.fx, 1.0);
+    const PixelBox all = whole();
+    const double pixel_mm = std::max(T_cam_cup.translation().z(), 1.0) / std::max(K.fx, 1.0);
     const int n = std::max(1, static_cast<int>(std::ceil(radius / pixel_mm)));
-    int all = 0, seen = 0;
+    int count = 0, seen = 0, dark = 0;
+    const Eigen::Isometry3d T_cup_cam = T_cam_cup.inverse();
+    const auto overFace = [&] {  // a foreign point over the face near the footprint
+      bool over = false;
+      const double far = 2 * radius;
+      for (int i = -2 * n; i <= 2 * n && !over; ++i)
+        for (int j = -2 * n; j <= 2 * n && !over; ++j) {
+          const Eigen::Vector3d d(i * radius / n, j * radius / n, 0);
+          if (d.squaredNorm() > far * far) continue;
+          const Eigen::Vector3d q = T_cam_cup * d;
+          if (q.z() <= 1e-6) continue;
+          const long u = std::lround(K.fx * q.x() / q.z() + K.cx);
+          const long v = std::lround(K.fy * q.y() / q.z() + K.cy);
+          if (!all.contains(static_cast<int>(u), static_cast<int>(v))) continue;
+          const auto p = pointAt(static_cast<int>(u), static_cast<int>(v));
+          if (p && (T_cup_cam * *p).z() < -own_ &&
+              !explains(memo, static_cast<int>(u), static_cast<int>(v), *p))
+            over = true;
+        }
+      return over;
+    };
     for (int i = -n; i <= n; ++i)
       for (int j = -n; j <= n; ++j) {
         const Eigen::Vector3d d(i * radius / n, j * radius / n, 0);
         if (d.squaredNorm() > radius * radius) continue;
-        const Eigen::Vector3d q = T_cam_tcp * d;
+        const Eigen::Vector3d q = T_cam_cup * d;
         if (q.z() <= 1e-6) continue;
-        ++all;
+        ++count;
         const long u = std::lround(K.fx * q.x() / q.z() + K.cx);
         const long v = std::lround(K.fy * q.y() / q.z() + K.cy);
-        if (u < 0 || v < 0 || u >= static_cast<long>(cloud.width) ||
-            v >= static_cast<long>(cloud.height))
-          continue;
-        const Point& pt =
-            cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
-        if (std::isfinite(pt.z) && explains(target, Eigen::Vector3d(pt.x, pt.y, pt.z))) ++seen;
+        if (!all.contains(static_cast<int>(u), static_cast<int>(v))) continue;
+        const auto p = pointAt(static_cast<int>(u), static_cast<int>(v));
+        if (!p)
+          ++dark;
+        else if (explains(memo, static_cast<int>(u), static_cast<int>(v), *p)) {
+          ++seen;
+          const Eigen::Vector3d c = T_cup_cam * *p;
+          sum += c;
+          outer += c * c.transpose();
+        }
       }
-    return all > 0 ? static_cast<double>(seen) / all : 1.0;
+    if (seen >= 6) {  // the seen face's plane: the least principal axis of its points
+      const Eigen::Vector3d mean = sum / seen;
+      const Eigen::Matrix3d cov = outer / seen - mean * mean.transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+      *tilt_deg = deg(std::acos(std::min(1.0, std::abs(eig.eigenvectors().col(0).z()))));
+    }
+    if (count == 0) return 1.0;
+    if (dark > 0 && seen < c_.min_face_seen * count && !overFace()) seen += dark;
+    return static_cast<double>(seen) / count;
   }
 
-  /// "" when fewer than collision_points foreign points lie in the solid, else whose they are.
-  std::string pointsIn(const Solid& s, int target, const Eigen::Isometry3d& T_cam_tcp) const {
+  /// "" when fewer than collision_points foreign points lie in the solid (grown by the
+  /// clearance), else whose they are; `room` takes the least distance of the foreign points in
+  /// the band of clearance_score_mm around it.
+  std::string pointsIn(const Solid& s, Memo& memo, const Eigen::Isometry3d& T_cam_tcp,
+                       double& room) const {
     const Cloud& cloud = *w_.cloud;
     if (!cloud.isOrganized() || cloud.empty()) return "";
     const Intrinsics& K = w_.intrinsics;
-    const int W = static_cast<int>(cloud.width), H = static_cast<int>(cloud.height);
-    int u0 = W, u1 = -1, v0 = H, v1 = -1;
-    double zmin = 1e18;
-    const double c = c_.clearance_mm;
+    const double c = c_.clearance_mm, band = c + c_.clearance_score_mm;
     Solid grown = s;
-    grown.r += c;
-    grown.sx += 2 * c;
-    grown.sy += 2 * c;
-    grown.z0 -= c;
-    for (const auto& corner : corners(grown)) {
-      const Eigen::Vector3d q = T_cam_tcp * corner;
-      if (q.z() <= 1e-6) {  // behind the camera: every pixel may see into it
-        u0 = 0, u1 = W - 1, v0 = 0, v1 = H - 1;
-        zmin = std::min(zmin, 1.0);
-        continue;
+    grown.r += band;
+    grown.sx += 2 * band;
+    grown.sy += 2 * band;
+    grown.z0 -= band;
+    // No scene point is nearer the camera than the scene's nearest: the part of the solid in
+    // front of that depth (most of a long body over the bin) holds none and is not scanned. The
+    // depth along the solid is linear in the TCP's z; a level's cross-section reaches deeper
+    // than its centre by at most its half-width times the tilt's sine.
+    {
+      const Eigen::Matrix3d& R = T_cam_tcp.linear();
+      const double half = grown.box ? std::hypot(grown.sx, grown.sy) / 2 : grown.r;
+      const double reach = R(2, 0) * s.x + R(2, 1) * s.y + half * std::hypot(R(2, 0), R(2, 1));
+      if (R(2, 2) > 1e-6) {
+        const double z_cut = (nearest_depth_ - T_cam_tcp.translation().z() - reach) / R(2, 2);
+        if (z_cut > grown.z1 + (grown.touches ? 0 : band)) return "";
+        grown.z0 = std::max(grown.z0, z_cut);
       }
-      zmin = std::min(zmin, q.z());
-      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
-      u0 = std::min(u0, static_cast<int>(std::floor(u)));
-      u1 = std::max(u1, static_cast<int>(std::ceil(u)));
-      v0 = std::min(v0, static_cast<int>(std::floor(v)));
-      v1 = std::max(v1, static_cast<int>(std::ceil(v)));
     }
-    u0 = std::max(u0, 0), v0 = std::max(v0, 0), u1 = std::min(u1, W - 1), v1 = std::min(v1, H - 1);
-    if (u0 > u1 || v0 > v1) return "";
+    double zmin = 1e18;
+    const PixelBox b = project(corners(grown), T_cam_tcp, &zmin);
+    if (b.u0 > b.u1 || b.v0 > b.v1) return "";
+    // the box of the solid grown by the clearance alone: outside it only room is measured, on
+    // every other pixel each way (a score term; a foreign part is wider than two pixels)
+    Solid tight = grown;
+    tight.r = s.r + c;
+    tight.sx = s.sx + 2 * c;
+    tight.sy = s.sy + 2 * c;
+    tight.z0 = std::max(grown.z0, s.z0 - c);
+    const PixelBox in_c = project(corners(tight), T_cam_tcp);
     // A body solid is scanned at a pixel step that still puts a point in every clearance-wide
     // gap at the nearest depth: whatever the tool itself would hit reaches the clearance deep
     // into the grown solid and is sampled at least once. collision_points counts pixels, not
@@ -271,20 +481,26 @@ class Checker {
     const auto scan = [&](int stride, std::string& who) {
       int count = 0;
       std::map<std::string, int> whose;
-      for (int v = v0; v <= v1; v += stride)
-        for (int u = u0; u <= u1; u += stride) {
-          const Point& pt =
-              cloud.at(static_cast<std::size_t>(v) * cloud.width + static_cast<std::size_t>(u));
-          if (!std::isfinite(pt.z)) continue;
-          const Eigen::Vector3d p(pt.x, pt.y, pt.z);
-          const Eigen::Vector3d q = T_tcp_cam * p;
-          if (!inside(s, q, c)) continue;
-          if (explains(target, p)) {
+      for (int v = b.v0; v <= b.v1; v += stride)
+        for (int u = b.u0; u <= b.u1; u += stride) {
+          if (((u - b.u0) | (v - b.v0)) & 1 && !in_c.contains(u, v)) continue;
+          const auto p = pointAt(u, v);
+          if (!p) continue;
+          const Eigen::Vector3d q = T_tcp_cam * *p;
+          if (!inside(s, q, band)) continue;
+          if (!inside(s, q, c)) {  // in the band around it: room, from a foreign point
+            // beside a cup, the face's own level takes no room (the tool does not go there)
+            if (s.touches && q.z() > -own_) continue;
+            const double o = outside(s, q);
+            if (o < room && !explains(memo, u, v, *p)) room = o;
+            continue;
+          }
+          if (explains(memo, u, v, *p)) {
             // the tool may touch its part (the cup's lip, a finger's face), not enter it
             if (!inside(s, q, 0) || (s.touches && !s.own_counts && q.z() > -own_)) continue;
             ++whose["own part"];
           } else {
-            ++whose[owner(target, p)];
+            ++whose[owner(memo.target, u, v, *p)];
           }
           if (++count >= c_.collision_points) {
             who = std::max_element(whose.begin(), whose.end(), [](const auto& a, const auto& b) {
@@ -302,24 +518,34 @@ class Checker {
     return who;
   }
 
-  bool explains(int det, const Eigen::Vector3d& p) const {
+  /// Whether detection `det`'s pose explains the point p seen at pixel (u, v).
+  bool explains(int det, int u, int v, const Eigen::Vector3d& p) const {
+    if (!posed_[static_cast<std::size_t>(det)].box.contains(u, v)) return false;
     std::size_t i;
     double d2;
     return model_.nearest.nearestWithin(posed_[static_cast<std::size_t>(det)].T_obj_cam * p, own2_,
                                         i, d2);
   }
+  /// The same for the memo's detection, asked once per pixel.
+  bool explains(Memo& memo, int u, int v, const Eigen::Vector3d& p) const {
+    if (!memo.box.contains(u, v)) return false;
+    std::uint8_t& s = memo.state[static_cast<std::size_t>(v - memo.box.v0) *
+                                     static_cast<std::size_t>(memo.box.u1 - memo.box.u0 + 1) +
+                                 static_cast<std::size_t>(u - memo.box.u0)];
+    if (s == 0) s = explains(memo.target, u, v, p) ? 1 : 2;
+    return s == 1;
+  }
 
   /// Whose a foreign point is: another detection's, a taught wall's or the floor's, or the scene's.
-  std::string owner(int target, const Eigen::Vector3d& p) const {
+  std::string owner(int target, int u, int v, const Eigen::Vector3d& p) const {
     for (std::size_t j = 0; j < posed_.size(); ++j)
-      if (static_cast<int>(j) != target && explains(static_cast<int>(j), p))
+      if (static_cast<int>(j) != target && explains(static_cast<int>(j), u, v, p))
         return "part #" + std::to_string(j + 1);  // its rank, as the tools number them
     if (w_.bin.taught()) {
-      const double tol = std::sqrt(own2_);
-      if (std::abs(w_.bin.floor.distance(p)) <= tol) return "floor";
+      if (std::abs(w_.bin.floor.distance(p)) <= own_) return "floor";
       int k = 1;
       for (const BinPlane* wall : w_.bin.walls()) {
-        if (std::abs(wall->distance(p)) <= tol) return "wall " + std::to_string(k);
+        if (std::abs(wall->distance(p)) <= own_) return "wall " + std::to_string(k);
         ++k;
       }
     }
@@ -330,6 +556,7 @@ class Checker {
   const GraspPlanConfig& c_;
   const GraspWorld& w_;
   double own_, own2_;
+  double nearest_depth_ = 1e18;  ///< the scene point nearest the camera, its depth
   std::vector<Posed> posed_;
 };
 
@@ -348,12 +575,11 @@ std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp
   if (bin.taught()) {
     const double top = bin.wall_height_mm > 0 ? bin.wall_height_mm : 0;
     for (const Solid& s : solids) {
-      std::vector<Eigen::Vector3d> pts = outline(s, 5.0);
-      for (Eigen::Vector3d& p : pts) p = T_cam_tcp * p;
-      if (leastDistance(pts, bin.floor, bin.floor, 0) < 0) return "collision: floor";
+      const std::vector<Eigen::Vector2d> r = rim(s);
+      if (leastDistance(s, r, T_cam_tcp, bin.floor, bin.floor, 0) < 0) return "collision: floor";
       int k = 1;
       for (const BinPlane* wall : bin.walls()) {
-        if (leastDistance(pts, *wall, bin.floor, top) < 0)
+        if (leastDistance(s, r, T_cam_tcp, *wall, bin.floor, top) < 0)
           return "collision: wall " + std::to_string(k);
         ++k;
       }
@@ -559,22 +785,43 @@ std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
       return (a - f.centroid).squaredNorm() < (b - f.centroid).squaredNorm();
     });
     if (centres.size() > 400) centres.resize(400);
+    // one cup: any turn; a plate: the first of 24 turns (within its pattern's own symmetry) at
+    // which every cup lies on the face
+    const int pattern = cupPatternOrder(cup);
+    const int turns = pattern == 0 ? 1 : 24 / std::max(1, std::min(pattern, 24));
+    bool placed = false;
     for (const Eigen::Vector3d& c : centres) {
-      bool fits = onFace(f, c);
-      for (int ring = 1; fits && ring <= 3; ++ring)
-        for (int k = 0; fits && k < 16; ++k) {
-          const double a = 2 * kPi * k / 16, rr = r * ring / 3;
-          fits = onFace(f, c + rr * (std::cos(a) * ex + std::sin(a) * ey));
+      for (int t = 0; t < turns && !placed; ++t) {
+        const double turn = 2 * kPi * t / 24;
+        const Eigen::Vector3d tx = std::cos(turn) * ex + std::sin(turn) * ey, ty = f.n.cross(tx);
+        // the TCP frame's y is z x x = (-n) x tx
+        const Eigen::Vector3d y_axis = -ty;
+        bool fits = true;
+        for (const Eigen::Vector2d& at : cupCentres(cup)) {
+          const Eigen::Vector3d o = c + at.x() * tx + at.y() * y_axis;
+          fits = fits && onFace(f, o);
+          for (int ring = 1; fits && ring <= 3; ++ring)
+            for (int k = 0; fits && k < 16; ++k) {
+              const double a = 2 * kPi * k / 16, rr = r * ring / 3;
+              fits = onFace(f, o + rr * (std::cos(a) * ex + std::sin(a) * ey));
+            }
+          // no surface of the part in the cup's column above the face
+          fits = fits && !columnBlocked(surface, o, f.n, r, 0.5, cup.cup_height_mm);
+          if (!fits) break;
         }
-      if (!fits) continue;
-      // no surface of the part in the cup's column above the face
-      if (columnBlocked(surface, c, f.n, r, 0.5, cup.cup_height_mm)) continue;
-      g.position_mm = c;
-      out.push_back(g);
-      break;
+        if (!fits) continue;
+        g.position_mm = c;
+        if (pattern != 0) {
+          g.closing = tx;
+          g.free_turn = false;
+        }
+        out.push_back(g);
+        placed = true;
+      }
+      if (placed) break;
     }
   }
-  curvedCupGrasps(mesh, cup, max_grasps, surface, out);
+  if (cupPatternOrder(cup) == 0) curvedCupGrasps(mesh, cup, max_grasps, surface, out);
   return out;
 }
 
@@ -659,6 +906,37 @@ void check(const ToolSolid& c) {
 
 void check(const GripperConfig& c) {
   checkNotAbove(c.opening_min_mm, c.opening_max_mm, "opening_min_mm", "opening_max_mm");
+  for (std::size_t i = 0; i < c.cups.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      const double apart =
+          std::hypot(c.cups[i].x_mm - c.cups[j].x_mm, c.cups[i].y_mm - c.cups[j].y_mm);
+      if (apart < c.cup_diameter_mm)
+        throw KeyError("cups[" + std::to_string(i) + "]",
+                       "overlaps cups[" + std::to_string(j) + "]: their axes are " +
+                           configNumber(apart) + " mm apart, less than cup_diameter_mm (" +
+                           configNumber(c.cup_diameter_mm) + ")");
+    }
+}
+
+std::vector<Eigen::Vector2d> cupCentres(const GripperConfig& g) {
+  std::vector<Eigen::Vector2d> out;
+  for (const CupOffset& c : g.cups) out.emplace_back(c.x_mm, c.y_mm);
+  if (out.empty()) out.emplace_back(0, 0);
+  return out;
+}
+
+int cupPatternOrder(const GripperConfig& g) {
+  const std::vector<Eigen::Vector2d> at = cupCentres(g);
+  if (at.size() == 1 && at[0].norm() < 0.1) return 0;
+  for (int n = static_cast<int>(2 * at.size()); n >= 2; --n) {
+    const Eigen::Rotation2Dd turn(2 * kPi / n);
+    const bool maps = std::all_of(at.begin(), at.end(), [&](const Eigen::Vector2d& a) {
+      return std::any_of(at.begin(), at.end(),
+                         [&](const Eigen::Vector2d& b) { return (turn * a - b).norm() < 0.1; });
+    });
+    if (maps) return n;
+  }
+  return 1;
 }
 
 void check(const GraspConfig& c) {
@@ -692,80 +970,128 @@ GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& mode
   const std::vector<Eigen::Isometry3d> equivalents =
       model.symmetry.trivial() ? std::vector<Eigen::Isometry3d>{Eigen::Isometry3d::Identity()}
                                : model.symmetry.elements(config.turn_steps);
+  // Per grasp, its poses on the part (model frame): the symmetric equivalents x the turns about
+  // the approach (a jaw: its two sides; a plate of cups: its pattern's own symmetry), made once
+  // for all detections.
+  struct Pose {
+    Eigen::Isometry3d T_obj_tcp;
+    std::size_t e;  ///< the equivalent it turns
+  };
+  std::vector<std::vector<Pose>> poses(grasps.size());
+  std::vector<int> patterns(grasps.size(), 0);
+  for (std::size_t gi = 0; gi < grasps.size(); ++gi) {
+    const GripperConfig* gripper = findGripper(config, grasps[gi].gripper);
+    if (!gripper) continue;
+    const int pattern = gripper->kind == "vacuum" ? cupPatternOrder(*gripper) : 2;
+    patterns[gi] = pattern;
+    const int turns = gripper->kind == "jaw"                 ? 2
+                      : pattern == 0 && grasps[gi].free_turn ? config.turn_steps
+                      : pattern == 0                         ? 1
+                                                             : pattern;
+    const Eigen::Isometry3d T_obj_grasp = graspFrame(grasps[gi]);
+    std::vector<Eigen::Isometry3d> turned;
+    for (int t = 0; t < turns; ++t)
+      turned.push_back(T_obj_grasp *
+                       Eigen::AngleAxisd(2 * kPi * t / turns, Eigen::Vector3d::UnitZ()));
+    for (std::size_t e = 0; e < equivalents.size(); ++e)
+      for (const Eigen::Isometry3d& T : turned) poses[gi].push_back({equivalents[e] * T, e});
+  }
   const std::size_t n = detections.size() * grasps.size();
   std::vector<GraspCandidate> out(n);
+  // One task per (detection, grasp), the finer split balancing the threads best (parts under
+  // others are refused quickly, free ones checked in full); its turns share one memo.
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t k) {
-    const int di = static_cast<int>(k / grasps.size()), gi = static_cast<int>(k % grasps.size());
-    const Detection& d = detections[static_cast<std::size_t>(di)];
-    const GraspConfig& g = grasps[static_cast<std::size_t>(gi)];
-    GraspCandidate& cand = out[k];
-    cand.detection = di;
-    cand.grasp = gi;
-    const GripperConfig* gripper = findGripper(config, g.gripper);
-    if (!gripper) {
-      cand.refusal = "unreachable: no gripper '" + g.gripper + "'";
-      return;
-    }
-    // the variants: symmetric equivalents x turns about the approach (a jaw: its two sides)
-    const int turns = gripper->kind == "jaw" ? 2 : g.free_turn ? config.turn_steps : 1;
-    struct Variant {
-      Eigen::Isometry3d T_cam_tcp, T_rob_tcp;
-      double tilt, wrist;
-      std::size_t e;  ///< the equivalent it turns
-    };
-    std::vector<Variant> variants;
-    const Eigen::Isometry3d T_obj_grasp = graspFrame(g);
-    for (std::size_t e = 0; e < equivalents.size(); ++e)
-      for (int t = 0; t < turns; ++t) {
-        const Eigen::Isometry3d& E = equivalents[e];
-        const double a = 2 * kPi * t / turns;
+    const std::size_t di_ = k / grasps.size(), gi_ = k % grasps.size();
+    const int di = static_cast<int>(di_);
+    Memo memo = checker.memo(di);
+    const Detection& d = detections[di_];
+    {
+      const int gi = static_cast<int>(gi_);
+      const GraspConfig& g = grasps[gi_];
+      GraspCandidate& cand = out[di_ * grasps.size() + gi_];
+      cand.detection = di;
+      cand.grasp = gi;
+      const GripperConfig* gripper = findGripper(config, g.gripper);
+      if (!gripper) {
+        cand.refusal = "unreachable: no gripper '" + g.gripper + "'";
+        return;
+      }
+      const int pattern = patterns[gi_];
+      struct Variant {
+        Eigen::Isometry3d T_cam_tcp, T_rob_tcp;
+        double tilt, wrist;
+        std::size_t e;  ///< the equivalent it turns
+      };
+      std::vector<Variant> variants;
+      variants.reserve(poses[gi_].size());
+      for (const Pose& p : poses[gi_]) {
         Variant v;
-        v.e = e;
-        v.T_cam_tcp =
-            d.T_cam_obj * E * T_obj_grasp * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ());
+        v.e = p.e;
+        v.T_cam_tcp = d.T_cam_obj * p.T_obj_tcp;
         v.T_rob_tcp = world.T_rob_cam * v.T_cam_tcp;
         const double down = -v.T_rob_tcp.linear()(2, 2);  // approach . (0, 0, -1)
         v.tilt = deg(std::acos(std::clamp(down, -1.0, 1.0)));
-        v.wrist =
-            deg(Eigen::AngleAxisd(world.R_rob_ref.transpose() * v.T_rob_tcp.linear()).angle());
+        // the angle of R_ref^T R: acos((trace - 1) / 2), the trace as an elementwise product
+        const double trace = world.R_rob_ref.cwiseProduct(v.T_rob_tcp.linear()).sum();
+        v.wrist = deg(std::acos(std::clamp((trace - 1) / 2, -1.0, 1.0)));
         variants.push_back(v);
       }
-    std::stable_sort(variants.begin(), variants.end(),
-                     [](const Variant& a, const Variant& b) { return a.wrist < b.wrist; });
-    // A cup whose body is round about the approach meets the same things at every turn of it:
-    // one check per equivalent (the turns differ in the wrist only).
-    const bool round =
-        gripper->kind == "vacuum" &&
-        std::all_of(gripper->body.begin(), gripper->body.end(), [](const ToolSolid& b) {
-          return b.shape == "cylinder" && b.x_mm == 0 && b.y_mm == 0;
-        });
-    std::vector<std::optional<std::string>> checked(equivalents.size());
-    bool set = false;
-    for (const Variant& v : variants) {
-      // sorted by turn: past the limit, every later variant is too
-      std::string why;
-      if (v.wrist > config.max_wrist_turn_deg + 1e-9) {
-        why = fmt("unreachable: wrist turn %.0f deg", v.wrist);
-      } else if (round && checked[v.e]) {
-        why = *checked[v.e];
-      } else {
-        why = checker.refusal(*gripper, g, di, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
-        if (round) checked[v.e] = why;
+      std::stable_sort(variants.begin(), variants.end(),
+                       [](const Variant& a, const Variant& b) { return a.wrist < b.wrist; });
+      // A single cup whose body is round about the approach meets the same things at every turn
+      // of it: one check per equivalent (the turns differ in the wrist only).
+      const bool round =
+          gripper->kind == "vacuum" && pattern == 0 &&
+          std::all_of(gripper->body.begin(), gripper->body.end(), [](const ToolSolid& b) {
+            return b.shape == "cylinder" && b.x_mm == 0 && b.y_mm == 0;
+          });
+      const Tool tool(*gripper, g, config.clearance_mm, world.approach_mm);
+      std::vector<std::optional<Verdict>> checked(equivalents.size());
+      bool set = false;
+      for (const Variant& v : variants) {
+        // sorted by turn: past the limit, every later variant is too
+        Verdict verdict;
+        if (v.wrist > config.max_wrist_turn_deg + 1e-9) {
+          verdict.why = fmt("unreachable: wrist turn %.0f deg", v.wrist);
+        } else if (round && checked[v.e]) {
+          verdict = *checked[v.e];
+        } else {
+          verdict = checker.check(*gripper, g, tool, memo, v.T_cam_tcp, v.T_rob_tcp, v.tilt);
+          if (round) checked[v.e] = verdict;
+        }
+        if (!set || verdict.why.empty()) {
+          cand.T_cam_tcp = v.T_cam_tcp;
+          cand.T_rob_tcp = v.T_rob_tcp;
+          cand.tilt_deg = v.tilt;
+          cand.wrist_turn_deg = v.wrist;
+          cand.refusal = verdict.why;
+          cand.room_mm = std::min(verdict.room, config.clearance_mm + config.clearance_score_mm);
+          set = true;
+        }
+        if (verdict.why.empty()) break;
       }
-      if (!set || why.empty()) {
-        cand.T_cam_tcp = v.T_cam_tcp;
-        cand.T_rob_tcp = v.T_rob_tcp;
-        cand.tilt_deg = v.tilt;
-        cand.wrist_turn_deg = v.wrist;
-        cand.refusal = why;
-        set = true;
+      cand.height_mm = world.bin.taught() ? world.bin.floor.distance(cand.T_cam_tcp.translation())
+                                          : cand.T_rob_tcp.translation().z();
+      if (cand.feasible()) {
+        const double room =
+            config.clearance_score_mm > 0
+                ? std::clamp((cand.room_mm - config.clearance_mm) / config.clearance_score_mm, 0.0,
+                             1.0)
+                : 1.0;
+        cand.score = g.priority * d.score *
+                     (1.0 - 0.5 * cand.tilt_deg / std::max(config.max_tilt_deg, 1e-9)) *
+                     (1.0 - config.clearance_weight * (1.0 - room));
       }
-      if (why.empty()) break;
     }
-    if (cand.feasible())
-      cand.score =
-          g.priority * d.score * (1.0 - 0.5 * cand.tilt_deg / std::max(config.max_tilt_deg, 1e-9));
   });
+  // the height term, between the frame's lowest and highest feasible grasp
+  double lo = 1e18, hi = -1e18;
+  for (const GraspCandidate& c : out)
+    if (c.feasible()) lo = std::min(lo, c.height_mm), hi = std::max(hi, c.height_mm);
+  for (GraspCandidate& c : out)
+    if (c.feasible())
+      c.score *=
+          1.0 - config.height_weight * (hi - lo > 1e-9 ? (hi - c.height_mm) / (hi - lo) : 0.0);
   std::stable_sort(out.begin(), out.end(), [&](const GraspCandidate& a, const GraspCandidate& b) {
     if (a.feasible() != b.feasible()) return a.feasible();
     if (!a.feasible()) return false;  // refused: in detection, grasp order
@@ -789,11 +1115,16 @@ void checkGrasps(const std::vector<GraspConfig>& grasps, const GraspPlanConfig& 
     const double narrowest = std::min(size.x(), size.y());
     for (std::size_t i = 0; i < config.grippers.size(); ++i) {
       const GripperConfig& g = config.grippers[i];
-      const double wide =
-          g.kind == "vacuum" ? g.cup_diameter_mm : g.opening_max_mm + 2 * g.finger_thickness_mm;
+      double span = 0;  // a plate of cups: its cups' outermost extent
+      for (const Eigen::Vector2d& a : cupCentres(g))
+        for (const Eigen::Vector2d& b : cupCentres(g)) span = std::max(span, (a - b).norm());
+      const double wide = g.kind == "vacuum" ? span + g.cup_diameter_mm
+                                             : g.opening_max_mm + 2 * g.finger_thickness_mm;
       if (wide > narrowest)
         throw KeyError("grippers[" + std::to_string(i) + "]." +
-                           (g.kind == "vacuum" ? "cup_diameter_mm" : "opening_max_mm"),
+                           (g.kind != "vacuum"  ? "opening_max_mm"
+                            : g.cups.size() > 1 ? "cups"
+                                                : "cup_diameter_mm"),
                        "the gripper (" + configNumber(wide) +
                            " mm) is wider than the taught bin's inside (" +
                            configNumber(narrowest) + " mm)");

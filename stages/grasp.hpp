@@ -53,10 +53,23 @@ void describe(V& v, ToolSolid& c) {
 /// z_min_mm below z_max_mm.
 void check(const ToolSolid& c);
 
+/// One cup of several on a plate: its axis's offset from the TCP, across the approach.
+struct CupOffset {
+  double x_mm = 0;
+  double y_mm = 0;
+};
+template <class V>
+void describe(V& v, CupOffset& c) {
+  BINPICK_KEY(v, c, x_mm, "mm", Range{-1000, 1000}, "the cup's axis from the TCP, along x");
+  BINPICK_KEY(v, c, y_mm, "mm", Range{-1000, 1000}, "the cup's axis from the TCP, along y");
+}
+
 /// A gripper: a vacuum cup (its lip at the TCP, the cup and bellows up to cup_height_mm behind
-/// it) or a parallel jaw (two fingers closing along the TCP's x, their tips at the TCP's z = 0,
-/// their palm finger_length_mm behind), and the rest of the tool as solids. The flange is
-/// T_flange_tcp away (tcp_xyz_mm, tcp_rxyz_deg, R = Rz*Ry*Rx as the robot writes a tool).
+/// it), several such cups on a plate (`cups`: their axes' offsets from the TCP, all lips in the
+/// TCP's z = 0 plane, all on one face), or a parallel jaw (two fingers closing along the TCP's
+/// x, their tips at the TCP's z = 0, their palm finger_length_mm behind), and the rest of the
+/// tool (a plate, the body) as solids. The flange is T_flange_tcp away (tcp_xyz_mm,
+/// tcp_rxyz_deg, R = Rz*Ry*Rx as the robot writes a tool).
 struct GripperConfig {
   std::string name = "cup";
   std::string kind = "vacuum";
@@ -69,6 +82,7 @@ struct GripperConfig {
   double finger_width_mm = 20;
   double finger_thickness_mm = 10;
   double finger_length_mm = 50;
+  std::vector<CupOffset> cups;
   Eigen::Vector3d tcp_xyz_mm{0, 0, 150};
   Eigen::Vector3d tcp_rxyz_deg{0, 0, 0};
   std::vector<ToolSolid> body{ToolSolid{}};
@@ -92,13 +106,25 @@ void describe(V& v, GripperConfig& c) {
   BINPICK_KEY(v, c, finger_thickness_mm, "mm", Range{0.1, 500},
               "jaw: a finger's size along the closing axis x");
   BINPICK_KEY(v, c, finger_length_mm, "mm", Range{0.1, 1000}, "jaw: tips to the palm");
+  BINPICK_LIST(v, c, cups,
+               "vacuum: several cups on a plate, each cup_diameter_mm across, their lips on one "
+               "face; the grasp turns only by the pattern's own symmetry (empty: one cup at the "
+               "TCP)");
   BINPICK_KEY(v, c, tcp_xyz_mm, "mm", Range{-2000, 2000}, "the TCP in the flange frame");
   BINPICK_KEY(v, c, tcp_rxyz_deg, "deg", Range{-360, 360},
               "the TCP's orientation in the flange frame (R = Rz*Ry*Rx)");
   BINPICK_LIST(v, c, body, "the tool body behind the cup or the fingers' palm, as solids");
 }
-/// opening_min_mm not above opening_max_mm.
+/// opening_min_mm not above opening_max_mm; no two cups of a plate overlapping.
 void check(const GripperConfig& c);
+
+/// The cups' axes in the TCP frame (x, y): `cups`, or one cup at the TCP when it is empty.
+std::vector<Eigen::Vector2d> cupCentres(const GripperConfig& g);
+
+/// How many turns about the approach map the cup pattern onto itself (within 0.1 mm): 1 for a
+/// pattern with no symmetry, 2 for two cups, n for n cups on a circle; 0 for one cup at the TCP
+/// (every turn).
+int cupPatternOrder(const GripperConfig& g);
 
 /// One grasp on the part, in the part's (model) frame: the TCP's position, the approach
 /// direction (into the part; for a cup, against the face's outward normal), for a jaw the axis
@@ -123,7 +149,9 @@ void describe(V& v, GraspConfig& c) {
   BINPICK_KEY(v, c, closing, "", Range{-1, 1},
               "jaw: the closing axis, part frame (perpendicular to approach)");
   BINPICK_KEY(v, c, width_mm, "mm", Range{0, 2000}, "jaw: the part's width between the fingers");
-  BINPICK_KEY(v, c, free_turn, "", Any{}, "any turn about the approach works (cups)");
+  BINPICK_KEY(v, c, free_turn, "", Any{},
+              "any turn about the approach works (one cup; a plate of cups turns only by its "
+              "pattern's symmetry)");
   BINPICK_KEY(v, c, priority, "", Range{0, 1}, "preference among grasps that are all feasible");
 }
 /// approach is a unit vector; for a jaw, closing is a unit vector perpendicular to it.
@@ -138,6 +166,9 @@ struct GraspPlanConfig {
   double min_face_seen = 0.8;
   int turn_steps = 12;
   double own_tolerance_mm = 0;
+  double clearance_score_mm = 10;
+  double clearance_weight = 0.25;
+  double height_weight = 0.25;
   std::vector<GripperConfig> grippers{GripperConfig{}};
 };
 template <class V>
@@ -162,6 +193,18 @@ void describe(V& v, GraspPlanConfig& c) {
   BINPICK_KEY(v, c, own_tolerance_mm, "mm", Range{0, 100},
               "a scene point this close to the target's posed model is its own (0: 3 x "
               "verify.inlier_mm)");
+  // Score terms (planGrasps): a pick with room to spare is the safer one when the pose or the
+  // robot is a millimetre off, and the top of the pile is taken first (a lower part's pick
+  // disturbs the parts over and beside it, and the next frame sees it better).
+  BINPICK_KEY(v, c, clearance_score_mm, "mm", Range{0, 1000},
+              "free room beyond clearance_mm, up to this much, raises a grasp's score (the "
+              "tool's least distance to a foreign point or a wall; 0: not scored)");
+  BINPICK_KEY(v, c, clearance_weight, "", Range{0, 1},
+              "the score of a grasp with no room beyond clearance_mm, relative to one with "
+              "clearance_score_mm of it, is 1 - this");
+  BINPICK_KEY(v, c, height_weight, "", Range{0, 1},
+              "the score of the frame's lowest feasible grasp, relative to its highest (height "
+              "over the taught floor, else the robot's z), is 1 - this");
   BINPICK_LIST(v, c, grippers, "the grippers the cell has (a tool changer may hold several)");
 }
 
@@ -187,9 +230,14 @@ struct GraspCandidate {
   Eigen::Isometry3d T_rob_tcp = Eigen::Isometry3d::Identity();
   double tilt_deg = 0;        ///< approach vs straight down
   double wrist_turn_deg = 0;  ///< from the taught tool orientation
+  /// The tool's least distance to a foreign scene point or a wall over its whole approach, up
+  /// to clearance_mm + clearance_score_mm (feasible candidates).
+  double room_mm = 0;
+  double height_mm = 0;  ///< the TCP over the taught floor (else the robot's z)
   double score = 0;
   /// "" when feasible, else why not: "unreachable: tilt 52 deg", "unreachable: workspace",
-  /// "unreachable: wrist turn 150 deg" (the least turn of its equivalents),
+  /// "unreachable: wrist turn 150 deg" (the least turn of its equivalents), "unreachable: seal
+  /// tilt 25 deg" (a cup's axis against the face the camera sees under it),
   /// "unreachable: opening 95 mm", "collision: wall 2", "collision: floor", "collision: part #3"
   /// (the detection of rank 3, counted from 1 as the tools' tables and pictures do),
   /// "collision: scene", "covered: part #3", "covered: scene",
@@ -223,16 +271,17 @@ std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp
 /// cell configures its own.
 GripperConfig cupSizedFor(const Mesh& mesh);
 
-/// Cup grasps generated from the part's mesh: its flat faces (coplanar triangles, normals within
-/// 0.5 deg, offsets within 0.05 mm) on which the cup's whole footprint (its diameter) lies, the
-/// TCP at the point of the face nearest its centroid where it does, the approach against the
-/// face's normal, and no surface of the part itself in the cup's column (cup_height_mm above the
-/// face). At most `max_grasps`, the largest faces first; priority = face area / largest area.
-/// With the cup's seal_tolerance_mm, gently curved faces too, after the flat ones: points of a
-/// sample of the surface where the whole footprint (3 rings of 16 points) has the surface under
-/// it within the tolerance of the tangent plane and facing the cup, and no surface in the
-/// column; the flattest first, a cup diameter apart, priority 0.5 x (1 - depth / tolerance)
-/// (below every flat face half as large as the largest).
+/// Cup grasps generated from the part's mesh (for a plate of cups, the flat faces that hold all
+/// of its cups' footprints at one of 24 turns, that turn fixed in the grasp): its flat faces
+/// (coplanar triangles, normals within 0.5 deg, offsets within 0.05 mm) on which the cup's whole
+/// footprint (its diameter) lies, the TCP at the point of the face nearest its centroid where it
+/// does, the approach against the face's normal, and no surface of the part itself in the cup's
+/// column (cup_height_mm above the face). At most `max_grasps`, the largest faces first; priority =
+/// face area / largest area. With the cup's seal_tolerance_mm, gently curved faces too, after the
+/// flat ones: points of a sample of the surface where the whole footprint (3 rings of 16 points)
+/// has the surface under it within the tolerance of the tangent plane and facing the cup, and no
+/// surface in the column; the flattest first, a cup diameter apart, priority 0.5 x (1 - depth /
+/// tolerance) (below every flat face half as large as the largest).
 std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
                                    std::size_t max_grasps);
 
@@ -251,11 +300,14 @@ Eigen::Isometry3d graspFrame(const GraspConfig& g);
 
 /// Plans the grasps of `detections` (accepted, the best first) of `model` in `world`. For each
 /// detection and grasp it tries the part's symmetric equivalents and, for a free turn, turns about
-/// the approach, in order of the least wrist turn, and keeps the first that is reachable and free
-/// of collisions (or, when none is, the least turned one with its reason). The score of a
-/// feasible grasp: priority x detection score x (1 - 0.5 tilt / max_tilt) (a steep approach is
-/// the less certain one); ties go to the higher part. `grippers` must name every grasp's gripper
-/// (check before: checkGrasps).
+/// the approach (a plate of cups: by its pattern's symmetry), in order of the least wrist turn,
+/// and keeps the first that is reachable and free of collisions (or, when none is, the least
+/// turned one with its reason). The score of a feasible grasp: priority x detection score x
+/// (1 - 0.5 tilt / max_tilt) (a steep approach is the less certain one) x (1 - clearance_weight
+/// x (1 - room)) x (1 - height_weight x (1 - height)), room the fraction of clearance_score_mm
+/// free beyond clearance_mm, height the grasp's place between the frame's lowest (0) and
+/// highest (1) feasible grasp; ties go to the higher part. `grippers` must name every grasp's
+/// gripper (check before: checkGrasps).
 GraspPlan planGrasps(const std::vector<Detection>& detections, const Model& model,
                      const std::vector<GraspConfig>& grasps, const GraspPlanConfig& config,
                      const GraspWorld& world, double verify_inlier_mm);

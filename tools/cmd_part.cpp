@@ -33,6 +33,7 @@ Action addPart(CLI::App& app) {
     std::string mesh, out, camera, units = "mm";
     double cup_diameter_mm = 0, cup_height_mm = 30, seal_tolerance_mm = 0;
     std::vector<double> jaw_opening;  // min max, mm
+    std::vector<double> cup_offsets;  // x y pairs, mm
     double finger_width_mm = 20, finger_thickness_mm = 10, finger_length_mm = 50;
     std::size_t grasps = 8;
   };
@@ -54,6 +55,10 @@ Action addPart(CLI::App& app) {
                   "cup grasps on curved faces too: the depth of a face under the cup's footprint "
                   "its lip still seals on (mm; 0: flat faces only)")
       ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--cup-offsets", a->cup_offsets,
+                  "with --cup-diameter, a plate of cups: their axes' offsets from the TCP (X Y "
+                  "pairs, mm; grasp.grippers[].cups of the gripper named cup): the flat faces "
+                  "all of them fit on, at a fixed turn");
   cmd->add_option("--jaw-opening", a->jaw_opening,
                   "also write jaw grasps across the opposite flat faces this opening spans (MIN "
                   "MAX, mm), for the gripper named jaw (grasp.grippers)")
@@ -89,13 +94,30 @@ Action addPart(CLI::App& app) {
       cup.cup_diameter_mm = a->cup_diameter_mm;
       cup.cup_height_mm = a->cup_height_mm;
       cup.seal_tolerance_mm = a->seal_tolerance_mm;
+      if (a->cup_offsets.size() % 2 != 0)
+        throw std::runtime_error("--cup-offsets: give X Y pairs, got " +
+                                 std::to_string(a->cup_offsets.size()) + " numbers");
+      for (std::size_t i = 0; i + 1 < a->cup_offsets.size(); i += 2)
+        cup.cups.push_back({a->cup_offsets[i], a->cup_offsets[i + 1]});
+      try {
+        check(cup);
+      } catch (const KeyError& e) {
+        throw std::runtime_error("--cup-offsets: " + e.key() + " " + e.what());
+      }
       p.grasps = cupGrasps(mesh, cup, a->grasps);
       std::ostringstream rule;
       rule << "cup grasps (binpick part --cup-diameter " << a->cup_diameter_mm;
+      if (!cup.cups.empty()) {
+        rule << " --cup-offsets";
+        for (const double v : a->cup_offsets) rule << " " << v;
+      }
       if (a->seal_tolerance_mm > 0)
         rule << " --seal-tolerance " << a->seal_tolerance_mm
              << "): the flat faces a cup of that diameter fits on, the largest first, then the "
                 "curved ones it seals on, the flattest first";
+      else if (!cup.cups.empty())
+        rule << "): the flat faces the plate's cups all fit on, the largest first, each at the "
+                "turn (closing, the plate's x) where they do";
       else
         rule << "): the flat faces a cup of that diameter fits on, the largest first";
       p.grasp_rule = rule.str();

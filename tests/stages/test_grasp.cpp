@@ -169,26 +169,35 @@ TEST(Grasp, EveryPixelOfANeighbourOverTheCupsRimCounts) {
   }
 }
 
-TEST(Grasp, ACupOverAFaceTheCameraDoesNotSeeIsRefused) {
-  // No return over a third of the cup's footprint: a neighbour's edge lost by the sensor may lie
-  // there. A few dropouts in it are the sensor's, not a part.
+TEST(Grasp, ACupOverAFaceTheCameraDoesNotSeeBesideANeighbourIsRefused) {
+  // No return over a third of the cup's footprint. Beside a neighbour's edge over the face (a
+  // strip 10 mm up, 20-26 mm from the cup's axis: outside its column and clearance), the
+  // neighbour may lie over the dark part too, its edge lost by the sensor: refused. With nothing
+  // over the face around it, the dark pixels are dropouts or the part's own shadow: taken. A
+  // sliver of dark pixels is taken either way.
   const Model m = model();
   const GraspConfig g = cup(0, 0);
-  for (const double dark_from : {5.0, 13.0}) {  // mm from the cup's axis, along +x
-    Bin b = render({flat(0, 0)});
-    const auto [u0, v0] = pixelOf(b, g, {dark_from, -15, 0});
-    const auto [u1, v1] = pixelOf(b, g, {15, 15, 0});
-    auto cloud = std::make_shared<Cloud>(*b.world.cloud);
-    for (int u = std::min(u0, u1); u <= std::max(u0, u1); ++u)
-      for (int v = std::min(v0, v1); v <= std::max(v0, v1); ++v)
-        setPixel(b, *cloud, g, u, v, std::numeric_limits<double>::quiet_NaN());
-    b.world.cloud = cloud;
-    const GraspPlan plan = planGrasps(b.detections, m, {g}, GraspPlanConfig{}, b.world, 1.0);
-    if (dark_from > 10)
-      EXPECT_EQ(plan.chosen(), 0) << find(plan, 0, 0).refusal;
-    else
-      EXPECT_EQ(find(plan, 0, 0).refusal.rfind("covered: face ", 0), 0u) << find(plan, 0, 0).refusal;
-  }
+  for (const double dark_from : {5.0, 13.0})  // mm from the cup's axis, along +x
+    for (const bool neighbour : {false, true}) {
+      Bin b = render({flat(0, 0)});
+      auto cloud = std::make_shared<Cloud>(*b.world.cloud);
+      const auto fill = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to, double h) {
+        const auto [u0, v0] = pixelOf(b, g, from);
+        const auto [u1, v1] = pixelOf(b, g, to);
+        for (int u = std::min(u0, u1); u <= std::max(u0, u1); ++u)
+          for (int v = std::min(v0, v1); v <= std::max(v0, v1); ++v)
+            setPixel(b, *cloud, g, u, v, h);
+      };
+      fill({dark_from, -15, 0}, {15, 15, 0}, std::numeric_limits<double>::quiet_NaN());
+      if (neighbour) fill({20, -15, 0}, {26, 15, 0}, 10.0);
+      b.world.cloud = cloud;
+      const GraspPlan plan = planGrasps(b.detections, m, {g}, GraspPlanConfig{}, b.world, 1.0);
+      const std::string why = find(plan, 0, 0).refusal;
+      if (dark_from > 10 || !neighbour)
+        EXPECT_EQ(plan.chosen(), 0) << why << " (dark from " << dark_from << ")";
+      else
+        EXPECT_EQ(why.rfind("covered: face ", 0), 0u) << why;
+    }
 }
 
 TEST(Grasp, AnOnlyGraspFaceDownIsNotPicked) {
@@ -396,6 +405,133 @@ TEST(Grasp, ABellowsCupSealsOnAPipesSide) {
       EXPECT_GE((grasps[i].position_mm - grasps[j].position_mm).norm(), 14.0 - 1e-9);
 }
 
+TEST(Grasp, ACupAtMoreThanItsSealTiltToTheFaceIsRefused) {
+  // A 12 mm cup taught at 10 deg and at 25 deg to the box's top face (about the box's x): the
+  // face the camera sees under its footprint is tilted that much to its axis, and the seal holds
+  // 20 deg (max_seal_tilt_deg).
+  const Bin b = render({flat(0, 0)});
+  GraspPlanConfig c;
+  c.grippers.front().cup_diameter_mm = 12;
+  for (const double tilt : {10.0, 25.0}) {
+    GraspConfig g = cup(0, 0);
+    g.approach = {0, std::sin(tilt * M_PI / 180), -std::cos(tilt * M_PI / 180)};
+    const GraspPlan plan = planGrasps(b.detections, model(), {g}, c, b.world, 1.0);
+    if (tilt < 20)
+      EXPECT_EQ(plan.chosen(), 0) << find(plan, 0, 0).refusal;
+    else
+      EXPECT_EQ(find(plan, 0, 0).refusal, "unreachable: seal tilt 25 deg");
+  }
+}
+
+/// The bin with the boxes at `poses`, each detected exactly with its score in `scores`.
+Bin renderScored(const std::vector<Eigen::Isometry3d>& poses, const std::vector<double>& scores) {
+  SynthConfig cfg;
+  cfg.downscale = 2;
+  cfg.noise_mm = 0.1;
+  Bin b = detectedBin(renderScene(kPart, poses, cfg), cfg, [](const SynthInstance&) { return 0; });
+  for (std::size_t i = 0; i < b.detections.size(); ++i) b.detections[i].score = scores[i];
+  return b;
+}
+
+/// The detection the plan picks.
+int pickOf(const GraspPlan& p) { return p.chosen() < 0 ? -1 : p.candidates.front().detection; }
+
+TEST(Grasp, TheTopOfThePileIsTakenFirst) {
+  // Part 0 on the floor, scored 0.9; part 2 on part 1, 20 mm higher, scored 0.85. By the
+  // detection score alone part 0 is the pick; with the height term the higher one.
+  const Bin b = renderScored({flat(-100, 0), flat(100, 0), flat(100, 0, 20)}, {0.9, 0.5, 0.85});
+  GraspPlanConfig c;
+  c.height_weight = 0;
+  EXPECT_EQ(pickOf(planGrasps(b.detections, model(), {cup(0, 0)}, c, b.world, 1.0)), 0);
+  c.height_weight = 0.25;
+  const GraspPlan plan = planGrasps(b.detections, model(), {cup(0, 0)}, c, b.world, 1.0);
+  EXPECT_EQ(pickOf(plan), 2);
+  EXPECT_NEAR(find(plan, 2, 0).height_mm - find(plan, 0, 0).height_mm, 20.0, 1.0);
+  EXPECT_EQ(find(plan, 1, 0).refusal, "covered: part #3");
+}
+
+TEST(Grasp, AGraspWithRoomToSpareScoresHigher) {
+  // Part 0 (scored 0.9) has a neighbour on a stack beside it, 20 mm over its face and 25 mm
+  // from the cup's axis: 10 mm from the 15 mm cup, inside the band of clearance_mm (3) +
+  // clearance_score_mm (10). Part 1 (0.88) lies free. By the score alone part 0 is the pick;
+  // with the room term part 1.
+  const Bin b = renderScored({flat(-100, 0), flat(100, 0), flat(-100, 45), flat(-100, 45, 20)},
+                             {0.9, 0.88, 0.5, 0.5});
+  GraspPlanConfig c;
+  c.height_weight = 0;
+  const GraspPlan room = planGrasps(b.detections, model(), {cup(0, 0)}, c, b.world, 1.0);
+  EXPECT_NEAR(find(room, 0, 0).room_mm, 10.0, 1.5);
+  EXPECT_DOUBLE_EQ(find(room, 1, 0).room_mm, c.clearance_mm + c.clearance_score_mm);
+  EXPECT_EQ(pickOf(room), 1);
+  c.clearance_weight = 0;
+  EXPECT_EQ(pickOf(planGrasps(b.detections, model(), {cup(0, 0)}, c, b.world, 1.0)), 0);
+}
+
+/// A plate of two cups 24 mm across, their axes 70 mm apart along the TCP's x, on a body.
+GripperConfig twoCups() {
+  GripperConfig g;
+  g.name = "plate";
+  g.cup_diameter_mm = 24;
+  g.cup_height_mm = 20;
+  g.cups = {{-35, 0}, {35, 0}};
+  g.body = {ToolSolid{}};
+  g.body[0].shape = "box";
+  g.body[0].size_x_mm = 100;
+  g.body[0].size_y_mm = 30;
+  g.body[0].z_min_mm = -40;
+  g.body[0].z_max_mm = -20;
+  return g;
+}
+
+TEST(Grasp, APlateOfCupsTakesALongFaceAlongItsLength) {
+  const GripperConfig plate = twoCups();
+  EXPECT_EQ(cupPatternOrder(plate), 2);
+  EXPECT_EQ(cupPatternOrder(GripperConfig{}), 0);  // one cup at the TCP: every turn
+  GripperConfig square = plate;
+  square.cups = {{30, 30}, {-30, 30}, {-30, -30}, {30, -30}};
+  EXPECT_EQ(cupPatternOrder(square), 4);
+  square.cups.pop_back();
+  EXPECT_EQ(cupPatternOrder(square), 1);
+  // From the mesh: a 120 x 40 x 20 bar takes the plate on its two large faces, along its
+  // length; the 60 x 40 x 20 box, shorter than the plate, on none.
+  const std::vector<GraspConfig> bar = cupGrasps(box(120, 40, 20), plate, 8);
+  ASSERT_EQ(bar.size(), 2u);
+  for (const GraspConfig& g : bar) {
+    EXPECT_EQ(g.gripper, "plate");
+    EXPECT_FALSE(g.free_turn);
+    EXPECT_NEAR(std::abs(g.closing.x()), 1.0, 1e-6);
+    EXPECT_NEAR(std::abs(g.approach.z()), 1.0, 1e-6);
+  }
+  EXPECT_TRUE(cupGrasps(kPart, plate, 8).empty());
+  // Planned on the 60 x 40 box turned 170 deg, the plate along its 60 mm (cups at +-20 mm, so
+  // they fit): the pattern's half turn is its own, so the wrist turns 10 deg. Across the box,
+  // its cups hang over the floor: refused.
+  GripperConfig short_plate = plate;
+  short_plate.cup_diameter_mm = 16;
+  short_plate.cups = {{-20, 0}, {20, 0}};
+  GraspPlanConfig c;
+  c.grippers = {short_plate};
+  GraspConfig along = cup(0, 0);
+  along.gripper = "plate";
+  along.closing = {1, 0, 0};
+  GraspConfig across = along;
+  across.closing = {0, 1, 0};
+  const Bin b = render({flat(0, 0, 0, 170.0 * M_PI / 180.0)});
+  const GraspPlan plan = planGrasps(b.detections, model(), {along, across}, c, b.world, 1.0);
+  ASSERT_TRUE(find(plan, 0, 0).feasible()) << find(plan, 0, 0).refusal;
+  EXPECT_NEAR(find(plan, 0, 0).wrist_turn_deg, 10.0, 1.0);
+  EXPECT_EQ(find(plan, 0, 1).refusal.rfind("covered: face ", 0), 0u) << find(plan, 0, 1).refusal;
+  // a neighbour over one cup's footprint refuses the plate, though the other cup is free
+  const Bin over = render({flat(0, 0), flat(-45, 0, 20, M_PI / 2)});
+  const GraspPlan p2 = planGrasps(over.detections, model(), {along}, c, over.world, 1.0);
+  EXPECT_EQ(find(p2, 0, 0).refusal, "covered: part #2");
+  // the truth's check sweeps every cup
+  EXPECT_EQ(
+      toolCollision(short_plate, along, over.detections[0].T_cam_obj * graspFrame(along), 100,
+                    {over.detections[0].T_cam_obj * Eigen::Vector3d(-20, 0, 15)}, over.world.bin),
+      "collision: part");
+}
+
 TEST(GraspConfigErrors, NameTheKey) {
   GraspPlanConfig c;
   BinModel bin;
@@ -418,6 +554,12 @@ TEST(GraspConfigErrors, NameTheKey) {
   bin.inside_min = {-10, -10, 700};
   bin.inside_max = {10, 10, 1000};  // a 20 mm bin for a 30 mm cup
   EXPECT_EQ(message({}).rfind("grippers[0].cup_diameter_mm", 0), 0u) << message({});
+  bin.inside_max = {100, 100, 1000};  // 110 mm wide: the cup fits, a plate 130 mm across does not
+  c.grippers[0].cups = {{-50, 0}, {50, 0}};
+  EXPECT_EQ(message({}).rfind("grippers[0].cups", 0), 0u) << message({});
+  c.grippers[0].cups.clear();
+  EXPECT_EQ(message({}), "");
+  bin.inside_max = {10, 10, 1000};
   // a grasp away from the part
   GraspConfig far = cup(0, 0);
   far.position_mm = {0, 0, 60};
@@ -446,6 +588,14 @@ TEST(GraspConfigErrors, ListsInYamlNameTheElement) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("'grippers[0].body[0].z_min_mm'"), std::string::npos)
         << e.what();
+  }
+  try {
+    applyConfig(YAML::Load("grippers:\n  - {name: a, cup_diameter_mm: 20, cups: [{x_mm: -5}, "
+                           "{x_mm: 5}]}\n"),
+                c, "cell.yaml");
+    ADD_FAILURE() << "two overlapping cups were taken";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'grippers[0].cups[1]'"), std::string::npos) << e.what();
   }
   applyConfig(YAML::Load("grippers:\n  - {name: a}\n  - {name: b, kind: jaw}\n"), c, "cell.yaml");
   ASSERT_EQ(c.grippers.size(), 2u);

@@ -2,25 +2,28 @@
 // each test runs the built binary.
 // Kept apart from test_bad_input, whose functions the sanitizer pass checks without the CLI.
 #include <gtest/gtest.h>
-
-#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdlib>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <utility>
 #include <vector>
 
 #include "app/app_config.hpp"
+#include "app/part_profile_io.hpp"
 #include "cloud/cloud_io.hpp"
 #include "cloud/mesh.hpp"
+#include "core/pose.hpp"
+#include "core/pose_file.hpp"
 #include "support/run_process.hpp"
 
 using namespace binpick;
@@ -389,6 +392,142 @@ TEST(PartCli, CupGraspsOnCurvedFacesWithASealTolerance) {
   const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_NE(yaml.find("  grasps:\n    - {gripper: cup"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("then the curved ones it seals on"), std::string::npos) << yaml;
+}
+
+std::string readText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// The profile's text with a grasp added: each layout a user may have left, the rest as
+// written; layouts the line cannot join are an error naming the file.
+TEST(PartProfileText, AGraspIsAddedKeepingTheRestAsWritten) {
+  GraspConfig g;
+  g.position_mm = {1, 2, 3};
+  const std::string item = "- " + graspYaml(g);
+  EXPECT_EQ(item.rfind("- {gripper: cup, position_mm: [1, 2, 3], approach: [0, 0, -1]", 0), 0u)
+      << item;
+  // no grasps yet: a list at the end of the part section, before the next section
+  const std::string plain = "# mine\npart:\n  model: a.stl   # the mesh\n\nlocalize:\n  x: 1\n";
+  EXPECT_EQ(withGraspAdded(plain, "p.yaml", g, "taught"),
+            "# mine\npart:\n  model: a.stl   # the mesh\n  grasps:\n    " + item +
+                "  # taught\n\nlocalize:\n  x: 1\n");
+  // a list whose dashes sit at the key's indentation, items over several lines
+  const std::string dashes = "part:\n  grasps:\n  - gripper: cup\n    priority: 0.5\n  units: mm\n";
+  EXPECT_EQ(withGraspAdded(dashes, "p.yaml", g, ""),
+            "part:\n  grasps:\n  - gripper: cup\n    priority: 0.5\n  " + item + "\n  units: mm\n");
+  // no part section at all
+  EXPECT_EQ(withGraspAdded("localize:\n  x: 1\n", "p.yaml", g, ""),
+            "localize:\n  x: 1\npart:\n  grasps:\n    " + item + "\n");
+  // flow style: by hand
+  for (const std::string flow : {"part: {model: a.stl}\n", "part:\n  grasps: []\n"}) {
+    try {
+      withGraspAdded(flow, "p.yaml", g, "");
+      ADD_FAILURE() << "joined " << flow;
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("p.yaml: ", 0), 0u) << e.what();
+      EXPECT_NE(std::string(e.what()).find("by hand"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A grasp taught with the robot: its TCP on the part as it lies in a capture becomes a grasp of
+// the profile in the part's frame, the profile's comments and other keys kept as written.
+TEST(TeachCli, AGraspTaughtOnAPartJoinsItsProfile) {
+  const fs::path profile = tmp("taught_grasp.yaml");
+  auto [rc, text] = run("part --mesh " + data("bracket.stl") + " --out " + profile.string() +
+                        " --cup-diameter 20 --cup-height 60");
+  ASSERT_EQ(rc, 0) << text;
+  const std::string before = readText(profile);
+  const std::vector<GraspConfig> generated =
+      loadAppConfig(configPath("bin_mm.yaml"), profile.string()).part.grasps;
+  ASSERT_FALSE(generated.empty());
+  const fs::path capture = tmp("taught_grasp.pcd"), truth = tmp("taught_grasp.json");
+  std::tie(rc, text) =
+      run("synth --model " + data("bracket.stl") + " --count 1 --seed 3 " + "--downscale 2 --out " +
+          capture.string() + " --truth " + truth.string());
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream tj(truth);
+  const auto doc = nlohmann::json::parse(tj);
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = doc["instances"][0]["T_cam_obj"][i].get<double>();
+  const Eigen::Isometry3d T_cam_obj(m);
+  const fs::path he = tmp("taught_grasp_he.yaml");
+  std::ofstream(he) << "T_rob_cam:\n  - [1, 0, 0, 500]\n  - [0, -1, 0, 0]\n"
+                       "  - [0, 0, -1, 1500]\n  - [0, 0, 0, 1]\n";
+  const Eigen::Isometry3d T_rob_cam = loadPoseFile(he.string(), "T_rob_cam");
+  // the taught grasp: the first generated one turned 30 deg about its approach
+  const GraspConfig& g0 = generated.front();
+  const Eigen::Vector3d z = g0.approach.normalized();
+  const Eigen::Vector3d x0 = z.unitOrthogonal();
+  Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+  G.linear() << x0, z.cross(x0), z;
+  G.linear() =
+      G.linear() * Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  G.translation() = g0.position_mm;
+  const auto pvarArgs = [&](const Eigen::Isometry3d& T_rob_tcp) {
+    const PVar p = poseToPVar(T_rob_tcp);
+    return " --pvar " + std::to_string(p.x) + " " + std::to_string(p.y) + " " +
+           std::to_string(p.z) + " " + std::to_string(p.rx) + " " + std::to_string(p.ry) + " " +
+           std::to_string(p.rz);
+  };
+  const std::string teach = "teach --grasp " + profile.string() + " --capture " + capture.string() +
+                            " --hand-eye " + he.string();
+  // 100 mm above the part: no grasp of it; the profile is left as it was
+  std::tie(rc, text) =
+      run(teach + pvarArgs(T_rob_cam * T_cam_obj * G * Eigen::Translation3d(0, 0, -100)));
+  EXPECT_EQ(rc, 2) << text;
+  EXPECT_NE(text.find(profile.string()), std::string::npos) << text;
+  EXPECT_NE(text.find("position_mm"), std::string::npos) << text;
+  EXPECT_EQ(readText(profile), before);
+  EXPECT_FALSE(fs::exists(profile.string() + ".bak"));
+  // on the part: added in the part's frame, within the localization's error
+  std::tie(rc, text) = run(teach + pvarArgs(T_rob_cam * T_cam_obj * G));
+  ASSERT_EQ(rc, 0) << text;
+  const std::string after = readText(profile);
+  EXPECT_EQ(readText(profile.string() + ".bak"), before);
+  std::istringstream lines(before);
+  for (std::string l; std::getline(lines, l);)
+    EXPECT_NE(after.find(l + "\n"), std::string::npos) << "lost: " << l;
+  const std::vector<GraspConfig> now =
+      loadAppConfig(configPath("bin_mm.yaml"), profile.string()).part.grasps;
+  ASSERT_EQ(now.size(), generated.size() + 1) << after;
+  const GraspConfig& taught = now.back();
+  EXPECT_EQ(taught.gripper, "cup");
+  EXPECT_LT((taught.position_mm - G.translation()).norm(), 1.0) << after;
+  EXPECT_GT(taught.approach.dot(G.linear().col(2)), std::cos(M_PI / 180)) << after;
+  EXPECT_GT(taught.closing.dot(G.linear().col(0)), std::cos(M_PI / 180)) << after;
+  EXPECT_FALSE(taught.free_turn);
+  // for a gripper the cell does not have: refused, naming it
+  std::tie(rc, text) = run(teach + pvarArgs(T_rob_cam * T_cam_obj * G) + " --gripper jaw");
+  EXPECT_EQ(rc, 2) << text;
+  EXPECT_NE(text.find("no gripper named 'jaw'"), std::string::npos) << text;
+  EXPECT_EQ(readText(profile), after);
+}
+
+TEST(PartCli, APlateOfCupsGetsGraspsAtAFixedTurn) {
+  // the square plate's large faces take two 10 mm cups 30 mm apart, each grasp at its turn
+  const fs::path out = tmp("plate_cups.yaml");
+  auto [rc, text] = run("part --mesh " + data("parts/square_plate.stl") + " --out " + out.string() +
+                        " --cup-diameter 10 --cup-offsets -15 0 15 0");
+  ASSERT_EQ(rc, 0) << text;
+  const std::vector<GraspConfig> grasps =
+      loadAppConfig(configPath("bin_mm.yaml"), out.string()).part.grasps;
+  ASSERT_GE(grasps.size(), 2u) << readText(out);
+  for (const GraspConfig& g : grasps) {
+    EXPECT_FALSE(g.free_turn);
+    EXPECT_NEAR(g.closing.dot(g.approach), 0.0, 1e-6);
+  }
+  EXPECT_NE(readText(out).find("--cup-offsets -15 0 15 0"), std::string::npos);
+  // overlapping cups, an odd count: refused, nothing written
+  for (const std::string bad : {"-3 0 3 0", "-15 0 15"}) {
+    std::tie(rc, text) =
+        run("part --mesh " + data("parts/square_plate.stl") + " --out " +
+            tmp("plate_bad.yaml").string() + " --cup-diameter 10 --cup-offsets " + bad);
+    EXPECT_EQ(rc, 2) << text;
+    EXPECT_NE(text.find("--cup-offsets"), std::string::npos) << text;
+    EXPECT_FALSE(fs::exists(tmp("plate_bad.yaml")));
+  }
 }
 
 TEST(SynthCli, StructuredLightSensorAndBadSensorNames) {
