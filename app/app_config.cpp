@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "app/model_io.hpp"
+#include "cloud/mesh.hpp"
 #include "robot_link/secret_file.hpp"
 
 namespace binpick {
@@ -87,6 +88,22 @@ AppConfig loadAppConfig(const std::string& file, const std::string& part_profile
   loadLayer(file, c, 0, origins);
   if (!part_profile.empty()) loadLayer(part_profile, c, 0, origins);
   checkPaths(c, origins, file);
+  // A gripper's body mesh joins its body as boxes (stages/grasp.hpp, boxesFromMesh), in the TCP
+  // frame: the mesh is in the flange's.
+  for (std::size_t i = 0; i < c.grasp.grippers.size(); ++i) {
+    GripperConfig& g = c.grasp.grippers[i];
+    if (g.body_mesh.empty()) continue;
+    const std::string key = "grasp.grippers[" + std::to_string(i) + "].body_mesh";
+    try {
+      Mesh mesh = loadMesh(g.body_mesh);
+      const Eigen::Isometry3f T_tcp_flange = flangeToTcp(g).inverse().cast<float>();
+      for (auto& v : mesh.vertices) v = T_tcp_flange * v;
+      const std::vector<ToolSolid> boxes = boxesFromMesh(mesh, g.body_mesh_cell_mm);
+      g.body.insert(g.body.end(), boxes.begin(), boxes.end());
+    } catch (const std::exception& e) {
+      throw ConfigError(file + ": config key '" + key + "': " + g.body_mesh + ": " + e.what());
+    }
+  }
   // The taught bin's file replaces its inline keys.
   if (const std::string& bin = c.localize.bin.file; !bin.empty()) {
     const auto it = origins.find("localize.bin.file");

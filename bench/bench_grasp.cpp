@@ -2,7 +2,8 @@
 // - plan/12x8: one frame, 12 boxes (60 x 40 x 20 mm) dropped into the synthetic bin at 960x600,
 //   every part detected where it lies, 8 grasps a part (6 cup grasps generated from the mesh, one
 //   per face, and 2 jaw grasps), two grippers; planGrasps on the oneTBB arena of 2 threads.
-//   Counters: candidates, feasible ones, the parts with a grasp.
+//   Counters: candidates, feasible ones, the parts with a grasp. mesh_body:1, the cup's body
+//   the boxes of a mesh (a block and an arm beside it, boxesFromMesh) instead of a cylinder.
 // - library/PART/truth and library/PART/localized: the part library's grasp suites, described at
 //   librarySuite below.
 #include <benchmark/benchmark.h>
@@ -53,6 +54,20 @@ void BM_PlanGrasps12x8(benchmark::State& state) {
   cup.body[0].radius_mm = 25;
   cup.body[0].z_min_mm = -300;
   cup.body[0].z_max_mm = -60;
+  if (state.range(0) == 1) {
+    // the body as the boxes of a mesh (boxesFromMesh, 2 mm cells): a 50 x 50 mm block from 300
+    // to 60 mm behind the TCP, and an arm 80 mm along x, 20 mm wide, 30 mm deep beside it
+    Mesh body;
+    for (const auto& [m, at] : {std::pair{box(50, 50, 240), Eigen::Vector3f(0, 0, -180)},
+                                std::pair{box(80, 20, 30), Eigen::Vector3f(65, 0, -75)}}) {
+      const auto base = static_cast<int>(body.vertices.size());
+      for (const auto& v : m.vertices) body.vertices.push_back(v + at);
+      for (const auto& t : m.triangles)
+        body.triangles.push_back(t + Eigen::Vector3i::Constant(base));
+    }
+    cup.body = boxesFromMesh(body, 2.0);
+    state.counters["body_boxes"] = static_cast<double>(cup.body.size());
+  }
   GripperConfig jaw;
   jaw.name = "jaw";
   jaw.kind = "jaw";
@@ -94,6 +109,9 @@ void BM_PlanGrasps12x8(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanGrasps12x8)
     ->Name("plan/12x8")
+    ->ArgName("mesh_body")
+    ->Arg(0)
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(2.0);

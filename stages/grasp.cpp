@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <map>
 #include <optional>
+#include <stdexcept>
 
 #include "cloud/mesh.hpp"
 #include "core/pose.hpp"
@@ -916,6 +917,129 @@ void check(const GripperConfig& c) {
                            configNumber(apart) + " mm apart, less than cup_diameter_mm (" +
                            configNumber(c.cup_diameter_mm) + ")");
     }
+}
+
+Eigen::Isometry3d flangeToTcp(const GripperConfig& g) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = g.tcp_xyz_mm;
+  T.linear() = zyxToRotation(g.tcp_rxyz_deg * (kPi / 180));
+  return T;
+}
+
+std::vector<ToolSolid> boxesFromMesh(const Mesh& mesh, double cell_mm) {
+  if (mesh.triangles.empty() || mesh.vertices.empty())
+    throw std::invalid_argument("the mesh has no triangles");
+  if (!(cell_mm > 0)) throw std::invalid_argument("the cell must be larger than 0 mm");
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e18), hi = -lo;
+  for (const auto& v : mesh.vertices) {
+    lo = lo.cwiseMin(v.cast<double>());
+    hi = hi.cwiseMax(v.cast<double>());
+  }
+  if (hi.z() > 1e-6)
+    throw std::invalid_argument(
+        "it reaches " + fmt("%.1f", hi.z()) +
+        " mm past the TCP (z > 0 in the TCP frame): the body lies behind the TCP, towards the "
+        "flange");
+  const double h = cell_mm;
+  const int nx = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / h)));
+  const int ny = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / h)));
+  if (static_cast<double>(nx) * ny > 1e6)
+    throw std::invalid_argument(fmt("it needs more than a million cells of %.2f mm", h));
+  std::vector<double> zlo(static_cast<std::size_t>(nx * ny), 1e18), zhi(zlo.size(), -1e18);
+  const auto add = [&](int i, int j, double z) {
+    if (i < 0 || j < 0 || i >= nx || j >= ny) return;
+    const auto k = static_cast<std::size_t>(j * nx + i);
+    zlo[k] = std::min(zlo[k], z);
+    zhi[k] = std::max(zhi[k], z);
+  };
+  const auto cellOf = [&](double x, double y) {
+    return std::pair<int, int>{
+        std::clamp(static_cast<int>(std::floor((x - lo.x()) / h)), 0, nx - 1),
+        std::clamp(static_cast<int>(std::floor((y - lo.y()) / h)), 0, ny - 1)};
+  };
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices[static_cast<std::size_t>(t[0])].cast<double>();
+    const Eigen::Vector3d b = mesh.vertices[static_cast<std::size_t>(t[1])].cast<double>();
+    const Eigen::Vector3d c = mesh.vertices[static_cast<std::size_t>(t[2])].cast<double>();
+    // its vertices and points along its edges, half a cell apart
+    for (const auto& [p, q] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) {
+      const int n = std::max(1, static_cast<int>(std::ceil((q - p).head<2>().norm() / (h / 2))));
+      for (int k = 0; k <= n; ++k) {
+        const Eigen::Vector3d x = p + (q - p) * k / n;
+        const auto [i, j] = cellOf(x.x(), x.y());
+        add(i, j, x.z());
+      }
+    }
+    // the grid's corners under it (z on its plane), for the four cells that share each
+    const double den = (b.y() - c.y()) * (a.x() - c.x()) + (c.x() - b.x()) * (a.y() - c.y());
+    if (std::abs(den) < 1e-12) continue;  // seen edge on: its edges are sampled
+    const int i0 = static_cast<int>(std::ceil((std::min({a.x(), b.x(), c.x()}) - lo.x()) / h));
+    const int i1 = static_cast<int>(std::floor((std::max({a.x(), b.x(), c.x()}) - lo.x()) / h));
+    const int j0 = static_cast<int>(std::ceil((std::min({a.y(), b.y(), c.y()}) - lo.y()) / h));
+    const int j1 = static_cast<int>(std::floor((std::max({a.y(), b.y(), c.y()}) - lo.y()) / h));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const double x = lo.x() + i * h, y = lo.y() + j * h;
+        const double l1 = ((b.y() - c.y()) * (x - c.x()) + (c.x() - b.x()) * (y - c.y())) / den;
+        const double l2 = ((c.y() - a.y()) * (x - c.x()) + (a.x() - c.x()) * (y - c.y())) / den;
+        const double l3 = 1 - l1 - l2;
+        if (l1 < -1e-9 || l2 < -1e-9 || l3 < -1e-9) continue;
+        const double z = l1 * a.z() + l2 * b.z() + l3 * c.z();
+        for (int dj = -1; dj <= 0; ++dj)
+          for (int di = -1; di <= 0; ++di) add(i + di, j + dj, z);
+      }
+  }
+  // each cell's column rounded out to the grid's step, then runs along x, then along y
+  const auto key = [&](std::size_t k) {
+    // (a rounding error of the interpolation does not take a whole cell more)
+    return std::pair<long, long>{static_cast<long>(std::floor(zlo[k] / h + 1e-6)),
+                                 static_cast<long>(std::ceil(zhi[k] / h - 1e-6))};
+  };
+  struct Open {
+    int i0, i1, j0, j1;
+    std::pair<long, long> z;
+  };
+  std::vector<Open> open, done;
+  for (int j = 0; j < ny; ++j) {
+    std::vector<Open> row;
+    for (int i = 0; i < nx; ++i) {
+      const auto k = static_cast<std::size_t>(j * nx + i);
+      if (zlo[k] > zhi[k]) continue;
+      if (!row.empty() && row.back().i1 == i - 1 && row.back().z == key(k))
+        row.back().i1 = i;
+      else
+        row.push_back({i, i, j, j, key(k)});
+    }
+    std::vector<Open> next;
+    for (Open& r : row) {
+      const auto it = std::find_if(open.begin(), open.end(), [&](const Open& o) {
+        return o.i0 == r.i0 && o.i1 == r.i1 && o.z == r.z && o.j1 == j - 1;
+      });
+      if (it != open.end()) {
+        r.j0 = it->j0;
+        open.erase(it);
+      }
+      next.push_back(r);
+    }
+    done.insert(done.end(), open.begin(), open.end());
+    open = std::move(next);
+  }
+  done.insert(done.end(), open.begin(), open.end());
+  std::vector<ToolSolid> out;
+  for (const Open& o : done) {
+    ToolSolid b;
+    b.shape = "box";
+    b.size_x_mm = (o.i1 - o.i0 + 1) * h;
+    b.size_y_mm = (o.j1 - o.j0 + 1) * h;
+    b.x_mm = lo.x() + (o.i0 + o.i1 + 1) * h / 2;
+    b.y_mm = lo.y() + (o.j0 + o.j1 + 1) * h / 2;
+    b.z_min_mm = static_cast<double>(o.z.first) * h;
+    b.z_max_mm = std::min(static_cast<double>(o.z.second) * h, 0.0);
+    if (b.z_max_mm <= b.z_min_mm) b.z_max_mm = std::min(b.z_min_mm + h, 0.0);
+    if (b.z_max_mm <= b.z_min_mm) b.z_min_mm = b.z_max_mm - h;
+    out.push_back(b);
+  }
+  return out;
 }
 
 std::vector<Eigen::Vector2d> cupCentres(const GripperConfig& g) {

@@ -83,6 +83,8 @@ struct GripperConfig {
   double finger_thickness_mm = 10;
   double finger_length_mm = 50;
   std::vector<CupOffset> cups;
+  std::string body_mesh;
+  double body_mesh_cell_mm = 2;
   Eigen::Vector3d tcp_xyz_mm{0, 0, 150};
   Eigen::Vector3d tcp_rxyz_deg{0, 0, 0};
   std::vector<ToolSolid> body{ToolSolid{}};
@@ -114,9 +116,26 @@ void describe(V& v, GripperConfig& c) {
   BINPICK_KEY(v, c, tcp_rxyz_deg, "deg", Range{-360, 360},
               "the TCP's orientation in the flange frame (R = Rz*Ry*Rx)");
   BINPICK_LIST(v, c, body, "the tool body behind the cup or the fingers' palm, as solids");
+  BINPICK_KEY(v, c, body_mesh, "", Path{Path::File, Path::Optional},
+              "the tool body's mesh (STL/PLY, mm, in the flange frame), added to body as boxes "
+              "when the config is loaded (boxesFromMesh; none: body only)");
+  BINPICK_KEY(v, c, body_mesh_cell_mm, "mm", Range{0.5, 50},
+              "body_mesh: the boxes' grid; the body grows by up to this much across the approach");
 }
 /// opening_min_mm not above opening_max_mm; no two cups of a plate overlapping.
 void check(const GripperConfig& c);
+
+/// A tool body's mesh (TCP frame, mm) as boxes for GripperConfig::body, covering it: on a grid
+/// of `cell_mm` across the TCP's z axis, each cell's column from the least to the greatest z of
+/// the mesh's surface over the cell (its vertices, points along its edges half a cell apart,
+/// the grid's corners under its triangles), rounded out to a cell; cells with the same column
+/// merged into boxes along x, then along y. A hollow the z axis sees through stays free; a
+/// concavity across z is filled. Throws std::invalid_argument when the mesh is empty, reaches
+/// past the TCP (z > 0: the body lies behind it) or needs more than a million cells.
+std::vector<ToolSolid> boxesFromMesh(const Mesh& mesh_tcp, double cell_mm);
+
+/// T_flange_tcp of a gripper (tcp_xyz_mm, tcp_rxyz_deg with R = Rz*Ry*Rx).
+Eigen::Isometry3d flangeToTcp(const GripperConfig& g);
 
 /// The cups' axes in the TCP frame (x, y): `cups`, or one cup at the TCP when it is empty.
 std::vector<Eigen::Vector2d> cupCentres(const GripperConfig& g);

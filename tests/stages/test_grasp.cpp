@@ -423,6 +423,76 @@ TEST(Grasp, ACupAtMoreThanItsSealTiltToTheFaceIsRefused) {
   }
 }
 
+/// `m` moved by (x, y, z).
+Mesh moved(Mesh m, float x, float y, float z) {
+  for (auto& v : m.vertices) v += Eigen::Vector3f(x, y, z);
+  return m;
+}
+
+/// An L-shaped tool body in the TCP frame: a 30 x 30 mm block from z = -100 to -10 and an arm
+/// 60 mm long along +x, 20 mm wide, from z = -30 to -10 (two closed boxes, overlapping).
+Mesh lBody() {
+  Mesh m = moved(box(30, 30, 90), 0, 0, -55);
+  const Mesh arm = moved(box(60, 20, 20), 45, 0, -20);
+  const auto base = static_cast<int>(m.vertices.size());
+  m.vertices.insert(m.vertices.end(), arm.vertices.begin(), arm.vertices.end());
+  for (const auto& t : arm.triangles) m.triangles.push_back(t + Eigen::Vector3i::Constant(base));
+  return m;
+}
+
+TEST(Grasp, AToolMeshBecomesBoxesThatCoverIt) {
+  const Mesh body = lBody();
+  const std::vector<ToolSolid> boxes = boxesFromMesh(body, 2.0);
+  ASSERT_FALSE(boxes.empty());
+  EXPECT_LE(boxes.size(), 12u);  // a block and an arm, and the cells of their edges
+  const auto inAny = [&](const Eigen::Vector3d& p) {
+    return std::any_of(boxes.begin(), boxes.end(), [&](const ToolSolid& b) {
+      return b.shape == "box" && std::abs(p.x() - b.x_mm) <= b.size_x_mm / 2 + 1e-6 &&
+             std::abs(p.y() - b.y_mm) <= b.size_y_mm / 2 + 1e-6 && p.z() >= b.z_min_mm - 1e-6 &&
+             p.z() <= b.z_max_mm + 1e-6;
+    });
+  };
+  const SurfaceSample surface = sampleSurface(body, 5000, 3);
+  for (const Point& p : surface.points->points)
+    ASSERT_TRUE(inAny(Eigen::Vector3d(p.x, p.y, p.z))) << p.x << " " << p.y << " " << p.z;
+  EXPECT_TRUE(inAny({0, 0, -60}));    // inside the block
+  EXPECT_TRUE(inAny({60, 0, -20}));   // inside the arm
+  EXPECT_FALSE(inAny({0, 20, -60}));  // 5 mm beside the block
+  EXPECT_FALSE(inAny({45, 0, -60}));  // under the arm: free
+  EXPECT_FALSE(inAny({80, 0, -20}));  // 5 mm past the arm's end
+  for (const Mesh& bad : {moved(box(10, 10, 10), 0, 0, 0), Mesh{}})
+    EXPECT_THROW(boxesFromMesh(bad, 2.0), std::invalid_argument);
+}
+
+TEST(Grasp, AToolBodyFromAMeshTurnsItsArmAwayFromANeighbour) {
+  // A cup 10 mm tall under the L-shaped body; the neighbour lies 20 mm higher beside the part,
+  // from 30 mm along +x: with the arm over it (turned 0 or 30 deg), the arm meets it; turned
+  // 60 deg it clears it. A round body of the block's size turns not at all.
+  const Bin b = render({flat(0, 0), flat(60, 0, 20)});
+  GraspPlanConfig c;
+  GripperConfig& g = c.grippers.front();
+  g.cup_diameter_mm = 20;
+  g.cup_height_mm = 10;
+  g.body = boxesFromMesh(lBody(), 2.0);
+  const GraspPlan plan = planGrasps({b.detections[0]}, model(), {cup(0, 0)}, c, b.world, 1.0);
+  ASSERT_EQ(plan.chosen(), 0) << find(plan, 0, 0).refusal;
+  EXPECT_GE(plan.candidates.front().wrist_turn_deg, 45.0);
+  // the truth's check with the arm over the neighbour
+  const Eigen::Isometry3d over = b.detections[0].T_cam_obj * graspFrame(cup(0, 0));
+  const SurfaceSample n = sampleSurface(kPart, 3000, 5);
+  std::vector<Eigen::Vector3d> neighbour;
+  for (const Point& p : n.points->points)
+    neighbour.push_back(b.detections[1].T_cam_obj * Eigen::Vector3d(p.x, p.y, p.z));
+  EXPECT_EQ(toolCollision(g, cup(0, 0), over, 100, neighbour, b.world.bin), "collision: part");
+  g.body = {ToolSolid{}};
+  g.body[0].radius_mm = 15;
+  g.body[0].z_min_mm = -100;
+  g.body[0].z_max_mm = -10;
+  const GraspPlan round = planGrasps({b.detections[0]}, model(), {cup(0, 0)}, c, b.world, 1.0);
+  ASSERT_EQ(round.chosen(), 0) << find(round, 0, 0).refusal;
+  EXPECT_NEAR(round.candidates.front().wrist_turn_deg, 0.0, 1.0);
+}
+
 /// The bin with the boxes at `poses`, each detected exactly with its score in `scores`.
 Bin renderScored(const std::vector<Eigen::Isometry3d>& poses, const std::vector<double>& scores) {
   SynthConfig cfg;

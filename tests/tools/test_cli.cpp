@@ -235,6 +235,56 @@ TEST(Demo, RunsOnTheEmbeddedScenes) {
 
 // `binpick config --check` loads and checks a file as `binpick run` does: what the check
 // accepts starts, and what run refuses (exit status 2, the key named) the check refuses too.
+// A gripper's body mesh, in the flange frame, joins its body as boxes in the TCP frame when the
+// config is loaded; a mesh that is missing or reaches past the TCP is an error naming the key.
+TEST(ConfigCheck, AToolBodyMeshJoinsTheBodyAsBoxes) {
+  Mesh block;  // 40 x 40 x 100 mm from the flange down to 100 mm before the TCP
+  for (int i = 0; i < 8; ++i)
+    block.vertices.emplace_back(i & 1 ? 20.f : -20.f, i & 2 ? 20.f : -20.f, i & 4 ? 100.f : 0.f);
+  const int q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : q) {
+    block.triangles.emplace_back(f[0], f[1], f[2]);
+    block.triangles.emplace_back(f[0], f[2], f[3]);
+  }
+  saveMeshStl(block, tmp("tool_body.stl"));
+  const auto cell = [&](const std::string& tcp_z) {
+    const fs::path f = tmp("tool_body_cell.yaml");
+    std::ofstream(f)
+        << "base: " << configPath("bin_mm.yaml")
+        << "\ngrasp:\n  grippers:\n    - {name: cup, body: [], body_mesh: tool_body.stl, "
+           "tcp_xyz_mm: [0, 0, "
+        << tcp_z << "]}\n";
+    return f.string();
+  };
+  const AppConfig c = loadAppConfig(cell("200"));
+  const std::vector<ToolSolid>& body = c.grasp.grippers.front().body;
+  ASSERT_FALSE(body.empty());
+  double z_min = 0, z_max = -1e9;
+  for (const ToolSolid& b : body)
+    z_min = std::min(z_min, b.z_min_mm), z_max = std::max(z_max, b.z_max_mm);
+  EXPECT_NEAR(z_min, -200, 2.0 + 1e-6);  // the flange, 200 mm behind the TCP
+  EXPECT_NEAR(z_max, -100, 2.0 + 1e-6);
+  for (const auto& [yaml, says] : {std::pair{cell("50"), std::string("past the TCP")},
+                                   std::pair{std::string(), std::string("tool_missing.stl")}}) {
+    std::string file = yaml;
+    if (file.empty()) {
+      file = tmp("tool_missing_cell.yaml").string();
+      std::ofstream(file)
+          << "base: " << configPath("bin_mm.yaml")
+          << "\ngrasp:\n  grippers:\n    - {name: cup, body_mesh: tool_missing.stl}\n";
+    }
+    try {
+      loadAppConfig(file);
+      ADD_FAILURE() << "taken: " << says;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("grasp.grippers[0].body_mesh"), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(ConfigCheck, RefusesWhatRunRefusesNamingTheKey) {
   const std::string base =
       "base: " + (fs::path(BINPICK_TEST_DATA_DIR) / "../../config/cell_sim.yaml").string() + "\n";
