@@ -117,6 +117,9 @@ int teachGrasp(const Args& a) {
   const Detection& d = found.detections[best];
   const Eigen::Isometry3d T_obj_tcp = d.T_cam_obj.inverse() * T_rob_cam.inverse() * T_rob_tcp;
   GraspConfig g;
+  if (a.gripper.empty() && cfg.grasp.grippers.empty())
+    throw std::runtime_error(
+        "the cell config has no grasp.grippers: give --gripper and configure it");
   g.gripper = a.gripper.empty() ? cfg.grasp.grippers.front().name : a.gripper;
   g.position_mm = T_obj_tcp.translation();
   g.approach = T_obj_tcp.linear().col(2);
