@@ -94,14 +94,26 @@ AppConfig loadAppConfig(const std::string& file, const std::string& part_profile
     GripperConfig& g = c.grasp.grippers[i];
     if (g.body_mesh.empty()) continue;
     const std::string key = "grasp.grippers[" + std::to_string(i) + "].body_mesh";
+    const auto it = origins.find(key);
+    const std::string where = it != origins.end() ? it->second.file : file;
     try {
       Mesh mesh = loadMesh(g.body_mesh);
-      const Eigen::Isometry3f T_tcp_flange = flangeToTcp(g).inverse().cast<float>();
-      for (auto& v : mesh.vertices) v = T_tcp_flange * v;
+      const Eigen::Isometry3d T_tcp_flange = flangeToTcp(g).inverse();
+      for (auto& v : mesh.vertices) v = (T_tcp_flange * v.cast<double>()).cast<float>();
       const std::vector<ToolSolid> boxes = boxesFromMesh(mesh, g.body_mesh_cell_mm);
+      // the cup or the fingers are the gripper's own keys: a body in their room would be taken
+      // for a collision with the part on every grasp
+      const double room = g.kind == "vacuum" ? g.cup_height_mm : g.finger_length_mm;
+      for (const ToolSolid& b : boxes)
+        if (b.z_max_mm > -room + 1e-3)
+          throw std::invalid_argument(
+              "it reaches " + configNumber(-b.z_max_mm) + " mm from the TCP, into the " +
+              (g.kind == "vacuum" ? "cup's " + configNumber(room) + " mm (cup_height_mm)"
+                                  : "fingers' " + configNumber(room) + " mm (finger_length_mm)") +
+              ": give the body without the cups or fingers");
       g.body.insert(g.body.end(), boxes.begin(), boxes.end());
     } catch (const std::exception& e) {
-      throw ConfigError(file + ": config key '" + key + "': " + g.body_mesh + ": " + e.what());
+      throw ConfigError(where + ": config key '" + key + "': " + g.body_mesh + ": " + e.what());
     }
   }
   // The taught bin's file replaces its inline keys.

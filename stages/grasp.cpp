@@ -106,19 +106,23 @@ std::array<Eigen::Vector3d, 8> corners(const Solid& s) {
 /// box's), across z.
 std::vector<Eigen::Vector2d> rim(const Solid& s) {
   std::vector<Eigen::Vector2d> out;
-  if (s.box)
-    for (int k = 0; k < 4; ++k)
-      out.emplace_back((k & 1) ? s.sx / 2 : -s.sx / 2, (k & 2) ? s.sy / 2 : -s.sy / 2);
-  else
+  if (s.box) {
+    out = {
+        {-s.sx / 2, -s.sy / 2}, {s.sx / 2, -s.sy / 2}, {s.sx / 2, s.sy / 2}, {-s.sx / 2, s.sy / 2}};
+  } else {
+    const double r = s.r / std::cos(kPi / 24);  // the polygon about the circle, not within it
     for (int k = 0; k < 24; ++k)
-      out.emplace_back(s.r * std::cos(2 * kPi * k / 24), s.r * std::sin(2 * kPi * k / 24));
+      out.emplace_back(r * std::cos(2 * kPi * k / 24), r * std::sin(2 * kPi * k / 24));
+  }
   return out;
 }
 
 /// The least signed distance to `plane` of the solid (posed by T_cam_tcp) where it lies at most
-/// `top` above the floor (a wall ends at its height; top <= 0: no limit). The solid is its rim's
-/// lines along z (`rim`); along each, both distances are linear in z, so the least is at an end
-/// of the part of the line below the top.
+/// `top` above the floor (a wall ends at its height; top <= 0: no limit). The solid is a prism:
+/// its rim's lines along z (`rim`, in order round it) and its two ends. The part of it below the
+/// top is a prism cut by a plane, whose corners are the ends of the lines' parts below the top
+/// (both distances are linear along a line) and the points where an end's rim crosses the top;
+/// the least distance to a plane is at one of them.
 double leastDistance(const Solid& s, const std::vector<Eigen::Vector2d>& rim,
                      const Eigen::Isometry3d& T_cam_tcp, const BinPlane& plane,
                      const BinPlane& floor, double top) {
@@ -142,6 +146,17 @@ double leastDistance(const Solid& s, const std::vector<Eigen::Vector2d>& rim,
     const double w0 = plane.distance(a);
     best = std::min({best, w0 + lo * wb, w0 + hi * wb});
   }
+  // where an end's rim crosses the top: the corners of the part below it that lie on no line
+  if (top > 0)
+    for (const double z : {s.z0, s.z1})
+      for (std::size_t k = 0; k < rim.size(); ++k) {
+        const Eigen::Vector2d& d0 = rim[k];
+        const Eigen::Vector2d& d1 = rim[(k + 1) % rim.size()];
+        const Eigen::Vector3d p0 = T_cam_tcp * Eigen::Vector3d(s.x + d0.x(), s.y + d0.y(), z);
+        const Eigen::Vector3d p1 = T_cam_tcp * Eigen::Vector3d(s.x + d1.x(), s.y + d1.y(), z);
+        const double h0 = floor.distance(p0) - top, h1 = floor.distance(p1) - top;
+        if (h0 * h1 < 0) best = std::min(best, plane.distance(p0 + (p1 - p0) * (h0 / (h0 - h1))));
+      }
   return best;
 }
 
@@ -443,6 +458,7 @@ class Checker {
     grown.sx += 2 * band;
     grown.sy += 2 * band;
     grown.z0 -= band;
+    if (!s.touches) grown.z1 += band;  // inside() takes that much past a body's end too
     // No scene point is nearer the camera than the scene's nearest: the part of the solid in
     // front of that depth (most of a long body over the bin) holds none and is not scanned. The
     // depth along the solid is linear in the TCP's z; a level's cross-section reaches deeper
@@ -453,7 +469,7 @@ class Checker {
       const double reach = R(2, 0) * s.x + R(2, 1) * s.y + half * std::hypot(R(2, 0), R(2, 1));
       if (R(2, 2) > 1e-6) {
         const double z_cut = (nearest_depth_ - T_cam_tcp.translation().z() - reach) / R(2, 2);
-        if (z_cut > grown.z1 + (grown.touches ? 0 : band)) return "";
+        if (z_cut > grown.z1) return "";
         grown.z0 = std::max(grown.z0, z_cut);
       }
     }
@@ -467,6 +483,7 @@ class Checker {
     tight.sx = s.sx + 2 * c;
     tight.sy = s.sy + 2 * c;
     tight.z0 = std::max(grown.z0, s.z0 - c);
+    tight.z1 = s.touches ? s.z1 : s.z1 + c;
     const PixelBox in_c = project(corners(tight), T_cam_tcp);
     // A body solid is scanned at a pixel step that still puts a point in every clearance-wide
     // gap at the nearest depth: whatever the tool itself would hit reaches the clearance deep
@@ -789,11 +806,12 @@ std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
     // one cup: any turn; a plate: the first of 24 turns (within its pattern's own symmetry) at
     // which every cup lies on the face
     const int pattern = cupPatternOrder(cup);
-    const int turns = pattern == 0 ? 1 : 24 / std::max(1, std::min(pattern, 24));
+    const int period_of = std::clamp(pattern, 1, 24);  // the pattern's turns per full turn
+    const int turns = pattern == 0 ? 1 : (24 + period_of - 1) / period_of;  // over one period
     bool placed = false;
     for (const Eigen::Vector3d& c : centres) {
       for (int t = 0; t < turns && !placed; ++t) {
-        const double turn = 2 * kPi * t / 24;
+        const double turn = 2 * kPi / period_of * t / turns;
         const Eigen::Vector3d tx = std::cos(turn) * ex + std::sin(turn) * ey, ty = f.n.cross(tx);
         // the TCP frame's y is z x x = (-n) x tx
         const Eigen::Vector3d y_axis = -ty;
@@ -907,6 +925,8 @@ void check(const ToolSolid& c) {
 
 void check(const GripperConfig& c) {
   checkNotAbove(c.opening_min_mm, c.opening_max_mm, "opening_min_mm", "opening_max_mm");
+  if (c.kind != "vacuum" && !c.cups.empty())
+    throw KeyError("cups", "a plate of cups is a vacuum gripper's; this one is a " + c.kind);
   for (std::size_t i = 0; i < c.cups.size(); ++i)
     for (std::size_t j = 0; j < i; ++j) {
       const double apart =
@@ -935,7 +955,7 @@ std::vector<ToolSolid> boxesFromMesh(const Mesh& mesh, double cell_mm) {
     lo = lo.cwiseMin(v.cast<double>());
     hi = hi.cwiseMax(v.cast<double>());
   }
-  if (hi.z() > 1e-6)
+  if (hi.z() > 1e-3)  // a lip exactly at the TCP, turned in floats
     throw std::invalid_argument(
         "it reaches " + fmt("%.1f", hi.z()) +
         " mm past the TCP (z > 0 in the TCP frame): the body lies behind the TCP, towards the "
@@ -961,13 +981,27 @@ std::vector<ToolSolid> boxesFromMesh(const Mesh& mesh, double cell_mm) {
     const Eigen::Vector3d a = mesh.vertices[static_cast<std::size_t>(t[0])].cast<double>();
     const Eigen::Vector3d b = mesh.vertices[static_cast<std::size_t>(t[1])].cast<double>();
     const Eigen::Vector3d c = mesh.vertices[static_cast<std::size_t>(t[2])].cast<double>();
-    // its vertices and points along its edges, half a cell apart
+    // its vertices, points along its edges half a cell apart, and where its edges cross the
+    // grid's lines (for the cells on both sides): with the corners below, a cell's column holds
+    // the least and greatest z of the surface over it
     for (const auto& [p, q] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) {
       const int n = std::max(1, static_cast<int>(std::ceil((q - p).head<2>().norm() / (h / 2))));
       for (int k = 0; k <= n; ++k) {
         const Eigen::Vector3d x = p + (q - p) * k / n;
         const auto [i, j] = cellOf(x.x(), x.y());
         add(i, j, x.z());
+      }
+      for (int axis = 0; axis < 2; ++axis) {
+        const double from = std::min(p[axis], q[axis]), to = std::max(p[axis], q[axis]);
+        if (to - from < 1e-12) continue;
+        for (int g = static_cast<int>(std::ceil((from - lo[axis]) / h)); lo[axis] + g * h <= to;
+             ++g) {
+          const Eigen::Vector3d x =
+              p + (q - p) * ((lo[axis] + g * h - p[axis]) / (q[axis] - p[axis]));
+          const auto [i, j] = cellOf(x.x(), x.y());
+          add(axis == 0 ? g - 1 : i, axis == 0 ? j : g - 1, x.z());
+          add(axis == 0 ? g : i, axis == 0 ? j : g, x.z());
+        }
       }
     }
     // the grid's corners under it (z on its plane), for the four cells that share each
@@ -1270,7 +1304,7 @@ void checkGrasps(const std::vector<GraspConfig>& grasps, const GraspPlanConfig& 
                                             configNumber(gripper->opening_min_mm) + " to " +
                                             configNumber(gripper->opening_max_mm) + " mm), got " +
                                             configNumber(g.width_mm));
-    if (gripper->kind == "jaw" &&
+    if ((gripper->kind == "jaw" || cupPatternOrder(*gripper) != 0) &&
         std::abs(g.approach.normalized().dot(g.closing.normalized())) > 1e-3)
       throw KeyError(key + ".closing", "must be perpendicular to approach");
   }

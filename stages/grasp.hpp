@@ -122,7 +122,8 @@ void describe(V& v, GripperConfig& c) {
   BINPICK_KEY(v, c, body_mesh_cell_mm, "mm", Range{0.5, 50},
               "body_mesh: the boxes' grid; the body grows by up to this much across the approach");
 }
-/// opening_min_mm not above opening_max_mm; no two cups of a plate overlapping.
+/// opening_min_mm not above opening_max_mm; no two cups of a plate overlapping; cups only on a
+/// vacuum gripper.
 void check(const GripperConfig& c);
 
 /// A tool body's mesh (TCP frame, mm) as boxes for GripperConfig::body, covering it: on a grid
@@ -140,9 +141,9 @@ Eigen::Isometry3d flangeToTcp(const GripperConfig& g);
 /// The cups' axes in the TCP frame (x, y): `cups`, or one cup at the TCP when it is empty.
 std::vector<Eigen::Vector2d> cupCentres(const GripperConfig& g);
 
-/// How many turns about the approach map the cup pattern onto itself (within 0.1 mm): 1 for a
-/// pattern with no symmetry, 2 for two cups, n for n cups on a circle; 0 for one cup at the TCP
-/// (every turn).
+/// How many turns about the approach (through the TCP) map the cup pattern onto itself (within
+/// 0.1 mm): 1 for a pattern with no symmetry, 2 for two cups either side of the TCP, n for n cups
+/// evenly on a circle about it; 0 for one cup at the TCP (every turn).
 int cupPatternOrder(const GripperConfig& g);
 
 /// One grasp on the part, in the part's (model) frame: the TCP's position, the approach
@@ -166,7 +167,8 @@ void describe(V& v, GraspConfig& c) {
   BINPICK_KEY(v, c, approach, "", Range{-1, 1},
               "approach direction, part frame (unit, into the part)");
   BINPICK_KEY(v, c, closing, "", Range{-1, 1},
-              "jaw: the closing axis, part frame (perpendicular to approach)");
+              "jaw: the closing axis; a plate of cups: the plate's x axis (part frame, "
+              "perpendicular to approach)");
   BINPICK_KEY(v, c, width_mm, "mm", Range{0, 2000}, "jaw: the part's width between the fingers");
   BINPICK_KEY(v, c, free_turn, "", Any{},
               "any turn about the approach works (one cup; a plate of cups turns only by its "
@@ -291,7 +293,8 @@ std::string toolCollision(const GripperConfig& gripper, const GraspConfig& grasp
 GripperConfig cupSizedFor(const Mesh& mesh);
 
 /// Cup grasps generated from the part's mesh (for a plate of cups, the flat faces that hold all
-/// of its cups' footprints at one of 24 turns, that turn fixed in the grasp): its flat faces
+/// of its cups' footprints at one of 24 steps of the turns the pattern's symmetry leaves, that
+/// turn fixed in the grasp's closing; no curved faces): its flat faces
 /// (coplanar triangles, normals within 0.5 deg, offsets within 0.05 mm) on which the cup's whole
 /// footprint (its diameter) lies, the TCP at the point of the face nearest its centroid where it
 /// does, the approach against the face's normal, and no surface of the part itself in the cup's

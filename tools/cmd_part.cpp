@@ -88,6 +88,8 @@ Action addPart(CLI::App& app) {
     }
     for (const auto& w : warnings) std::cerr << "binpick part: warning: " << a->mesh << ": " << w << "\n";
     p.camera_profile = fs::path(camera).filename().string();
+    if (!a->cup_offsets.empty() && !(a->cup_diameter_mm > 0))
+      throw std::runtime_error("--cup-offsets needs --cup-diameter: the plate's cups' size");
     if (a->cup_diameter_mm > 0) {
       GripperConfig cup;
       cup.name = "cup";

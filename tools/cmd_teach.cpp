@@ -1,4 +1,6 @@
 // binpick teach: the model cloud and the taught reference pose of a part.
+#include <yaml-cpp/yaml.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -124,6 +126,10 @@ int teachGrasp(const Args& a) {
   g.position_mm = T_obj_tcp.translation();
   g.approach = T_obj_tcp.linear().col(2);
   g.closing = T_obj_tcp.linear().col(0);
+  for (const GripperConfig& t : cfg.grasp.grippers)
+    if (t.name == g.gripper && t.kind == "jaw" && !(a.width > 0))
+      throw std::runtime_error("--width: a grasp of the jaw '" + t.name +
+                               "' needs the part's width between its fingers (mm)");
   g.width_mm = a.width;
   g.free_turn = a.free_turn;
   g.priority = a.priority;
@@ -142,6 +148,43 @@ int teachGrasp(const Args& a) {
   const std::string out = withGraspAdded(
       text, a.grasp, g,
       "taught by binpick teach --grasp on " + fs::path(a.capture).filename().string());
+  // The grasp must reach the list a cell loads. A cell whose own file sets part.grasps replaces
+  // the profile's (its keys come after its part.profile); a profile without a list of its own
+  // inherits its base's, which the new list would replace. Both: by hand.
+  const std::string cell = a.config.empty() ? configPath("bin_mm.yaml") : a.config;
+  const std::string by_hand = "; add this item there by hand: " + graspYaml(g);
+  {
+    const YAML::Node root = YAML::LoadFile(cell);
+    if (root.IsMap() && root["part"] && root["part"].IsMap() && root["part"]["grasps"])
+      throw std::runtime_error(cell +
+                               ": the cell config sets part.grasps, which replaces the "
+                               "profile's when the cell runs" +
+                               by_hand);
+  }
+  const fs::path trial = fs::path(a.grasp).parent_path() /
+                         ("." + fs::path(a.grasp).filename().string() + ".teach.yaml");
+  writeFileWhole(trial, out);
+  std::vector<GraspConfig> now;
+  try {
+    now = loadAppConfig(cell, trial.string()).part.grasps;
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(trial, ec);
+    throw;
+  }
+  fs::remove(trial);
+  bool same = now.size() == cfg.part.grasps.size() + 1;
+  for (std::size_t i = 0; same && i < now.size(); ++i) {
+    const GraspConfig& want = i < cfg.part.grasps.size() ? cfg.part.grasps[i] : g;
+    same = now[i].gripper == want.gripper &&
+           (now[i].position_mm - want.position_mm).norm() < 1e-3 &&
+           (now[i].approach - want.approach).norm() < 1e-3;
+  }
+  if (!same)
+    throw std::runtime_error(a.grasp +
+                             ": its part.grasps is not the list the cell loads (a "
+                             "base: layer gives it)" +
+                             by_hand);
   writeFileWhole(a.grasp + ".bak", text);
   writeFileWhole(a.grasp, out);
   const PVar p = poseToPVar(T_rob_tcp);

@@ -423,6 +423,42 @@ TEST(Grasp, ACupAtMoreThanItsSealTiltToTheFaceIsRefused) {
   }
 }
 
+TEST(Grasp, AToolEndCrossingAWallsTopIsACollision) {
+  // A wall at x = 100 mm (normal into the bin, -x), 100 mm high over the floor z = 0. The
+  // tool's 80 mm box, tilted 20 deg, has the near end's inner corner 25 mm inside the wall and
+  // 10 mm below its top, the outer corner over the rim 17 mm above the top: its end's edge
+  // crosses the top 2.4 mm beyond the wall. No edge along the tool axis meets the wall below
+  // the top; the end's edge does.
+  BinModel bin;
+  bin.floor = {{0, 0, 1}, 0};
+  bin.wall_1 = {{-1, 0, 0}, 100};
+  bin.wall_2 = {{1, 0, 0}, 1000};
+  bin.wall_3 = {{0, 1, 0}, 1000};
+  bin.wall_4 = {{0, -1, 0}, 1000};
+  bin.wall_height_mm = 100;
+  GripperConfig g;
+  g.cup_diameter_mm = 2;
+  g.cup_height_mm = 1;
+  g.body = {ToolSolid{}};
+  g.body[0].shape = "box";
+  g.body[0].size_x_mm = 80;
+  g.body[0].size_y_mm = 20;
+  g.body[0].x_mm = 100;
+  g.body[0].z_min_mm = -60;
+  g.body[0].z_max_mm = -40;
+  const double a = 20 * M_PI / 180;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = Eigen::Vector3d(std::cos(a), 0, std::sin(a));
+  T.linear().col(1) = Eigen::Vector3d(0, -1, 0);
+  T.linear().col(2) = Eigen::Vector3d(std::sin(a), 0, -std::cos(a));
+  // the near end's centre at (112.6, 0, 103.7): TCP = centre - 100 x + 40 z
+  T.translation() =
+      Eigen::Vector3d(112.59, 0, 103.68) - 100 * T.linear().col(0) + 40 * T.linear().col(2);
+  EXPECT_EQ(toolCollision(g, GraspConfig{}, T, 0, {}, bin), "collision: wall 1");
+  T.translation().x() -= 5;  // 2.6 mm clear of it
+  EXPECT_EQ(toolCollision(g, GraspConfig{}, T, 0, {}, bin), "");
+}
+
 /// `m` moved by (x, y, z).
 Mesh moved(Mesh m, float x, float y, float z) {
   for (auto& v : m.vertices) v += Eigen::Vector3f(x, y, z);
@@ -462,6 +498,23 @@ TEST(Grasp, AToolMeshBecomesBoxesThatCoverIt) {
   EXPECT_FALSE(inAny({80, 0, -20}));  // 5 mm past the arm's end
   for (const Mesh& bad : {moved(box(10, 10, 10), 0, 0, 0), Mesh{}})
     EXPECT_THROW(boxesFromMesh(bad, 2.0), std::invalid_argument);
+  // faces at a slant (a block turned 37 deg about x and 23 deg about y): its surface still lies
+  // in its boxes
+  Mesh slanted = box(30, 20, 40);
+  const Eigen::Matrix3f turn = (Eigen::AngleAxisf(0.65f, Eigen::Vector3f::UnitX()) *
+                                Eigen::AngleAxisf(0.4f, Eigen::Vector3f::UnitY()))
+                                   .toRotationMatrix();
+  for (auto& v : slanted.vertices) v = turn * v + Eigen::Vector3f(0, 0, -60);
+  const std::vector<ToolSolid> tilted = boxesFromMesh(slanted, 2.0);
+  const SurfaceSample s2 = sampleSurface(slanted, 5000, 4);
+  for (const Point& p : s2.points->points)
+    ASSERT_TRUE(std::any_of(tilted.begin(), tilted.end(),
+                            [&](const ToolSolid& b) {
+                              return std::abs(p.x - b.x_mm) <= b.size_x_mm / 2 + 1e-6 &&
+                                     std::abs(p.y - b.y_mm) <= b.size_y_mm / 2 + 1e-6 &&
+                                     p.z >= b.z_min_mm - 1e-6 && p.z <= b.z_max_mm + 1e-6;
+                            }))
+        << p.x << " " << p.y << " " << p.z;
 }
 
 TEST(Grasp, AToolBodyFromAMeshTurnsItsArmAwayFromANeighbour) {
@@ -591,14 +644,15 @@ TEST(Grasp, APlateOfCupsTakesALongFaceAlongItsLength) {
   ASSERT_TRUE(find(plan, 0, 0).feasible()) << find(plan, 0, 0).refusal;
   EXPECT_NEAR(find(plan, 0, 0).wrist_turn_deg, 10.0, 1.0);
   EXPECT_EQ(find(plan, 0, 1).refusal.rfind("covered: face ", 0), 0u) << find(plan, 0, 1).refusal;
-  // a neighbour over one cup's footprint refuses the plate, though the other cup is free
-  const Bin over = render({flat(0, 0), flat(-45, 0, 20, M_PI / 2)});
+  // a neighbour over one cup's footprint (the second's) refuses the plate, though the first is
+  // free
+  const Bin over = render({flat(0, 0), flat(45, 0, 20, M_PI / 2)});
   const GraspPlan p2 = planGrasps(over.detections, model(), {along}, c, over.world, 1.0);
   EXPECT_EQ(find(p2, 0, 0).refusal, "covered: part #2");
   // the truth's check sweeps every cup
   EXPECT_EQ(
       toolCollision(short_plate, along, over.detections[0].T_cam_obj * graspFrame(along), 100,
-                    {over.detections[0].T_cam_obj * Eigen::Vector3d(-20, 0, 15)}, over.world.bin),
+                    {over.detections[0].T_cam_obj * Eigen::Vector3d(20, 0, 15)}, over.world.bin),
       "collision: part");
 }
 

@@ -233,10 +233,9 @@ TEST(Demo, RunsOnTheEmbeddedScenes) {
   EXPECT_NE(milk.find("\"rank\": 1"), std::string::npos) << "the milk carton was not found";
 }
 
-// `binpick config --check` loads and checks a file as `binpick run` does: what the check
-// accepts starts, and what run refuses (exit status 2, the key named) the check refuses too.
 // A gripper's body mesh, in the flange frame, joins its body as boxes in the TCP frame when the
-// config is loaded; a mesh that is missing or reaches past the TCP is an error naming the key.
+// config is loaded; a mesh that is missing, reaches past the TCP or into the cup is an error
+// naming the key.
 TEST(ConfigCheck, AToolBodyMeshJoinsTheBodyAsBoxes) {
   Mesh block;  // 40 x 40 x 100 mm from the flange down to 100 mm before the TCP
   for (int i = 0; i < 8; ++i)
@@ -248,13 +247,13 @@ TEST(ConfigCheck, AToolBodyMeshJoinsTheBodyAsBoxes) {
     block.triangles.emplace_back(f[0], f[2], f[3]);
   }
   saveMeshStl(block, tmp("tool_body.stl"));
-  const auto cell = [&](const std::string& tcp_z) {
-    const fs::path f = tmp("tool_body_cell.yaml");
+  const auto cell = [&](const std::string& tcp_z, const std::string& rz = "0") {
+    const fs::path f = tmp("tool_body_cell_" + tcp_z + "_" + rz + ".yaml");
     std::ofstream(f)
         << "base: " << configPath("bin_mm.yaml")
         << "\ngrasp:\n  grippers:\n    - {name: cup, body: [], body_mesh: tool_body.stl, "
            "tcp_xyz_mm: [0, 0, "
-        << tcp_z << "]}\n";
+        << tcp_z << "], tcp_rxyz_deg: [0, 0, " << rz << "]}\n";
     return f.string();
   };
   const AppConfig c = loadAppConfig(cell("200"));
@@ -265,7 +264,21 @@ TEST(ConfigCheck, AToolBodyMeshJoinsTheBodyAsBoxes) {
     z_min = std::min(z_min, b.z_min_mm), z_max = std::max(z_max, b.z_max_mm);
   EXPECT_NEAR(z_min, -200, 2.0 + 1e-6);  // the flange, 200 mm behind the TCP
   EXPECT_NEAR(z_max, -100, 2.0 + 1e-6);
+  // the TCP turned 90 deg about z in the flange frame: the block, 20 mm off the flange's axis
+  // along its x, lies along the TCP's -y (T_tcp_flange = inverse(T_flange_tcp))
+  for (auto& v : block.vertices) v.x() += 20;
+  saveMeshStl(block, tmp("tool_body.stl"));
+  const std::vector<ToolSolid> turned =
+      loadAppConfig(cell("200", "90")).grasp.grippers.front().body;
+  double y_mean = 0, x_mean = 0, volume = 0;
+  for (const ToolSolid& b : turned) {
+    const double v = b.size_x_mm * b.size_y_mm * (b.z_max_mm - b.z_min_mm);
+    y_mean += b.y_mm * v, x_mean += b.x_mm * v, volume += v;
+  }
+  EXPECT_NEAR(y_mean / volume, -20, 1.5);
+  EXPECT_NEAR(x_mean / volume, 0, 1.5);
   for (const auto& [yaml, says] : {std::pair{cell("50"), std::string("past the TCP")},
+                                   std::pair{cell("120"), std::string("into the cup")},
                                    std::pair{std::string(), std::string("tool_missing.stl")}}) {
     std::string file = yaml;
     if (file.empty()) {
@@ -285,6 +298,8 @@ TEST(ConfigCheck, AToolBodyMeshJoinsTheBodyAsBoxes) {
   }
 }
 
+// `binpick config --check` loads and checks a file as `binpick run` does: what the check
+// accepts starts, and what run refuses (exit status 2, the key named) the check refuses too.
 TEST(ConfigCheck, RefusesWhatRunRefusesNamingTheKey) {
   const std::string base =
       "base: " + (fs::path(BINPICK_TEST_DATA_DIR) / "../../config/cell_sim.yaml").string() + "\n";
@@ -548,6 +563,15 @@ TEST(TeachCli, AGraspTaughtOnAPartJoinsItsProfile) {
   EXPECT_GT(taught.approach.dot(G.linear().col(2)), std::cos(M_PI / 180)) << after;
   EXPECT_GT(taught.closing.dot(G.linear().col(0)), std::cos(M_PI / 180)) << after;
   EXPECT_FALSE(taught.free_turn);
+  // a cell whose own file sets part.grasps would not load the profile's: refused, naming it
+  const fs::path own = tmp("taught_grasp_cell.yaml");
+  std::ofstream(own) << "base: " << configPath("bin_mm.yaml") << "\npart:\n  grasps:\n    - "
+                     << "{gripper: cup, position_mm: [0, 0, 0]}\n";
+  std::tie(rc, text) =
+      run(teach + pvarArgs(T_rob_cam * T_cam_obj * G) + " --config " + own.string());
+  EXPECT_EQ(rc, 2) << text;
+  EXPECT_NE(text.find("sets part.grasps"), std::string::npos) << text;
+  EXPECT_EQ(readText(profile), after);
   // for a gripper the cell does not have: refused, naming it
   std::tie(rc, text) = run(teach + pvarArgs(T_rob_cam * T_cam_obj * G) + " --gripper jaw");
   EXPECT_EQ(rc, 2) << text;
