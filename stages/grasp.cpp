@@ -186,12 +186,11 @@ struct PixelBox {
   bool contains(int u, int v) const { return u >= u0 && u <= u1 && v >= v0 && v <= v1; }
 };
 
-/// What the planner knows of every detection for the attribution of scene points: its pose, its
-/// depth, and the box of pixels its points can be seen in (the model's bounding box grown by
-/// the own tolerance, projected): a pixel outside it is no point of that part.
+/// What the planner knows of every detection for the attribution of scene points: its pose and
+/// the box of pixels its points can be seen in (the model's bounding box grown by the own
+/// tolerance, projected): a pixel outside it is no point of that part.
 struct Posed {
   Eigen::Isometry3d T_obj_cam;
-  double z;  ///< its origin's depth (the higher part has the smaller)
   PixelBox box;
 };
 
@@ -248,7 +247,7 @@ class Checker {
     lo.array() -= own_tol;
     hi.array() += own_tol;
     for (const Detection& d : dets) {
-      Posed p{d.T_cam_obj.inverse(), d.T_cam_obj.translation().z(), whole()};
+      Posed p{d.T_cam_obj.inverse(), whole()};
       if (known && w.cloud && w.cloud->isOrganized()) {
         std::array<Eigen::Vector3d, 8> c;
         for (int k = 0; k < 8; ++k)
@@ -812,9 +811,8 @@ std::vector<GraspConfig> cupGrasps(const Mesh& mesh, const GripperConfig& cup,
     for (const Eigen::Vector3d& c : centres) {
       for (int t = 0; t < turns && !placed; ++t) {
         const double turn = 2 * kPi / period_of * t / turns;
-        const Eigen::Vector3d tx = std::cos(turn) * ex + std::sin(turn) * ey, ty = f.n.cross(tx);
-        // the TCP frame's y is z x x = (-n) x tx
-        const Eigen::Vector3d y_axis = -ty;
+        const Eigen::Vector3d tx = std::cos(turn) * ex + std::sin(turn) * ey;
+        const Eigen::Vector3d y_axis = (-f.n).cross(tx);  // the TCP frame's y: z x x
         bool fits = true;
         for (const Eigen::Vector2d& at : cupCentres(cup)) {
           const Eigen::Vector3d o = c + at.x() * tx + at.y() * y_axis;
